@@ -1,0 +1,167 @@
+"""A MultibodyPlant of a serial arm built from a DH model.
+
+Body ``link{i}`` carries DH frame i; revolute joint ``joint{i}`` turns about
+z_{i-1} and its plant position equals the joint angle q_i (rad) of the model,
+so the DH theta_offset sits in the joint's parent frame. The handle and the
+triad are bodies welded to the last link; the triad body's frame is the
+sensor frame S. Frame ``frame0`` is fixed to the world at the model's base
+transform T_W0. Gravity is along world -z.
+
+Mass properties are ASSUMPTIONS for a human-sized hydraulic arm (no data for
+the Sarcos Dextrous Arm was found), except the handle and triad weights,
+which are the paper's (Canepa et al., Section 3.1: sensor 6.55 N, handle
+7.38 N).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
+from pydrake.multibody.tree import (
+    FixedOffsetFrame,
+    Frame,
+    RevoluteJoint,
+    RigidBody,
+    SpatialInertia,
+)
+
+from kinematics.dh import DHModel
+from kinematics.transforms import inverse_transform, rot_z, trans, rot_x
+
+STANDARD_GRAVITY_M_S2 = 9.80665
+
+# Link masses (kg), ASSUMPTIONS: shoulder housings, upper arm, elbow, forearm
+# and wrist of a human-sized hydraulic arm.
+LINK_MASSES_KG = (4.0, 3.0, 8.0, 3.0, 5.0, 1.5, 1.0)
+# Each link is a solid cylinder of this radius (m) along the segment joining
+# the origins of DH frames i-1 and i, at least MIN_LINK_LENGTH_M long
+# (ASSUMPTIONS).
+LINK_RADIUS_M = 0.06
+MIN_LINK_LENGTH_M = 0.12
+# Weights from Canepa et al., Section 3.1, divided by standard gravity.
+TRIAD_MASS_KG = 6.55 / STANDARD_GRAVITY_M_S2
+HANDLE_MASS_KG = 7.38 / STANDARD_GRAVITY_M_S2
+# Triad block edge (m), ASSUMPTION; handle radius (m), ASSUMPTION.
+TRIAD_BLOCK_SIZE_M = 0.08
+HANDLE_RADIUS_M = 0.015
+# Viscous damping at each joint (N m s/rad), ASSUMPTION: bearings and seals.
+JOINT_DAMPING_N_M_S = 2.0
+
+
+@dataclass
+class ArmPlant:
+    """Handles of the arm built by ``build_arm_plant``.
+
+    plant: the MultibodyPlant (finalized); scene_graph: its SceneGraph (None
+    when built without one); joints: the revolute joints 1..n; links: bodies
+    of DH frames 1..n; triad_body: the body whose frame is S; sensor_frame: S;
+    frame0: the DH base frame, fixed to the world.
+    """
+
+    plant: MultibodyPlant
+    scene_graph: object
+    joints: list
+    links: list
+    triad_body: RigidBody
+    sensor_frame: Frame
+    frame0: Frame
+
+
+def _rigid(T) -> RigidTransform:
+    return RigidTransform(np.asarray(T, dtype=float))
+
+
+def _cylinder_between(mass: float, radius: float, p_a, p_b, min_length: float) -> SpatialInertia:
+    """Spatial inertia about the body origin of a solid cylinder whose axis
+    joins points p_a and p_b (m, in the body frame)."""
+    p_a, p_b = np.asarray(p_a, float), np.asarray(p_b, float)
+    axis = p_b - p_a
+    length = np.linalg.norm(axis)
+    direction = axis / length if length > 1e-9 else np.array([0.0, 0.0, 1.0])
+    length = max(length, min_length)
+    centre = 0.5 * (p_a + p_b)
+    about_centre = SpatialInertia.SolidCylinderWithMass(mass, radius, length, direction)
+    # Shift from the centre of mass to the body origin, at -centre from it.
+    return about_centre.Shift(-centre)
+
+
+def build_arm_plant(
+    builder=None,
+    model: DHModel | None = None,
+    *,
+    time_step: float = 0.001,
+    gravity_m_s2: float = STANDARD_GRAVITY_M_S2,
+    link_masses_kg=LINK_MASSES_KG,
+    joint_damping=JOINT_DAMPING_N_M_S,
+) -> ArmPlant:
+    """Add the arm of ``model`` to ``builder`` (a DiagramBuilder; when None a
+    bare MultibodyPlant is made) and finalize it.
+
+    time_step: plant step (s), 0 for continuous. gravity_m_s2: magnitude of
+    gravity along world -z. Every joint gets an actuator (torque input, N m)
+    with no effort limit; the hydraulic servo sets the torque.
+    """
+    if model is None:
+        raise ValueError("build_arm_plant needs a DHModel")
+    if len(link_masses_kg) != model.n:
+        raise ValueError(f"{len(link_masses_kg)} link masses for {model.n} joints")
+    if builder is not None:
+        plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step)
+    else:
+        plant, scene_graph = MultibodyPlant(time_step), None
+    plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -gravity_m_s2])
+
+    frame0 = plant.AddFrame(FixedOffsetFrame("frame0", plant.world_frame(), _rigid(model.base_matrix)))
+    parent_frame = frame0
+    links, joints = [], []
+    for i, dh in enumerate(model.joints, start=1):
+        # A_i = Rot_z(offset) Rot_z(q) X_CB, with X_CB = Trans_z(d) Trans_x(a) Rot_x(alpha).
+        X_CB = trans(0.0, 0.0, dh.d) @ trans(dh.a, 0.0, 0.0) @ rot_x(dh.alpha)
+        X_BC = inverse_transform(X_CB)
+        # In the link's own frame i, frame i-1's origin is X_BC applied to 0.
+        inertia = _cylinder_between(
+            link_masses_kg[i - 1], LINK_RADIUS_M, X_BC[:3, 3], np.zeros(3), MIN_LINK_LENGTH_M
+        )
+        body = plant.AddRigidBody(f"link{i}", inertia)
+        jp = plant.AddFrame(FixedOffsetFrame(f"joint{i}_parent", parent_frame, _rigid(rot_z(dh.theta_offset))))
+        jc = plant.AddFrame(FixedOffsetFrame(f"joint{i}_child", body.body_frame(), _rigid(X_BC)))
+        joint = plant.AddJoint(
+            RevoluteJoint(f"joint{i}", jp, jc, [0.0, 0.0, 1.0], damping=float(joint_damping))
+        )
+        joint.set_position_limits([dh.q_min], [dh.q_max])
+        plant.AddJointActuator(f"actuator{i}", joint)
+        links.append(body)
+        joints.append(joint)
+        parent_frame = body.body_frame()
+
+    tool = model.tool_matrix
+    handle = plant.AddRigidBody(
+        "handle",
+        _cylinder_between(HANDLE_MASS_KG, HANDLE_RADIUS_M, np.zeros(3), tool[:3, 3], 0.01),
+    )
+    plant.WeldFrames(links[-1].body_frame(), handle.body_frame(), RigidTransform())
+    triad = plant.AddRigidBody(
+        "triad",
+        SpatialInertia.SolidBoxWithMass(TRIAD_MASS_KG, TRIAD_BLOCK_SIZE_M, TRIAD_BLOCK_SIZE_M, TRIAD_BLOCK_SIZE_M),
+    )
+    plant.WeldFrames(links[-1].body_frame(), triad.body_frame(), _rigid(tool))
+    plant.Finalize()
+    return ArmPlant(
+        plant=plant,
+        scene_graph=scene_graph,
+        joints=joints,
+        links=links,
+        triad_body=triad,
+        sensor_frame=triad.body_frame(),
+        frame0=frame0,
+    )
+
+
+def sensor_pose_in_frame0(arm: ArmPlant, context, q) -> np.ndarray:
+    """T_0S (4x4) from the plant at joint angles q (rad); sets ``context``'s
+    positions."""
+    arm.plant.SetPositions(context, np.asarray(q, dtype=float))
+    return arm.plant.CalcRelativeTransform(context, arm.frame0, arm.sensor_frame).GetAsMatrix4()

@@ -1,0 +1,5 @@
+import sys
+
+from triadcal.cli import main
+
+sys.exit(main())

@@ -1,0 +1,44 @@
+"""The ``triadcal`` command line: one sub-command per module in this package.
+
+Each sub-command module has ``add_arguments(parser)`` and ``run(args) -> int``.
+The CLI is the only place that joins the simulator (systems/, diagrams/) and
+the identifier (identification/).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+# (name, module, one-line help)
+SUBCOMMANDS = (
+    ("model", "triadcal.model_command", "print the nominal and a seeded true robot's DH tables"),
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="triadcal",
+        description="Kinematic calibration of a robot arm with a triaxial accelerometer.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+    for name, module_name, help_text in SUBCOMMANDS:
+        module = importlib.import_module(module_name)
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        module.add_arguments(p)
+        p.set_defaults(_run=module.run)
+    return parser
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args._run(args) or 0)
+    except KeyboardInterrupt:
+        print("triadcal: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
