@@ -14,6 +14,7 @@ import sys
 # (name, module, one-line help)
 SUBCOMMANDS = (
     ("model", "triadcal.model_command", "print the nominal and a seeded true robot's DH tables"),
+    ("simulate", "triadcal.simulate_command", "simulate a scenario and write a campaign folder"),
 )
 
 

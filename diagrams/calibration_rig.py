@@ -1,0 +1,181 @@
+"""The calibration-rig Diagram: the hydraulic PD arm, its commanded test
+motion, the triad with its errors, the A/D and the joint sensors, with
+loggers at the rates the campaign files hold.
+
+    TrajectorySource (q_d, qdot_d) ----> HydraulicServo --torque--> MultibodyPlant
+    TrajectorySource (feed-forward) ---^      ^ state                 |   |
+                                              +-----------------------+   |
+    plant body kinematics --> TriaxialAccelerometer --> ADSampler --> log (500 Hz)
+    plant state --> JointSensorQuantizer --> log (1 kHz)
+
+The servo's feed-forward is the inverse dynamics of the true arm along the
+commanded motion plus the valve opening the commanded rate needs, tabulated
+before the run (model-based feed-forward; without it the held joints sag by
+hundreds of counts while another joint moves). Randomness comes only from
+the RandomSource inputs, seeded once per run with ``SetRandomContext``.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.common import RandomGenerator
+from pydrake.math import RigidTransform
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import Demultiplexer, LogVectorOutput, Multiplexer, TrajectorySource
+from pydrake.trajectories import PiecewisePolynomial
+
+from diagrams.test_plan import JointMotion, arm_trajectory
+from systems.ad_sampler import ADSampler, triad_ad_params
+from systems.arm_plant import build_arm_plant
+from systems.hydraulic_servo import HydraulicServo
+from systems.joint_sensor_quantizer import JointSensorParams, JointSensorQuantizer
+from systems.triaxial_accelerometer import add_triaxial_accelerometer
+
+# Knot spacing of the tabulated feed-forward torque (s). ASSUMPTION: fine
+# enough for the 0.5 Hz cosine and the 0.25 s step ramps.
+FEEDFORWARD_KNOT_S = 0.005
+
+
+@dataclass
+class RigLogs:
+    """What one simulated test produced.
+
+    t_accel (N,) s; accel (N, 3) m/s^2, specific force in S after the A/D;
+    temperature (N,) deg C after the A/D; t_joints (M,) s; counts (M, n)
+    int64; q_true (M, n) rad, the plant's joint angles at the joint-sensor
+    sample times (for tests and truth; not written to campaigns).
+    """
+
+    t_accel: np.ndarray
+    accel: np.ndarray
+    temperature: np.ndarray
+    t_joints: np.ndarray
+    counts: np.ndarray
+    q_true: np.ndarray
+
+
+def feedforward_torque(plant, trajectory: PiecewisePolynomial, servo_params, duration_s: float):
+    """Tabulated feed-forward (N m) along ``trajectory``: inverse dynamics
+    M(q) qdd + C(q, qd) qd - tau_g(q) + damping qd, plus Dm^2/(Kc + Ctl) qd_d,
+    the torque-equivalent of the valve opening that a rate qd_d needs."""
+    context = plant.CreateDefaultContext()
+    times = np.arange(0.0, duration_s + FEEDFORWARD_KNOT_S, FEEDFORWARD_KNOT_S)
+    d1, d2 = trajectory.derivative(1), trajectory.derivative(2)
+    damping = np.array([plant.get_joint(j).default_damping() for j in plant.GetJointIndices()
+                        if plant.get_joint(j).num_velocities() == 1])
+    a = servo_params.arrays()
+    rate_gain = a["displacement"] ** 2 / (a["flow_pressure_coefficient"] + a["leakage_coefficient"])
+    torques = np.empty((plant.num_velocities(), times.size))
+    for k, t in enumerate(times):
+        q, v, vd = trajectory.value(t).ravel(), d1.value(t).ravel(), d2.value(t).ravel()
+        plant.SetPositions(context, q)
+        plant.SetVelocities(context, v)
+        torques[:, k] = (plant.CalcMassMatrix(context) @ vd + plant.CalcBiasTerm(context)
+                         - plant.CalcGravityGeneralizedForces(context) + damping * v + rate_gain * v)
+    return PiecewisePolynomial.FirstOrderHold(times, torques)
+
+
+@dataclass
+class CalibrationRig:
+    """The built rig: ``diagram`` and the handles a caller needs."""
+
+    diagram: object
+    arm: object
+    servo: HydraulicServo
+    triad: object
+    ad: ADSampler
+    joint_sensors: JointSensorQuantizer
+    accel_log: object
+    joints_log: object
+    state_log: object
+    feedforward: PiecewisePolynomial
+    duration_s: float
+
+
+def make_calibration_rig(*, true_model, servo_params, triad_params, ad_config, joint_sensor_config,
+                         q_start, joint_index: int, motion: JointMotion, time_step: float,
+                         meshcat=None) -> CalibrationRig:
+    """Build the rig for one test of joint ``joint_index`` (0-based).
+
+    true_model: DHModel of the simulated arm. q_start: (n,) rad, where every
+    test starts (q_ref). motion: the joint's commanded motion. time_step:
+    plant and servo step (s). meshcat: optional Meshcat to watch the arm.
+    """
+    builder = DiagramBuilder()
+    arm = build_arm_plant(builder, true_model, time_step=time_step)
+    plant = arm.plant
+    n = plant.num_positions()
+    trajectory = arm_trajectory(q_start, joint_index, motion)
+    command = builder.AddNamedSystem("command", TrajectorySource(trajectory, output_derivative_order=1))
+    ff_trajectory = feedforward_torque(plant, trajectory, servo_params, motion.duration_s)
+    feedforward = builder.AddNamedSystem("feedforward", TrajectorySource(ff_trajectory))
+    servo = builder.AddNamedSystem(
+        "servo", HydraulicServo(params=servo_params, time_step=time_step, with_feedforward=True))
+    builder.Connect(command.get_output_port(), servo.desired_state_input)
+    builder.Connect(plant.get_state_output_port(), servo.measured_state_input)
+    builder.Connect(feedforward.get_output_port(), servo.feedforward_torque_input)
+    builder.Connect(servo.torque_output, plant.get_actuation_input_port())
+
+    triad = add_triaxial_accelerometer(builder, plant, arm.triad_body, RigidTransform(),
+                                       params=triad_params, name="triad")
+    ad_params = triad_ad_params(
+        accel_range=ad_config.accel_range_m_s2, accel_bits=ad_config.accel_bits,
+        sample_period=1.0 / ad_config.sample_rate_hz, filter_period=time_step,
+        accel_cutoff_hz=ad_config.accel_cutoff_hz, temperature_cutoff_hz=ad_config.temperature_cutoff_hz)
+    ad = builder.AddNamedSystem("ad", ADSampler(params=ad_params))
+    analog = builder.AddNamedSystem("analog_mux", Multiplexer([3, 1]))
+    builder.Connect(triad.specific_force_output, analog.get_input_port(0))
+    builder.Connect(triad.temperature_output, analog.get_input_port(1))
+    builder.Connect(analog.get_output_port(), ad.analog_input)
+
+    sensors = builder.AddNamedSystem("joint_sensors", JointSensorQuantizer(
+        params=JointSensorParams.uniform(
+            n, counts_per_revolution=joint_sensor_config.counts_per_revolution,
+            sample_period=1.0 / joint_sensor_config.sample_rate_hz)))
+    builder.Connect(plant.get_state_output_port(), sensors.joint_state_input)
+
+    accel_period = 1.0 / ad_config.sample_rate_hz
+    joints_period = 1.0 / joint_sensor_config.sample_rate_hz
+    accel_log = LogVectorOutput(ad.sampled_output, builder, publish_period=accel_period)
+    joints_log = LogVectorOutput(sensors.counts_output, builder, publish_period=joints_period)
+    state_log = LogVectorOutput(plant.get_state_output_port(), builder, publish_period=joints_period)
+    if meshcat is not None:
+        from pydrake.geometry import MeshcatVisualizer
+
+        MeshcatVisualizer.AddToBuilder(builder, arm.scene_graph, meshcat)
+    diagram = builder.Build()
+    return CalibrationRig(diagram, arm, servo, triad, ad, sensors, accel_log, joints_log, state_log,
+                          ff_trajectory, motion.duration_s)
+
+
+def simulate_rig(rig: CalibrationRig, *, q_start, seed: int) -> RigLogs:
+    """Run ``rig`` from rest at ``q_start`` (rad) in steady state (servo
+    pressures holding the feed-forward torque, filters settled), noise seeded
+    with ``seed``, to the end of its motion."""
+    simulator = Simulator(rig.diagram)
+    context = simulator.get_mutable_context()
+    rig.diagram.SetRandomContext(context, RandomGenerator(int(seed)))
+    plant = rig.arm.plant
+    plant.SetPositions(plant.GetMyMutableContextFromRoot(context), q_start)
+    rig.servo.set_holding_torque(context, rig.feedforward.value(0.0).ravel())
+    counts0 = np.floor(np.asarray(q_start) * rig.joint_sensors.params.counts_per_revolution[0] / (2 * np.pi))
+    rig.joint_sensors.set_counts(context, counts0)
+    # Start the analog filters at the reading at rest.
+    ideal = rig.triad.ideal_specific_force_output.Eval(rig.triad.GetMyContextFromRoot(context))
+    temperature = rig.triad.temperature_output.Eval(rig.triad.GetMyContextFromRoot(context))
+    rig.ad.set_steady_input(context, np.concatenate([ideal, temperature]))
+    simulator.Initialize()
+    simulator.AdvanceTo(rig.duration_s)
+    accel = rig.accel_log.FindLog(context)
+    joints = rig.joints_log.FindLog(context)
+    state = rig.state_log.FindLog(context)
+    n = plant.num_positions()
+    return RigLogs(
+        t_accel=accel.sample_times().copy(),
+        accel=accel.data()[:3].T.copy(),
+        temperature=accel.data()[3].copy(),
+        t_joints=joints.sample_times().copy(),
+        counts=np.rint(joints.data().T).astype(np.int64),
+        q_true=state.data()[:n].T.copy(),
+    )

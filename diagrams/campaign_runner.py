@@ -1,0 +1,248 @@
+"""Simulate a whole campaign and write it as a campaign folder.
+
+For every joint under test, a static and a dynamic test from q_ref, each
+its own simulation of the calibration rig; tests run in parallel processes.
+The noise seed of each test is derived from the run's seed and the test's
+identity only, so the files are byte-identical whatever the number of
+processes. The folder is built under a temporary name and renamed when
+complete: a run that dies leaves no half-written campaign that looks
+complete.
+"""
+
+import dataclasses
+import multiprocessing
+import os
+import shutil
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+
+import numpy as np
+
+from diagrams.calibration_rig import make_calibration_rig, simulate_rig
+from diagrams.campaign_writer import campaign_dict, truth_dict, write_test_files, write_yaml
+from diagrams.scenario import Scenario, ScenarioError
+from diagrams.test_plan import JointMotion, dynamic_motion, static_motion
+from kinematics.dh import load_model
+from kinematics.lines import joint_lines_in_s0
+from kinematics.sarcos import DHErrors, reference_counts, true_robot
+from systems.arm_plant import STANDARD_GRAVITY_M_S2, build_arm_plant
+from systems.hydraulic_servo_params import HydraulicServoParams, servo_params_for_inertia
+from systems.triaxial_accelerometer_params import PERCUSSION_OFFSET, PERCUSSION_OFFSET_STD, ideal, qa700, qa3000
+
+TRIAD_PRESETS = {"ideal": lambda seed: ideal(), "qa700": qa700, "qa3000": qa3000}
+KINDS = ("static", "dynamic")
+
+
+class CampaignExistsError(FileExistsError):
+    """The output folder exists and is not empty (use force)."""
+
+
+@dataclass
+class TestSpec:
+    """One test: file stem, joint (1-based), kind, commanded motion, noise seed."""
+
+    name: str
+    joint: int
+    kind: str
+    motion: JointMotion
+    seed: int
+
+
+def scenario_true_model(scenario: Scenario):
+    """The simulated true robot of ``scenario`` (DHModel)."""
+    r = scenario.robot
+    if r.true_model_file:
+        model = load_model(r.true_model_file)
+    else:
+        errors = DHErrors(r.a_std_m, r.d_std_m, r.alpha_std_rad, r.theta_offset_std_rad,
+                          r.tool_position_std_m, r.tool_rotation_std_rad)
+        model = true_robot(r.true_robot_seed, errors)
+    cpr = scenario.joint_sensors.counts_per_revolution
+    joints = tuple(dataclasses.replace(j, counts_per_revolution=cpr) for j in model.joints)
+    return dataclasses.replace(model, joints=joints)
+
+
+def start_configuration(model, counts) -> np.ndarray:
+    """Joint angles (rad) where every test starts: the middle of count
+    ``counts`` (so the encoders read exactly ``counts``)."""
+    return 2.0 * np.pi * (np.asarray(counts, dtype=float) + 0.5) / model.counts_per_revolution
+
+
+def test_seed(seed: int, joint: int, kind: str) -> int:
+    """Noise seed (uint32) of one test, from the run's seed and the test only."""
+    return int(np.random.SeedSequence([int(seed), int(joint), KINDS.index(kind)]).generate_state(1)[0])
+
+
+def plan_tests(scenario: Scenario, model, q_start, joints=None) -> list:
+    """The tests of the campaign, in joint order, static before dynamic."""
+    joints = list(joints or scenario.joints or range(1, model.n + 1))
+    for j in joints:
+        if not 1 <= j <= model.n:
+            raise ScenarioError(f"joint {j} is not in 1..{model.n}")
+    specs = []
+    for j in joints:
+        rng = model.joints[j - 1].range
+        specs.append(TestSpec(f"joint{j}_static", j, "static",
+                              static_motion(q_start[j - 1], rng, scenario.static), test_seed(scenario.seed, j, "static")))
+        specs.append(TestSpec(f"joint{j}_dynamic", j, "dynamic",
+                              dynamic_motion(q_start[j - 1], rng, scenario.dynamic), test_seed(scenario.seed, j, "dynamic")))
+    return specs
+
+
+def servo_params_for_campaign(model, q_start, specs, time_step) -> HydraulicServoParams:
+    """One servo design for the whole campaign: each joint sized for the
+    geometric mean of the smallest and largest inertia about its axis over
+    the commanded test configurations, so its oil-column mode stays stable
+    and damped at the plant step across the campaign."""
+    arm = build_arm_plant(None, model, time_step=time_step)
+    context = arm.plant.CreateDefaultContext()
+    lo = np.full(model.n, np.inf)
+    hi = np.zeros(model.n)
+    for spec in specs:
+        for s in np.linspace(0.0, 1.0, 25):
+            q = np.array(q_start, dtype=float)
+            q[spec.joint - 1] += s * spec.motion.span_rad
+            arm.plant.SetPositions(context, q)
+            J = np.diag(arm.plant.CalcMassMatrix(context))
+            lo, hi = np.minimum(lo, J), np.maximum(hi, J)
+    return servo_params_for_inertia(np.sqrt(lo * hi), time_step=time_step, plant_first=True)
+
+
+def _tangential_direction(model, q_start, joint: int) -> list:
+    """Direction of the triad's motion in S (unit) when ``joint`` turns: z x (0 - p)."""
+    line = joint_lines_in_s0(model, q_start)[joint - 1]
+    v = np.cross(line.direction, -line.point)
+    return [float(x) for x in v / np.linalg.norm(v)]
+
+
+def _run_test(args):
+    """Worker: simulate test ``name`` and write its two files into ``folder``.
+    (The plan is rebuilt here: Drake trajectories do not cross processes.)"""
+    scenario, name, joints, servo_params, folder = args
+    model = scenario_true_model(scenario)
+    q_start = start_configuration(model, reference_counts())
+    spec = next(s for s in plan_tests(scenario, model, q_start, joints) if s.name == name)
+    triad = TRIAD_PRESETS[scenario.triad.preset](scenario.triad.instance_seed)
+    triad = dataclasses.replace(triad, vibration_tangential_direction=_tangential_direction(model, q_start, spec.joint))
+    rig = make_calibration_rig(
+        true_model=model, servo_params=servo_params, triad_params=triad, ad_config=scenario.ad,
+        joint_sensor_config=scenario.joint_sensors, q_start=q_start, joint_index=spec.joint - 1,
+        motion=spec.motion, time_step=scenario.plant_time_step_s)
+    t0 = time.perf_counter()
+    logs = simulate_rig(rig, q_start=q_start, seed=spec.seed)
+    wall = time.perf_counter() - t0
+    write_test_files(folder, spec.name, t_accel=logs.t_accel, accel=logs.accel, temperature=logs.temperature,
+                     t_joints=logs.t_joints, counts=logs.counts)
+    return spec.name, spec.motion.duration_s, wall
+
+
+class _Progress:
+    """A one-line progress bar on stderr."""
+
+    def __init__(self, total: int, enabled: bool):
+        self.total, self.done, self.enabled = total, 0, enabled
+        self.start = time.perf_counter()
+
+    def step(self, label: str) -> None:
+        self.done += 1
+        if self.enabled:
+            width = 30
+            filled = int(width * self.done / self.total)
+            elapsed = time.perf_counter() - self.start
+            sys.stderr.write(f"\r  simulating [{'#' * filled}{'.' * (width - filled)}] "
+                             f"{self.done}/{self.total} tests, {elapsed:5.0f} s  {label:<16}")
+            if self.done == self.total:
+                sys.stderr.write("\n")
+            sys.stderr.flush()
+
+
+def _prepare_output(out_dir: str, force: bool) -> None:
+    if os.path.exists(out_dir):
+        if not os.path.isdir(out_dir):
+            raise CampaignExistsError(f"{out_dir} exists and is not a folder")
+        if os.listdir(out_dir) and not force:
+            raise CampaignExistsError(f"{out_dir} exists and is not empty; use --force to replace it")
+
+
+def _install(tmp: str, out_dir: str) -> None:
+    """Move the finished campaign ``tmp`` to ``out_dir`` (replacing it)."""
+    old = None
+    if os.path.exists(out_dir):
+        old = f"{out_dir}.old-{os.getpid()}"
+        os.rename(out_dir, old)
+    os.rename(tmp, out_dir)
+    if old:
+        shutil.rmtree(old)
+
+
+@dataclass
+class CampaignSummary:
+    """What a run did: folder, per-test (name, simulated s, wall s), totals."""
+
+    folder: str
+    tests: list
+    simulated_s: float
+    wall_s: float
+    jobs: int
+
+
+def run_campaign(scenario: Scenario, out_dir: str, *, joints=None, jobs=None, force: bool = False,
+                 progress: bool = True) -> CampaignSummary:
+    """Simulate ``scenario`` and write the campaign folder ``out_dir``.
+
+    jobs: parallel processes (default: all cores). force: replace a
+    non-empty ``out_dir``. Returns a ``CampaignSummary``.
+    """
+    start = time.perf_counter()
+    out_dir = os.path.abspath(out_dir)
+    _prepare_output(out_dir, force)
+    model = scenario_true_model(scenario)
+    ref = reference_counts()
+    q_start = start_configuration(model, ref)
+    specs = plan_tests(scenario, model, q_start, joints)
+    servo_params = servo_params_for_campaign(model, q_start, specs, scenario.plant_time_step_s)
+    triad = TRIAD_PRESETS[scenario.triad.preset](scenario.triad.instance_seed)
+    jobs = max(1, min(jobs or os.cpu_count() or 1, len(specs)))
+
+    parent = os.path.dirname(out_dir)
+    os.makedirs(parent, exist_ok=True)
+    tmp = os.path.join(parent, f".{os.path.basename(out_dir)}.partial-{os.getpid()}")
+    if os.path.exists(tmp):
+        shutil.rmtree(tmp)
+    os.makedirs(tmp)
+    try:
+        # Longest tests first, for a balanced load.
+        order = sorted(specs, key=lambda s: -s.motion.duration_s)
+        work = [(scenario, spec.name, joints, servo_params, tmp) for spec in order]
+        bar = _Progress(len(specs), progress)
+        results = {}
+        if jobs == 1:
+            for item in work:
+                name, sim_s, wall = _run_test(item)
+                results[name] = (sim_s, wall)
+                bar.step(name)
+        else:
+            context = multiprocessing.get_context("spawn")
+            with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
+                futures = [pool.submit(_run_test, item) for item in work]
+                for future in as_completed(futures):
+                    name, sim_s, wall = future.result()
+                    results[name] = (sim_s, wall)
+                    bar.step(name)
+        write_yaml(os.path.join(tmp, "truth.yaml"), truth_dict(model, q_start, triad.percussion_offset))
+        # campaign.yaml last: a folder without it is no campaign.
+        write_yaml(os.path.join(tmp, "campaign.yaml"), campaign_dict(
+            robot_name=model.name, counts_per_revolution=model.counts_per_revolution, reference_counts=ref,
+            sensor_name=triad.name, percussion_offset_m=PERCUSSION_OFFSET,
+            percussion_offset_std_m=PERCUSSION_OFFSET_STD, local_gravity_m_s2=STANDARD_GRAVITY_M_S2,
+            tests=[(s.name, s.joint, s.kind) for s in specs],
+            extra={"simulation": {"scenario": scenario.name, "seed": int(scenario.seed),
+                                  "true_robot": model.name, "triad_preset": scenario.triad.preset}}))
+        _install(tmp, out_dir)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    tests = [(s.name, *results[s.name]) for s in specs]
+    return CampaignSummary(out_dir, tests, sum(t[1] for t in tests), time.perf_counter() - start, jobs)

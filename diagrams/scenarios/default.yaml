@@ -1,0 +1,20 @@
+# The paper's protocol (Canepa et al., Section 5) on the Sarcos-like true
+# robot with a QA700 triad: static test in 1 degree steps over up to 150
+# degrees (3 s settle, 1 s collect), dynamic test eq. 11 with f0 = 0.5 Hz and
+# theta_s up to 150 degrees, 3 cycles.
+name: default
+robot:
+  true_robot_seed: 1
+triad:
+  preset: qa700
+  instance_seed: 0
+static:
+  step_deg: 1.0
+  max_span_deg: 150.0
+  settle_s: 3.0
+  collect_s: 1.0
+dynamic:
+  frequency_hz: 0.5
+  max_span_deg: 150.0
+  cycles: 3
+seed: 0
