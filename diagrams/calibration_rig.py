@@ -44,7 +44,8 @@ class RigLogs:
     t_accel (N,) s; accel (N, 3) m/s^2, specific force in S after the A/D;
     temperature (N,) deg C after the A/D; t_joints (M,) s; counts (M, n)
     int64; q_true (M, n) rad, the plant's joint angles at the joint-sensor
-    sample times (for tests and truth; not written to campaigns).
+    sample times (for tests and truth; not written to campaigns); analog
+    (K, 3) m/s^2 and t_analog (K,) s, the triad before the A/D, when logged.
     """
 
     t_accel: np.ndarray
@@ -53,6 +54,8 @@ class RigLogs:
     t_joints: np.ndarray
     counts: np.ndarray
     q_true: np.ndarray
+    t_analog: np.ndarray = None
+    analog: np.ndarray = None
 
 
 def feedforward_torque(plant, trajectory: PiecewisePolynomial, servo_params, duration_s: float):
@@ -89,18 +92,21 @@ class CalibrationRig:
     accel_log: object
     joints_log: object
     state_log: object
+    analog_log: object
     feedforward: PiecewisePolynomial
     duration_s: float
 
 
 def make_calibration_rig(*, true_model, servo_params, triad_params, ad_config, joint_sensor_config,
                          q_start, joint_index: int, motion: JointMotion, time_step: float,
-                         meshcat=None) -> CalibrationRig:
+                         log_analog: bool = False, meshcat=None) -> CalibrationRig:
     """Build the rig for one test of joint ``joint_index`` (0-based).
 
     true_model: DHModel of the simulated arm. q_start: (n,) rad, where every
     test starts (q_ref). motion: the joint's commanded motion. time_step:
-    plant and servo step (s). meshcat: optional Meshcat to watch the arm.
+    plant and servo step (s). log_analog: also log the triad's analog output
+    (before the A/D) at every plant step. meshcat: optional Meshcat to watch
+    the arm.
     """
     builder = DiagramBuilder()
     arm = build_arm_plant(builder, true_model, time_step=time_step)
@@ -140,13 +146,15 @@ def make_calibration_rig(*, true_model, servo_params, triad_params, ad_config, j
     accel_log = LogVectorOutput(ad.sampled_output, builder, publish_period=accel_period)
     joints_log = LogVectorOutput(sensors.counts_output, builder, publish_period=joints_period)
     state_log = LogVectorOutput(plant.get_state_output_port(), builder, publish_period=joints_period)
+    analog_log = (LogVectorOutput(triad.specific_force_output, builder, publish_period=time_step)
+                  if log_analog else None)
     if meshcat is not None:
         from pydrake.geometry import MeshcatVisualizer
 
         MeshcatVisualizer.AddToBuilder(builder, arm.scene_graph, meshcat)
     diagram = builder.Build()
     return CalibrationRig(diagram, arm, servo, triad, ad, sensors, accel_log, joints_log, state_log,
-                          ff_trajectory, motion.duration_s)
+                          analog_log, ff_trajectory, motion.duration_s)
 
 
 def simulate_rig(rig: CalibrationRig, *, q_start, seed: int) -> RigLogs:
@@ -171,6 +179,7 @@ def simulate_rig(rig: CalibrationRig, *, q_start, seed: int) -> RigLogs:
     joints = rig.joints_log.FindLog(context)
     state = rig.state_log.FindLog(context)
     n = plant.num_positions()
+    analog = rig.analog_log.FindLog(context) if rig.analog_log is not None else None
     return RigLogs(
         t_accel=accel.sample_times().copy(),
         accel=accel.data()[:3].T.copy(),
@@ -178,4 +187,6 @@ def simulate_rig(rig: CalibrationRig, *, q_start, seed: int) -> RigLogs:
         t_joints=joints.sample_times().copy(),
         counts=np.rint(joints.data().T).astype(np.int64),
         q_true=state.data()[:n].T.copy(),
+        t_analog=None if analog is None else analog.sample_times().copy(),
+        analog=None if analog is None else analog.data().T.copy(),
     )

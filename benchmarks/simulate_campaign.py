@@ -1,0 +1,55 @@
+"""Simulate a full campaign and print simulated seconds, wall seconds and the
+real-time factor per core.
+
+    python benchmarks/simulate_campaign.py [--scenario default] [--jobs N] [--out DIR]
+
+Target (the project's issue on the rig): the whole ``default`` campaign
+(7 joints x 2 tests, about 4,300 simulated s) in at most 120 s wall on a
+2-core machine.
+"""
+
+import argparse
+import os
+import shutil
+import sys
+import tempfile
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+from diagrams.campaign_runner import run_campaign  # noqa: E402
+from diagrams.scenario import load_scenario, with_overrides  # noqa: E402
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scenario", default="default")
+    parser.add_argument("--jobs", type=int, default=os.cpu_count())
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--joints", default="", help="e.g. 1,2 (default all)")
+    parser.add_argument("--out", help="keep the campaign here (default: a temporary folder, deleted)")
+    args = parser.parse_args()
+    scenario = with_overrides(load_scenario(args.scenario), seed=args.seed)
+    joints = [int(j) for j in args.joints.split(",")] if args.joints else None
+    tmp = None
+    out = args.out
+    if out is None:
+        tmp = tempfile.mkdtemp(prefix="triadcal-bench-")
+        out = os.path.join(tmp, "campaign")
+    start = time.perf_counter()
+    summary = run_campaign(scenario, out, joints=joints, jobs=args.jobs, force=True)
+    wall = time.perf_counter() - start
+    print(f"scenario {args.scenario}, {len(summary.tests)} tests, {summary.jobs} processes, {os.cpu_count()} cores")
+    print(f"{'test':<16} {'simulated s':>12} {'wall s':>8} {'x real time':>12}")
+    for name, sim_s, wall_s in summary.tests:
+        print(f"{name:<16} {sim_s:12.1f} {wall_s:8.1f} {sim_s / wall_s:12.1f}")
+    per_core = summary.simulated_s / (wall * summary.jobs)
+    print(f"total: {summary.simulated_s:.0f} simulated s in {wall:.1f} s wall "
+          f"(real-time factor {summary.simulated_s / wall:.1f} overall, {per_core:.1f} per core)")
+    if tmp:
+        shutil.rmtree(tmp)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,94 @@
+"""The campaign runner and ``triadcal simulate``: determinism, atomic output,
+and the on-disk format checked with the csv and yaml modules only."""
+
+import csv
+import math
+import os
+
+import pytest
+import yaml
+
+from diagrams.campaign_runner import run_campaign
+from diagrams.scenario import ScenarioError, load_scenario, with_overrides
+from triadcal.cli import main
+
+
+def _files(folder):
+    return {name: open(os.path.join(folder, name), "rb").read() for name in sorted(os.listdir(folder))}
+
+
+def test_same_seed_same_bytes_whatever_jobs_and_other_seed_other_noise(tmp_path):
+    scenario = load_scenario("quick")
+    run_campaign(scenario, tmp_path / "a", joints=[6, 7], jobs=1, progress=False)
+    run_campaign(scenario, tmp_path / "b", joints=[6, 7], jobs=2, progress=False)
+    run_campaign(with_overrides(scenario, seed=1), tmp_path / "c", joints=[6, 7], jobs=2, progress=False)
+    a, b, c = _files(tmp_path / "a"), _files(tmp_path / "b"), _files(tmp_path / "c")
+    assert a == b
+    assert set(a) == set(c)
+    assert a["joint6_static.accel.csv"] != c["joint6_static.accel.csv"]
+    assert a["truth.yaml"] == c["truth.yaml"]  # the robot is the same, only the noise differs
+    # No temporary files left beside the campaigns.
+    assert sorted(os.listdir(tmp_path)) == ["a", "b", "c"]
+
+
+def check_campaign_format(folder):
+    """An independent reader of format triadcal-campaign/1 (csv and yaml only)."""
+    with open(os.path.join(folder, "campaign.yaml")) as f:
+        campaign = yaml.safe_load(f)
+    assert campaign["format"] == "triadcal-campaign/1"
+    robot, sensor = campaign["robot"], campaign["sensor"]
+    n = robot["joints"]
+    assert len(robot["counts_per_revolution"]) == n and len(robot["reference_counts"]) == n
+    assert all(isinstance(c, int) for c in robot["reference_counts"])
+    for key in ("percussion_offset_m", "percussion_offset_std_m", "local_gravity_m_s2"):
+        assert isinstance(sensor[key], float)
+    names = set()
+    for test in campaign["tests"]:
+        assert test["kind"] in ("static", "dynamic") and 1 <= test["joint"] <= n
+        names.add(test["name"])
+        with open(os.path.join(folder, f"{test['name']}.accel.csv"), newline="") as f:
+            rows = list(csv.reader(f))
+        assert rows[0] in (["t", "ax", "ay", "az", "temperature"], ["t", "ax", "ay", "az"])
+        t = [float(r[0]) for r in rows[1:]]
+        assert all(b > a for a, b in zip(t, t[1:]))
+        assert all(math.isfinite(float(x)) for r in rows[1:] for x in r)
+        with open(os.path.join(folder, f"{test['name']}.joints.csv"), newline="") as f:
+            rows = list(csv.reader(f))
+        assert rows[0] == ["t"] + [f"q{i}" for i in range(1, n + 1)]
+        t = [float(r[0]) for r in rows[1:]]
+        assert all(b > a for a, b in zip(t, t[1:]))
+        for r in rows[1:]:
+            assert len(r) == n + 1
+            [int(x) for x in r[1:]]  # integers, or ValueError
+        assert [int(x) for x in rows[1][1:]] == robot["reference_counts"]  # starts at q_ref
+    with open(os.path.join(folder, "truth.yaml")) as f:
+        truth = yaml.safe_load(f)
+    assert truth["format"] == "triadcal-truth/1" and len(truth["joints"]) == n
+    for j in truth["joints"]:
+        u, p = j["axis_direction"], j["axis_point"]
+        assert abs(sum(x * x for x in u) - 1.0) < 1e-12
+        assert abs(sum(a * b for a, b in zip(u, p))) < 1e-12  # point nearest the origin
+    return campaign, names
+
+
+def test_quick_campaign_passes_an_independent_format_check(quick_campaign):
+    campaign, names = check_campaign_format(quick_campaign)
+    assert len(names) == 14 and len(campaign["tests"]) == 14
+
+
+def test_cli_refuses_non_empty_output_and_unknown_scenarios(tmp_path, capsys):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "keep.txt").write_text("user data")
+    assert main(["simulate", "--scenario", "quick", "--out", str(out), "--joints", "7", "--quiet"]) == 2
+    assert "not empty" in capsys.readouterr().err
+    assert (out / "keep.txt").read_text() == "user data"
+    assert main(["simulate", "--scenario", "nosuch", "--out", str(tmp_path / "x")]) == 2
+    assert "unknown scenario 'nosuch'" in capsys.readouterr().err
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("static: {step_degs: 1.0}\n")
+    with pytest.raises(ScenarioError, match="step_degs"):
+        load_scenario(str(bad))
+    assert main(["simulate", "--scenario", "quick", "--out", str(out), "--joints", "7", "--force",
+                 "--quiet"]) == 0
+    assert not (out / "keep.txt").exists() and (out / "campaign.yaml").exists()
