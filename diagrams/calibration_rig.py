@@ -13,6 +13,12 @@ commanded motion plus the valve opening the commanded rate needs, tabulated
 before the run (model-based feed-forward; without it the held joints sag by
 hundreds of counts while another joint moves). Randomness comes only from
 the RandomSource inputs, seeded once per run with ``SetRandomContext``.
+
+Timing: a logged triad sample at t is the analog specific force of about
+1.5 ms earlier: 0.64 ms is the group delay of the 250 Hz conditioning
+filter, the rest comes from the discrete 1 ms filter step and Drake's event
+order (measured with an ideal triad, see tests/test_rig.py). A real rig has
+a lag of its own; the identification estimates it.
 """
 
 from dataclasses import dataclass

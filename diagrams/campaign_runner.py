@@ -29,7 +29,14 @@ from kinematics.lines import joint_lines_in_s0
 from kinematics.sarcos import DHErrors, reference_counts, true_robot
 from systems.arm_plant import STANDARD_GRAVITY_M_S2, build_arm_plant
 from systems.hydraulic_servo_params import HydraulicServoParams, servo_params_for_inertia
-from systems.triaxial_accelerometer_params import PERCUSSION_OFFSET, PERCUSSION_OFFSET_STD, ideal, qa700, qa3000
+from systems.triaxial_accelerometer_params import (
+    PERCUSSION_OFFSET,
+    PERCUSSION_OFFSET_STD,
+    ideal,
+    qa700,
+    qa3000,
+    with_paper_vibration,
+)
 
 TRIAD_PRESETS = {"ideal": lambda seed: ideal(), "qa700": qa700, "qa3000": qa3000}
 KINDS = ("static", "dynamic")
@@ -125,7 +132,10 @@ def _run_test(args):
     q_start = start_configuration(model, reference_counts())
     spec = next(s for s in plan_tests(scenario, model, q_start, joints) if s.name == name)
     triad = TRIAD_PRESETS[scenario.triad.preset](scenario.triad.instance_seed)
-    triad = dataclasses.replace(triad, vibration_tangential_direction=_tangential_direction(model, q_start, spec.joint))
+    if spec.kind == "dynamic" and scenario.triad.preset != "ideal":
+        # The paper's vibration (Section 4) during the motion; static tests
+        # see only the white noise (Section 4: ~0.5 mm/s^2 when still).
+        triad = with_paper_vibration(triad, _tangential_direction(model, q_start, spec.joint))
     rig = make_calibration_rig(
         true_model=model, servo_params=servo_params, triad_params=triad, ad_config=scenario.ad,
         joint_sensor_config=scenario.joint_sensors, q_start=q_start, joint_index=spec.joint - 1,

@@ -1,0 +1,263 @@
+"""Valve-controlled hydraulic position servo, one per joint, as a Drake Diagram.
+
+Physics and parameters: `systems.hydraulic_servo_params`.  The servo is an
+analog PD position loop on a servo valve driving a rotary actuator:
+
+    u      = Kp (thd - th) + Kd (thd_dot - th_dot) [+ u_ff]
+    tau_v dx_v/dt = -x_v + sat(u)                         (spool, saturated stroke)
+    (V/4 beta) dP/dt = Kq x_v - Kc P - Dm th_dot - Ctl P  (load pressure)
+    torque = Dm P
+
+The saturation acts on the spool command, so the spool (a first-order lag of
+a bounded signal) never leaves its stroke.  The linear part (spool and
+pressure) is discretised exactly (zero-order hold on u and th_dot) at the
+plant's time step and realised as a discrete Drake ``LinearSystem``; the PD
+law is a ``MatrixGain`` and the stroke limit a ``Saturation``.  Why C++
+primitives rather than one Python LeafSystem: this system is evaluated every
+1 ms plant step, where a Python callback costs ~10 us a call on the reference
+machine, half the cost of the whole 7-joint plant step (~17-20 us); the
+primitive chain costs ~2 us a step for 7 joints (measured).
+
+Coupling to a discrete MultibodyPlant is explicit (one torque per step from
+the servo's current state) and costs the oil-column mode damping, the more so
+when the plant's output ports are not sampled: `coupled_loop_poles` gives the
+sampled loop's poles, and `servo_params_for_inertia(..., time_step=h)`
+corrects the design for it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import (LinearSystem, MatrixGain, Multiplexer,
+                                        Saturation)
+
+from systems.hydraulic_servo_params import HydraulicServoParams
+
+
+def continuous_servo_matrices(params: HydraulicServoParams):
+    """Continuous-time matrices of the servo's linear part.
+
+    State x = [x_v (n, stroke); P (n, Pa)], input w = [u_sat (n); th (n, rad);
+    th_dot (n, rad/s)], output torque = Dm P (n, N m):
+
+        dx/dt = A x + B w,   torque = C x.
+
+    Returns (A, B, C) with shapes (2n, 2n), (2n, 3n), (n, 2n).
+    """
+    a = params.arrays()
+    n = params.num_joints
+    tau = a["spool_time_constant"]
+    Ch = a["volume"] / (4 * a["bulk_modulus"])
+    Kce = a["flow_pressure_coefficient"] + a["leakage_coefficient"]
+    A = np.zeros((2 * n, 2 * n))
+    B = np.zeros((2 * n, 3 * n))
+    C = np.zeros((n, 2 * n))
+    i = np.arange(n)
+    A[i, i] = -1.0 / tau
+    A[n + i, i] = a["flow_gain"] / Ch
+    A[n + i, n + i] = -Kce / Ch
+    B[i, i] = 1.0 / tau
+    B[n + i, 2 * n + i] = -a["displacement"] / Ch
+    C[i, n + i] = a["displacement"]
+    return A, B, C
+
+
+def discretize_zoh(A, B, time_step):
+    """Exact zero-order-hold discretisation: x[k+1] = Ad x[k] + Bd w[k]."""
+    nx, nu = B.shape
+    M = np.zeros((nx + nu, nx + nu))
+    M[:nx, :nx] = A
+    M[:nx, nx:] = B
+    E = scipy.linalg.expm(M * time_step)
+    return E[:nx, :nx], E[:nx, nx:]
+
+
+def pd_gain_matrix(params: HydraulicServoParams, *, with_feedforward: bool):
+    """The valve-command gain G: u = G [desired_state; measured_state (; tau_ff)].
+
+    Feed-forward torque enters as u_ff = (Kc + Ctl) tau_ff / (Dm Kq), the
+    command whose steady-state pressure is exactly tau_ff / Dm.
+    """
+    a = params.arrays()
+    n = params.num_joints
+    Kpd = np.hstack([np.diag(a["proportional_gain"]), np.diag(a["derivative_gain"])])
+    blocks = [Kpd, -Kpd]
+    if with_feedforward:
+        Kce = a["flow_pressure_coefficient"] + a["leakage_coefficient"]
+        blocks.append(np.diag(Kce / (a["displacement"] * a["flow_gain"])))
+    return np.hstack(blocks)
+
+
+def coupled_loop_matrix(params: HydraulicServoParams, joint: int, inertia: float,
+                        time_step: float, *, plant_first: bool) -> np.ndarray:
+    """Transition matrix of the sampled loop servo + rigid inertia, one joint.
+
+    State z = [x_v, P, q, v]; regulation about zero (u = -Kp q - Kd v), no
+    saturation, no gravity.  The servo is discretised exactly; the joint
+    (inertia J, kg m^2) advances like a discrete MultibodyPlant, semi-implicit
+    Euler with the torque of the servo's current state: v+ = v + h Dm P / J,
+    q+ = q + h v+.  Which plant state the servo's update sees depends on the
+    plant's output-port sampling (measured with drake 1.51 on a pendulum):
+
+    - ``plant_first=True``: the state after the plant's step (MultibodyPlant
+      with ``use_sampled_output_ports=True``, Drake's default);
+    - ``plant_first=False``: the state before it (unsampled output ports),
+      one step more delay, the less damped of the two.
+    """
+    a = params.arrays()
+    one = HydraulicServoParams(**{k: [float(v[joint])] for k, v in a.items()})
+    A, B, C = continuous_servo_matrices(one)
+    Ad, Bd = discretize_zoh(A, B, time_step)
+    Kp, Kd = a["proportional_gain"][joint], a["derivative_gain"][joint]
+    h = time_step
+    Bu, Bq, Bv = Bd[:, 0], Bd[:, 1], Bd[:, 2]
+    plant = np.zeros((2, 4))
+    plant[1] = np.array([0.0, h * C[0, 1] / inertia, 0.0, 1.0])   # v+
+    plant[0] = np.array([0.0, 0.0, 1.0, 0.0]) + h * plant[1]      # q+
+    feed = np.outer(-Kp * Bu + Bq, [1, 0]) + np.outer(-Kd * Bu + Bv, [0, 1])
+    M = np.zeros((4, 4))
+    M[2:] = plant
+    if plant_first:
+        M[:2] = np.hstack([Ad, np.zeros((2, 2))]) + feed @ plant
+    else:
+        M[:2, :2] = Ad
+        M[:2, 2:] = feed
+    return M
+
+
+def coupled_loop_poles(params: HydraulicServoParams, inertia, time_step: float,
+                       *, plant_first: bool = False) -> np.ndarray:
+    """Continuous-equivalent poles log(z)/h (1/s) of the sampled servo + inertia
+    loop, per joint: array (n, 4), sorted by imaginary part.  See
+    `coupled_loop_matrix`; a negative real part everywhere means the explicit
+    coupling is stable at ``time_step`` (s)."""
+    J = np.broadcast_to(np.asarray(inertia, dtype=float), (params.num_joints,))
+    out = []
+    for i in range(params.num_joints):
+        z = np.linalg.eigvals(coupled_loop_matrix(params, i, J[i], time_step,
+                                                  plant_first=plant_first))
+        s = np.log(z.astype(complex)) / time_step
+        out.append(s[np.argsort(s.imag)])
+    return np.array(out)
+
+
+def discrete_coupling_spectral_radius(params: HydraulicServoParams, inertia,
+                                      time_step: float, *,
+                                      plant_first: bool = False) -> np.ndarray:
+    """Largest |eigenvalue| (n,) of `coupled_loop_matrix` per joint; < 1 means
+    the explicit servo-plant coupling is stable at ``time_step`` (s)."""
+    J = np.broadcast_to(np.asarray(inertia, dtype=float), (params.num_joints,))
+    return np.array([
+        np.max(np.abs(np.linalg.eigvals(coupled_loop_matrix(
+            params, i, J[i], time_step, plant_first=plant_first))))
+        for i in range(params.num_joints)])
+
+
+class HydraulicServo(Diagram):
+    """Per-joint hydraulic PD position servos (valve, spool, oil column).
+
+    .. pydrake_system::
+
+        name: HydraulicServo
+        input_ports:
+        - desired_state
+        - measured_state
+        - feedforward_torque (only if with_feedforward)
+        output_ports:
+        - torque
+
+    Ports (n = number of joints):
+
+    - ``desired_state`` (2n): desired joint angles (rad) then rates (rad/s).
+    - ``measured_state`` (2n): the plant's joint angles (rad) then rates (rad/s),
+      e.g. ``MultibodyPlant.get_state_output_port(model)``.
+    - ``feedforward_torque`` (n, N m): optional, e.g. gravity torque at the
+      desired configuration; added as the valve command that holds that
+      torque in steady state.
+    - ``torque`` (n, N m): Dm P, to the plant's actuation input.  It depends
+      only on the discrete state (no direct feedthrough), so the loop with a
+      discrete plant is explicit: the torque of step k uses the pressure of
+      step k.
+
+    The discrete state is [x_v (n); P (n, Pa)], updated every ``time_step``
+    seconds (use the plant's step).
+    """
+
+    def __init__(self, *, params: HydraulicServoParams, time_step: float,
+                 with_feedforward: bool = False):
+        super().__init__()
+        self._params = params
+        self._time_step = float(time_step)
+        n = params.num_joints
+        self._n = n
+        a = params.arrays()
+        self._a = a
+        A, B, C = continuous_servo_matrices(params)
+        Ad, Bd = discretize_zoh(A, B, time_step)
+        # Input of the discrete part: [u_sat (n); measured_state (2n)].
+        builder = DiagramBuilder()
+        sizes = [2 * n, 2 * n] + ([n] if with_feedforward else [])
+        cmd_mux = builder.AddNamedSystem("command_mux", Multiplexer(sizes))
+        pd = builder.AddNamedSystem(
+            "pd_law", MatrixGain(pd_gain_matrix(params, with_feedforward=with_feedforward)))
+        lim = a["spool_limit"]
+        sat = builder.AddNamedSystem("spool_limit", Saturation(-lim, lim))
+        lin_mux = builder.AddNamedSystem("valve_mux", Multiplexer([n, 2 * n]))
+        lin = builder.AddNamedSystem(
+            "spool_and_oil", LinearSystem(Ad, Bd, C, np.zeros((n, 3 * n)), time_step))
+        builder.Connect(cmd_mux.get_output_port(), pd.get_input_port())
+        builder.Connect(pd.get_output_port(), sat.get_input_port())
+        builder.Connect(sat.get_output_port(), lin_mux.get_input_port(0))
+        builder.Connect(lin_mux.get_output_port(), lin.get_input_port())
+        builder.ExportInput(cmd_mux.get_input_port(0), "desired_state")
+        builder.ExportInput(cmd_mux.get_input_port(1), "measured_state")
+        builder.ConnectInput("measured_state", lin_mux.get_input_port(1))
+        if with_feedforward:
+            builder.ExportInput(cmd_mux.get_input_port(2), "feedforward_torque")
+        builder.ExportOutput(lin.get_output_port(), "torque")
+        builder.BuildInto(self)
+        self._lin = lin
+        self.desired_state_input = self.GetInputPort("desired_state")
+        self.measured_state_input = self.GetInputPort("measured_state")
+        self.feedforward_torque_input = (
+            self.GetInputPort("feedforward_torque") if with_feedforward else None)
+        self.torque_output = self.GetOutputPort("torque")
+
+    @property
+    def params(self) -> HydraulicServoParams:
+        """The parameters this servo was built with."""
+        return self._params
+
+    @property
+    def time_step(self) -> float:
+        """Update period of the discrete state (s)."""
+        return self._time_step
+
+    def set_holding_torque(self, context, torque) -> None:
+        """Puts the servo in the steady state that delivers ``torque`` (n, N m)
+        with the joint at rest: P = torque/Dm, x_v = (Kc+Ctl) P / Kq.
+
+        ``context`` is the root context of the diagram that holds this servo
+        (or the servo's own context when it is the root).  Use it with a
+        gravity feed-forward equal to the same torque to start a simulation
+        without a transient.  Call it after ``SetRandomContext``, which resets
+        every discrete state to its default (zero pressure).
+        """
+        a = self._a
+        tau = np.asarray(torque, dtype=float).reshape(self._n)
+        P = tau / a["displacement"]
+        xv = (a["flow_pressure_coefficient"] + a["leakage_coefficient"]) * P / a["flow_gain"]
+        sub = self._lin.GetMyMutableContextFromRoot(context)
+        sub.SetDiscreteState(np.concatenate([xv, P]))
+
+    def get_pressure(self, context) -> np.ndarray:
+        """Load pressures P (n, Pa), from the root context."""
+        sub = self._lin.GetMyContextFromRoot(context)
+        return np.array(sub.get_discrete_state_vector().value()[self._n:])
+
+    def get_spool_position(self, context) -> np.ndarray:
+        """Spool positions x_v (n, fraction of full stroke), from the root context."""
+        sub = self._lin.GetMyContextFromRoot(context)
+        return np.array(sub.get_discrete_state_vector().value()[:self._n])

@@ -1,0 +1,115 @@
+"""Incremental joint encoders read at a fixed rate: angle -> integer counts.
+
+The reference arm's first five joints carry encoders with interpolation boxes
+of 400,000 counts per revolution, read at 1 kHz (paper, Section 3.2).  The
+campaign format keeps the resolution per joint, so the wrist joints (analog
+sensing on the real arm) may be given a coarser equivalent resolution.
+
+Implementation note (speed): the sampler runs at 1 kHz, once per plant step.
+A Python ``LeafSystem`` discrete update costs ~10 us a call on the reference
+machine (~10 us per simulated ms), a ``SymbolicVectorSystem`` (Drake C++,
+evaluating ``floor``) ~1-2 us, so the quantizer is the latter inside a small
+Diagram that gives its ports their names.
+"""
+
+
+import dataclasses as dc
+import math
+
+import numpy as np
+import pydrake.symbolic as sym
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import SymbolicVectorSystem
+
+# Paper, Section 3.2: "encoders with interpolation boxes capable of a
+# resolution of 400,000 counts per revolution", "encoder data read at a
+# frequency of 1 kHz".
+DEFAULT_COUNTS_PER_REVOLUTION = 400_000
+DEFAULT_SAMPLE_PERIOD = 1e-3
+
+
+@dc.dataclass
+class JointSensorParams:
+    """Joint sensors, one entry per joint (joint order 1..n)."""
+
+    # Counts per revolution of each joint's sensor (counts/rev).
+    counts_per_revolution: list[float] = dc.field(default_factory=list)
+    # Angle (rad, plant coordinates) at which each sensor reads zero, e.g.
+    # the mechanical stop it was zeroed at.
+    zero_angle: list[float] = dc.field(default_factory=list)
+    # Sampling period (s).
+    sample_period: float = DEFAULT_SAMPLE_PERIOD
+
+    @staticmethod
+    def uniform(num_joints: int, *,
+                counts_per_revolution: float = DEFAULT_COUNTS_PER_REVOLUTION,
+                sample_period: float = DEFAULT_SAMPLE_PERIOD) -> "JointSensorParams":
+        """n identical sensors zeroed at angle 0."""
+        return JointSensorParams(
+            counts_per_revolution=[float(counts_per_revolution)] * num_joints,
+            zero_angle=[0.0] * num_joints, sample_period=float(sample_period))
+
+
+def angles_to_counts(angles, counts_per_revolution, zero_angle=0.0):
+    """floor(cpr (theta - theta0) / 2 pi) per joint: rad -> counts (float64
+    array of integer values).  Works on arrays of any leading shape."""
+    cpr = np.asarray(counts_per_revolution, dtype=float)
+    return np.floor((np.asarray(angles, dtype=float) - zero_angle) * cpr / (2 * math.pi))
+
+
+class JointSensorQuantizer(Diagram):
+    """Samples joint angles and floors them to integer encoder counts.
+
+    .. pydrake_system::
+
+        name: JointSensorQuantizer
+        input_ports:
+        - joint_state
+        output_ports:
+        - counts
+
+    - ``joint_state`` (2n, or n if ``positions_only``): joint angles (rad) and,
+      for 2n, then rates (rad/s, ignored) -- the plant's state output fits.
+    - ``counts`` (n): floor(cpr_i (theta_i - zero_i) / 2 pi) as float64 values
+      that are integers (counts), zero-order held: sampled at
+      t_k = k * sample_period and held until the next sample (Drake event
+      order: a logger publishing at exactly t_k still sees the sample of
+      t_k-1).  Before the first sample it is 0, or what `set_counts` set.
+    """
+
+    def __init__(self, *, params: JointSensorParams, positions_only: bool = False):
+        super().__init__()
+        cpr = np.asarray(params.counts_per_revolution, dtype=float)
+        zero = np.asarray(params.zero_angle, dtype=float)
+        n = cpr.size
+        if zero.shape != (n,):
+            raise ValueError("zero_angle needs one entry per joint")
+        if np.any(cpr <= 0):
+            raise ValueError("counts_per_revolution must be positive")
+        self._params = params
+        width = n if positions_only else 2 * n
+        u = sym.MakeVectorVariable(width, "theta")
+        c = sym.MakeVectorVariable(n, "c")
+        update = [sym.floor((u[i] - zero[i]) * (cpr[i] / (2 * math.pi)))
+                  for i in range(n)]
+        builder = DiagramBuilder()
+        sampler = builder.AddNamedSystem("encoder_sampler", SymbolicVectorSystem(
+            state=c, input=u, dynamics=update, output=c,
+            time_period=params.sample_period))
+        builder.ExportInput(sampler.get_input_port(), "joint_state")
+        builder.ExportOutput(sampler.get_output_port(), "counts")
+        builder.BuildInto(self)
+        self._sampler = sampler
+        self.joint_state_input = self.GetInputPort("joint_state")
+        self.counts_output = self.GetOutputPort("counts")
+
+    @property
+    def params(self) -> JointSensorParams:
+        """The parameters this quantizer was built with."""
+        return self._params
+
+    def set_counts(self, context, counts) -> None:
+        """Sets the held counts (n) in the root ``context``, e.g. to the
+        reading at the initial configuration."""
+        sub = self._sampler.GetMyMutableContextFromRoot(context)
+        sub.SetDiscreteState(np.asarray(counts, dtype=float))

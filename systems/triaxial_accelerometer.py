@@ -1,0 +1,278 @@
+"""Triaxial accelerometer (triad) on a MultibodyPlant body, with its errors.
+
+Geometry: three single-axis accelerometers; accelerometer k senses along e_k
+of the sensor frame S at its centre of percussion p_k = d e_k (paper,
+Section 2.2 and Figure 4).  Each is a Drake C++ ``sensors.Accelerometer``
+placed at p_k (X_BSk = X_BS * [I, d e_k]); it gives the specific force
+f(p_k) = R_SW (a_W(p_k) - g_W) in S, and accelerometer k keeps its m_k
+component.  The error model (`apply_sensor_errors`, parameters in
+`systems.triaxial_accelerometer_params`) acts on those ideal readings, before
+the conditioning filter of the A/D (`systems.ad_sampler`), as on the rig.
+
+Implementation note (speed): the chain is evaluated once per 1 ms plant
+step.  The error model is one ``SymbolicVectorSystem`` (Drake C++) built by
+calling `apply_sensor_errors` on symbolic variables, so the tested numeric
+function and the simulated system are the same code.  Measured on the
+reference machine at 1 kHz: ~3 us a step as a SymbolicVectorSystem, ~35 us a
+step as a Python LeafSystem output calling the same function.  Noise comes
+from Drake ``RandomSource`` systems (Gaussian), seeded by
+``Diagram.SetRandomContext``; the temperature is a discrete ``AffineSystem``
+(drift plus Gauss-Markov term); the vibration a Drake ``Sine``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pydrake.symbolic as sym
+from pydrake.common import RandomDistribution
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import (AffineSystem, MatrixGain, Multiplexer,
+                                        RandomSource, Sine, SymbolicVectorSystem)
+from pydrake.systems.sensors import Accelerometer
+
+from systems.triaxial_accelerometer_params import TriadParams
+
+_AXES = np.eye(3)
+
+
+def misaligned_axes(misalignment) -> np.ndarray:
+    """Sensing directions m_k (rows, unit vectors in S) from the six tilts
+    [x->y, x->z, y->z, y->x, z->x, z->y] (rad)."""
+    t = np.asarray(misalignment, dtype=float).reshape(3, 2)
+    M = np.zeros((3, 3))
+    for k in range(3):
+        v = _AXES[k] + t[k, 0] * _AXES[(k + 1) % 3] + t[k, 1] * _AXES[(k + 2) % 3]
+        M[k] = v / np.linalg.norm(v)
+    return M
+
+
+def vibration_basis(direction) -> np.ndarray:
+    """Columns [tangential, normal_1, normal_2]: a right-handed orthonormal
+    basis of S whose first column is ``direction`` (normalised)."""
+    t = np.asarray(direction, dtype=float)
+    t = t / np.linalg.norm(t)
+    least = _AXES[int(np.argmin(np.abs(t)))]
+    n1 = np.cross(t, least)
+    n1 /= np.linalg.norm(n1)
+    n2 = np.cross(t, n1)
+    return np.column_stack([t, n1, n2])
+
+
+def apply_sensor_errors(params: TriadParams, specific_forces, temperature,
+                        noise=None, vibration=None, *, clip: bool = True):
+    """Readings of the three accelerometers from the ideal specific forces.
+
+    Parameters
+    ----------
+    params : TriadParams
+    specific_forces : array (3, 3) or (9,)
+        Row k = f(p_k) = a(p_k) - g at accelerometer k's centre of percussion,
+        in S (m/s^2).  Float or ``pydrake.symbolic`` entries.
+    temperature : float or Expression
+        Triad temperature (degC).
+    noise, vibration : array (3,) or None
+        Additive terms of each reading (m/s^2).
+    clip : bool
+        Clip to +-params.output_range.
+
+    Returns
+    -------
+    array (3,)
+        y_k (m/s^2), the model in `systems.triaxial_accelerometer_params`.
+        With `ideal` parameters y_k = f(p_k)[k] exactly.
+    """
+    params.check()
+    f = np.asarray(specific_forces).reshape(3, 3)
+    M = misaligned_axes(params.misalignment)
+    dT = temperature - params.reference_temperature
+    sth = np.asarray(params.scale_factor_thermal, dtype=float).reshape(3, 3)
+    bth = np.asarray(params.bias_thermal, dtype=float).reshape(3, 3)
+    out = []
+    for k in range(3):
+        if np.array_equal(M[k], _AXES[k]):
+            a = f[k, k]
+        else:
+            a = sum(M[k, j] * f[k, j] for j in range(3))
+        scale = 1.0 + params.scale_factor_error[k]
+        bias = params.bias[k]
+        dTj = 1.0
+        for j in range(3):
+            dTj = dTj * dT
+            if sth[k, j] != 0.0:
+                scale = scale + sth[k, j] * dTj
+            if bth[k, j] != 0.0:
+                bias = bias + bth[k, j] * dTj
+        y = a if (isinstance(scale, float) and scale == 1.0) else scale * a
+        if params.second_order_nonlinearity[k] != 0.0:
+            y = y + params.second_order_nonlinearity[k] * a * a
+        if not (isinstance(bias, float) and bias == 0.0):
+            y = y + bias
+        if noise is not None:
+            y = y + noise[k]
+        if vibration is not None:
+            y = y + vibration[k]
+        if clip:
+            r = params.output_range
+            if isinstance(y, (float, np.floating, int)):
+                y = float(min(max(y, -r), r))
+            else:
+                y = sym.min(sym.max(y, -r), r)
+        out.append(y)
+    return np.array(out)
+
+
+def percussion_poses(X_BS: RigidTransform, d: float) -> list[RigidTransform]:
+    """X_BSk of the three percussion points: S translated by d e_k (m)."""
+    return [X_BS.multiply(RigidTransform(d * _AXES[k])) for k in range(3)]
+
+
+class TriaxialAccelerometer(Diagram):
+    """Three single-axis accelerometers at their centres of percussion, with
+    scale, bias, nonlinearity, misalignment, thermal, noise and vibration errors.
+
+    .. pydrake_system::
+
+        name: TriaxialAccelerometer
+        input_ports:
+        - body_poses
+        - body_spatial_velocities
+        - body_spatial_accelerations
+        output_ports:
+        - specific_force
+        - ideal_specific_force
+        - temperature
+
+    - ``body_poses``, ``body_spatial_velocities``,
+      ``body_spatial_accelerations``: the plant's outputs of the same names
+      (use `add_triaxial_accelerometer` to connect them).
+    - ``specific_force`` (3, m/s^2): readings y_k of the accelerometers along
+      their (misaligned) axes, components in S, with every error of
+      ``params``; the analog signal before conditioning and A/D.
+    - ``ideal_specific_force`` (3, m/s^2): e_k . (a(p_k) - g), no error.
+    - ``temperature`` (1, degC): the triad's internal temperature sensor.
+
+    At rest the ideal readings are R_WS^T (-g_W), i.e. (0, 0, +9.81) with S
+    level and gravity along world -z.
+    """
+
+    def __init__(self, *, params: TriadParams, body, X_BS: RigidTransform,
+                 gravity_vector, time_step: float):
+        """
+        Parameters
+        ----------
+        params : TriadParams
+        body : RigidBody
+            The plant body B the triad is fixed to.
+        X_BS : RigidTransform
+            Pose of the sensor frame S in B (m).
+        gravity_vector : (3,)
+            g_W (m/s^2), e.g. ``plant.gravity_field().gravity_vector()``.
+        time_step : float
+            Sampling interval of the white noise (s); use the plant step.
+        """
+        super().__init__()
+        params.check()
+        self._params = params
+        g = np.asarray(gravity_vector, dtype=float)
+        builder = DiagramBuilder()
+        accs = []
+        for k, X in enumerate(percussion_poses(X_BS, params.percussion_offset)):
+            accs.append(builder.AddNamedSystem(
+                f"accelerometer_{'xyz'[k]}", Accelerometer(body, X, g)))
+        mux9 = builder.AddNamedSystem("percussion_mux", Multiplexer([3, 3, 3]))
+        for k, a in enumerate(accs):
+            builder.Connect(a.get_measurement_output_port(), mux9.get_input_port(k))
+        for name, getter in (("body_poses", "get_body_poses_input_port"),
+                             ("body_spatial_velocities", "get_body_velocities_input_port"),
+                             ("body_spatial_accelerations",
+                              "get_body_accelerations_input_port")):
+            builder.ExportInput(getattr(accs[0], getter)(), name)
+            for a in accs[1:]:
+                builder.ConnectInput(name, getattr(a, getter)())
+        select = np.zeros((3, 9))
+        for k in range(3):
+            select[k, 4 * k] = 1.0   # component k of f(p_k)
+        ideal_out = builder.AddNamedSystem("ideal_readings", MatrixGain(select))
+        builder.Connect(mux9.get_output_port(), ideal_out.get_input_port())
+
+        # Temperature: x = [ramp, gauss_markov], T = T0 + ramp + gm.
+        h_t = params.temperature_update_period
+        phi = math.exp(-h_t / params.temperature_correlation_time)
+        sig = params.temperature_fluctuation_std * math.sqrt(1 - phi * phi)
+        temp = builder.AddNamedSystem("temperature_model", AffineSystem(
+            np.diag([1.0, phi]), np.array([[0.0], [sig]]),
+            np.array([params.temperature_drift_rate * h_t, 0.0]),
+            np.array([[1.0, 1.0]]), np.zeros((1, 1)),
+            np.array([params.initial_temperature]), h_t))
+        temp_noise = builder.AddNamedSystem("temperature_noise", RandomSource(
+            RandomDistribution.kGaussian, 1, h_t))
+        builder.Connect(temp_noise.get_output_port(), temp.get_input_port())
+
+        # Error model, symbolic (see module docstring).
+        fvar = sym.MakeVectorVariable(9, "f")
+        tvar = sym.Variable("T")
+        wvar = sym.MakeVectorVariable(3, "w")
+        vvar = sym.MakeVectorVariable(3, "v")
+        sig_n = np.asarray(params.noise_density, dtype=float) * math.sqrt(0.5 / time_step)
+        noise = [sig_n[k] * wvar[k] for k in range(3)] if np.any(sig_n > 0) else None
+        amp = np.asarray(params.vibration_amplitude, dtype=float)
+        basis = vibration_basis(params.vibration_tangential_direction)
+        vib = ([sum(basis[k, j] * vvar[j] for j in range(3)) for k in range(3)]
+               if np.any(amp != 0) else None)
+        y = apply_sensor_errors(params, fvar, tvar, noise, vib)
+        y = [e if isinstance(e, sym.Expression) else sym.Expression(e) for e in y]
+        inputs = np.concatenate([fvar, [tvar], wvar, vvar])
+        errors = builder.AddNamedSystem("error_model", SymbolicVectorSystem(
+            input=inputs, output=y))
+        emux = builder.AddNamedSystem("error_mux", Multiplexer([9, 1, 3, 3]))
+        builder.Connect(mux9.get_output_port(), emux.get_input_port(0))
+        builder.Connect(temp.get_output_port(), emux.get_input_port(1))
+        noise_src = builder.AddNamedSystem("accel_noise", RandomSource(
+            RandomDistribution.kGaussian, 3, time_step))
+        builder.Connect(noise_src.get_output_port(), emux.get_input_port(2))
+        sine = builder.AddNamedSystem("vibration", Sine(
+            amp, 2 * math.pi * np.asarray(params.vibration_frequency_hz, dtype=float),
+            np.asarray(params.vibration_phase, dtype=float)))
+        builder.Connect(sine.get_output_port(0), emux.get_input_port(3))
+        builder.Connect(emux.get_output_port(), errors.get_input_port())
+
+        builder.ExportOutput(errors.get_output_port(), "specific_force")
+        builder.ExportOutput(ideal_out.get_output_port(), "ideal_specific_force")
+        builder.ExportOutput(temp.get_output_port(), "temperature")
+        builder.BuildInto(self)
+        self.body_poses_input = self.GetInputPort("body_poses")
+        self.body_spatial_velocities_input = self.GetInputPort("body_spatial_velocities")
+        self.body_spatial_accelerations_input = self.GetInputPort(
+            "body_spatial_accelerations")
+        self.specific_force_output = self.GetOutputPort("specific_force")
+        self.ideal_specific_force_output = self.GetOutputPort("ideal_specific_force")
+        self.temperature_output = self.GetOutputPort("temperature")
+
+    @property
+    def params(self) -> TriadParams:
+        """The parameters this triad was built with."""
+        return self._params
+
+
+def add_triaxial_accelerometer(builder: DiagramBuilder, plant, body, X_BS, *,
+                               params: TriadParams, time_step=None,
+                               name: str = "triad") -> TriaxialAccelerometer:
+    """Adds a `TriaxialAccelerometer` on ``body`` (pose X_BS of S in B, m) of
+    the finalised ``plant`` to ``builder`` and connects the plant's body
+    pose, velocity and acceleration outputs.  ``time_step`` defaults to the
+    plant's step (noise sampling, s).  Gravity from the plant."""
+    dt = plant.time_step() if time_step is None else time_step
+    if dt <= 0:
+        raise ValueError("need a discrete plant or an explicit time_step")
+    triad = builder.AddNamedSystem(name, TriaxialAccelerometer(
+        params=params, body=body, X_BS=X_BS,
+        gravity_vector=plant.gravity_field().gravity_vector(), time_step=dt))
+    builder.Connect(plant.get_body_poses_output_port(), triad.body_poses_input)
+    builder.Connect(plant.get_body_spatial_velocities_output_port(),
+                    triad.body_spatial_velocities_input)
+    builder.Connect(plant.get_body_spatial_accelerations_output_port(),
+                    triad.body_spatial_accelerations_input)
+    return triad

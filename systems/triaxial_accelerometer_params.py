@@ -1,0 +1,203 @@
+"""Parameters of the triaxial accelerometer (triad): error model and presets.
+
+Frames: S is the sensor frame (origin where the three sensing axes meet, axes
+along the nominal sensing axes).  Accelerometer k (k = x, y, z) senses along
+its axis m_k (e_k tilted by its misalignment) at its centre of percussion
+p_k = d e_k.  All accelerations in m/s^2, temperatures in degC.
+
+Error model of accelerometer k (``systems.triaxial_accelerometer.apply_sensor_errors``):
+
+    a_k   = m_k . f(p_k)                       ideal reading, f = a - g in S
+    dT    = T - reference_temperature
+    y_k   = (1 + s_k + sum_j cs_kj dT^j) a_k   scale factor, thermal (j = 1..3)
+          + K2_k a_k^2                          second-order nonlinearity
+          + b_k + sum_j cb_kj dT^j              bias, thermal (j = 1..3)
+          + n_k + v_k                           white noise, vibration
+    y_k clipped to +-output_range
+
+Presets ``ideal``, ``qa700`` and ``qa3000`` below; the QA700 numbers are the
+paper's Table 1 (from the Sundstrand data sheet) and Sections 3.1 and 4.
+The presets have no vibration; ``with_paper_vibration`` adds the paper's
+(Section 4) for a dynamic test.
+"""
+
+
+import dataclasses as dc
+import math
+
+import numpy as np
+
+STANDARD_GRAVITY = 9.80665  # m/s^2
+
+
+@dc.dataclass
+class TriadParams:
+    """One triad: geometry, error terms (per axis x, y, z), temperature and
+    vibration.  Every list of 3 is per axis; of 9 is per axis then order
+    (x: j=1,2,3, y: j=1,2,3, z: j=1,2,3)."""
+
+    name: str = "ideal"
+    # d: distance from the axes' meeting point to each centre of percussion (m).
+    percussion_offset: float = 0.0182
+    # Misalignment (rad): per axis two small tilts of m_k away from e_k, toward
+    # the next two axes in cyclic order: [x->y, x->z, y->z, y->x, z->x, z->y].
+    misalignment: list[float] = dc.field(default_factory=lambda: [0.0] * 6)
+    # s_k: scale-factor error at the reference temperature (1 = 100 %).
+    scale_factor_error: list[float] = dc.field(default_factory=lambda: [0.0] * 3)
+    # cs_kj: scale-factor thermal coefficients (1/degC^j), 9 entries.
+    scale_factor_thermal: list[float] = dc.field(default_factory=lambda: [0.0] * 9)
+    # b_k: bias at the reference temperature (m/s^2).
+    bias: list[float] = dc.field(default_factory=lambda: [0.0] * 3)
+    # cb_kj: bias thermal coefficients (m/s^2/degC^j), 9 entries.
+    bias_thermal: list[float] = dc.field(default_factory=lambda: [0.0] * 9)
+    # K2_k: second-order nonlinearity (s^2/m).
+    second_order_nonlinearity: list[float] = dc.field(default_factory=lambda: [0.0] * 3)
+    # White-noise density per axis (m/s^2/sqrt(Hz), one-sided).
+    noise_density: list[float] = dc.field(default_factory=lambda: [0.0] * 3)
+    # Output range of each accelerometer (m/s^2); readings clip at +-range.
+    output_range: float = 300.0
+    # Temperature the bias and scale factor refer to (degC).
+    reference_temperature: float = 25.0
+    # Triad temperature: T(t) = initial + drift_rate t + Gauss-Markov term.
+    initial_temperature: float = 25.0
+    temperature_drift_rate: float = 0.0          # degC/s
+    temperature_fluctuation_std: float = 0.0     # degC, stationary std
+    temperature_correlation_time: float = 600.0  # s
+    temperature_update_period: float = 0.1       # s
+    # Sinusoidal vibration (paper Section 4), in S: amplitudes (m/s^2),
+    # frequencies (Hz), phases (rad) along [tangential, normal_1, normal_2];
+    # tangential = vibration_tangential_direction (unit vector in S),
+    # normal_1 and normal_2 complete a right-handed orthonormal basis.
+    vibration_amplitude: list[float] = dc.field(default_factory=lambda: [0.0] * 3)
+    vibration_frequency_hz: list[float] = dc.field(default_factory=lambda: [9.0, 14.0, 21.0])
+    vibration_phase: list[float] = dc.field(default_factory=lambda: [0.0] * 3)
+    vibration_tangential_direction: list[float] = dc.field(
+        default_factory=lambda: [1.0, 0.0, 0.0])
+
+    def check(self) -> None:
+        """Raises ValueError when a list has the wrong length."""
+        for f, n in (("misalignment", 6), ("scale_factor_error", 3),
+                     ("scale_factor_thermal", 9), ("bias", 3), ("bias_thermal", 9),
+                     ("second_order_nonlinearity", 3), ("noise_density", 3),
+                     ("vibration_amplitude", 3), ("vibration_frequency_hz", 3),
+                     ("vibration_phase", 3), ("vibration_tangential_direction", 3)):
+            if len(getattr(self, f)) != n:
+                raise ValueError(f"TriadParams.{f} needs {n} entries")
+
+    def without_errors(self) -> "TriadParams":
+        """Same geometry (d), every error term off."""
+        return dc.replace(ideal(), percussion_offset=self.percussion_offset,
+                          name=self.name + " (ideal)")
+
+
+def ideal(*, percussion_offset: float = 0.0182) -> TriadParams:
+    """All errors off; the readings are e_k . (a(p_k) - g) exactly."""
+    return TriadParams(name="ideal", percussion_offset=percussion_offset)
+
+
+# QA700, paper Table 1 (Sundstrand data sheet) and text.
+QA700_BIAS_MAX = 0.080                 # m/s^2, "Bias: 80 mm/s^2 max"
+QA700_BIAS_THERMAL_MAX = 700e-6        # m/s^2/degC, "Bias Thermal Coefficient"
+QA700_SCALE_THERMAL_MAX = 200e-6       # 1/degC, "Scale Factor Thermal Coef."
+QA700_SCALE_RESIDUAL_MAX = 200e-6      # "Residual Scale Factor Error: 200 ppm"
+QA700_K2_MAX = 4.8e-6                  # s^2/m, "Second Order Nonlinearity"
+QA700_MISALIGNMENT_MAX = 2e-3          # rad, "Axis Misalignment < 2 mrad"
+QA700_RANGE = 300.0                    # m/s^2, "Output Range"
+# "Noise 0-10 Hz < 80 um/s^2 rms": a white density with 80 um/s^2 in 10 Hz,
+# 25.3 um/s^2/sqrt(Hz).  It also meets "10-500 Hz < 800 um/s^2 rms" (566) and
+# gives ~0.5 mm/s^2 std behind the 250 Hz filter (noise bandwidth pi/2 x
+# 250 Hz), the environmental noise the paper measured (Section 4).
+QA700_NOISE_DENSITY = 80e-6 / math.sqrt(10.0)
+PERCUSSION_OFFSET = 0.0182             # m, Section 3.1: 18.2 +- 0.25 mm
+PERCUSSION_OFFSET_STD = 0.00025
+# Section 4: vibration "amplitude of 100 mm/s^2 along axis tangential to the
+# trajectory, and 10 mm/s^2 along the orthogonal axes".  Frequencies and
+# phases are not given: assumption, a few frequencies between 5 and 25 Hz,
+# near the arm's own oscillation (the paper's Figure 7 shows oscillations
+# caused by the arm's motion; the text gives no frequencies).
+PAPER_VIBRATION_AMPLITUDE = [0.100, 0.010, 0.010]
+ASSUMED_VIBRATION_FREQUENCY_HZ = [9.0, 14.0, 21.0]
+# Assumption: the data sheet gives the thermal coefficients' first order
+# only; the second and third order (the "third order model" of Section 3.1)
+# are taken as that coefficient / (10 degC)^(j-1) at most.
+THERMAL_ORDER_SCALE = 10.0
+# Assumption: a laboratory drift of 0.5 degC/h and 0.05 degC fluctuation
+# with a 10 min correlation time.
+ASSUMED_DRIFT_RATE = 0.5 / 3600.0
+ASSUMED_FLUCTUATION_STD = 0.05
+
+
+def _draw(rng, scale, n):
+    return [float(v) for v in rng.uniform(-1.0, 1.0, n) * scale]
+
+
+def _thermal(rng, first):
+    out = []
+    for _ in range(3):
+        out += [float(rng.uniform(-1, 1) * first / THERMAL_ORDER_SCALE**j) for j in range(3)]
+    return out
+
+
+def _preset(name, seed, *, bias, bias_thermal, scale, scale_thermal, k2,
+            misalignment, noise_density):
+    rng = np.random.default_rng(seed)
+    d = float(PERCUSSION_OFFSET + PERCUSSION_OFFSET_STD * rng.standard_normal())
+    phases = [float(v) for v in rng.uniform(0, 2 * math.pi, 3)]
+    return TriadParams(
+        name=name, percussion_offset=d,
+        misalignment=_draw(rng, misalignment / math.sqrt(2.0), 6),
+        scale_factor_error=_draw(rng, scale, 3),
+        scale_factor_thermal=_thermal(rng, scale_thermal),
+        bias=_draw(rng, bias, 3),
+        bias_thermal=_thermal(rng, bias_thermal),
+        second_order_nonlinearity=_draw(rng, k2, 3),
+        noise_density=[float(noise_density)] * 3,
+        output_range=QA700_RANGE,
+        temperature_drift_rate=ASSUMED_DRIFT_RATE,
+        temperature_fluctuation_std=ASSUMED_FLUCTUATION_STD,
+        vibration_frequency_hz=list(ASSUMED_VIBRATION_FREQUENCY_HZ),
+        vibration_phase=phases)
+
+
+def with_paper_vibration(params: TriadParams, tangential_direction) -> TriadParams:
+    """``params`` plus the paper's vibration (Section 4: 100 mm/s^2 along the
+    direction of motion, 10 mm/s^2 along the two others), for a dynamic test.
+
+    ``tangential_direction`` (3, in S) is the triad's direction of motion,
+    constant in S while one joint turns: z_i x (triad - axis point).  The
+    presets leave vibration off: the paper added it to its dynamic
+    simulations, and its static measurements showed only ~0.5 mm/s^2 of
+    environmental noise."""
+    t = np.asarray(tangential_direction, dtype=float)
+    n = float(np.linalg.norm(t))
+    if not n > 0:
+        raise ValueError("tangential_direction must be a non-zero 3-vector")
+    return dc.replace(params, vibration_amplitude=list(PAPER_VIBRATION_AMPLITUDE),
+                      vibration_tangential_direction=[float(v) for v in t / n])
+
+
+def qa700(seed: int = 0) -> TriadParams:
+    """A QA700 triad (paper Table 1): each error term of this instance drawn
+    uniformly within the data-sheet bound with ``np.random.default_rng(seed)``;
+    d drawn from N(18.2 mm, 0.25 mm).  Same seed, same instance."""
+    return _preset("QA700 triad", seed, bias=QA700_BIAS_MAX,
+                   bias_thermal=QA700_BIAS_THERMAL_MAX, scale=QA700_SCALE_RESIDUAL_MAX,
+                   scale_thermal=QA700_SCALE_THERMAL_MAX, k2=QA700_K2_MAX,
+                   misalignment=QA700_MISALIGNMENT_MAX, noise_density=QA700_NOISE_DENSITY)
+
+
+# QA3000-class: no data sheet at hand.  Assumptions except the 1 mrad
+# misalignment: bias and its thermal coefficient a fifth of the QA700's, the
+# scale-factor terms and K2 half, the noise density a third.
+def qa3000(seed: int = 0) -> TriadParams:
+    """A better (QA3000-like) triad; figures assumed, see the module source.
+    Instance drawn like `qa700`."""
+    return _preset("QA3000-class triad", seed, bias=QA700_BIAS_MAX / 5,
+                   bias_thermal=QA700_BIAS_THERMAL_MAX / 5,
+                   scale=QA700_SCALE_RESIDUAL_MAX / 2,
+                   scale_thermal=QA700_SCALE_THERMAL_MAX / 2, k2=QA700_K2_MAX / 2,
+                   misalignment=1e-3, noise_density=QA700_NOISE_DENSITY / 3)
+
+
+PRESETS = {"ideal": lambda seed=0: ideal(), "qa700": qa700, "qa3000": qa3000}
+"""Preset factories by name: PRESETS[name](seed) -> TriadParams."""
