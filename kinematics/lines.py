@@ -85,12 +85,12 @@ def common_normal(
         foot1 = line1.point
         foot2 = line2.point + u2 * (u2 @ (foot1 - line2.point))
         return CommonNormal(foot1, foot2, float(np.linalg.norm(foot2 - foot1)), "parallel")
-    # Closest points: minimise |p1 + s u1 - p2 - t u2|.
-    b = u1 @ u2
-    d1, d2 = u1 @ w, u2 @ w
-    denom = 1.0 - b * b
-    s = (b * d2 - d1) / denom
-    t = (d2 - b * d1) / denom
+    # Closest points p1 + s u1 and p2 + t u2, written with n = u1 x u2 so that
+    # nearly parallel lines do not cancel (1 - (u1.u2)^2 would).
+    d = line2.point - line1.point
+    nn = n @ n
+    s = np.cross(d, u2) @ n / nn
+    t = np.cross(d, u1) @ n / nn
     foot1 = line1.point + s * u1
     foot2 = line2.point + t * u2
     distance = float(abs(w @ n) / sine)

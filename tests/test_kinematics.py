@@ -174,3 +174,18 @@ def test_malformed_model_yaml_names_the_bad_key(tmp_path, edit, message):
     with pytest.raises(ModelFormatError, match=message) as info:
         load_model(path)
     assert str(path) in str(info.value)
+
+
+@pytest.mark.parametrize("sine", [1e-4, 1e-7, 1e-8])
+def test_common_normal_of_nearly_parallel_lines_is_accurate(sine):
+    # Line 1: the z axis. Line 2: through (0.3, 0, 0) with direction tilted by
+    # `sine` about x, crossing the plane z = 5 at x = 0.3: the closest points
+    # are (0, 0, z*) and (0.3, y*, z*) with an exact closed form.
+    c = np.sqrt(1.0 - sine**2)
+    u2 = np.array([0.0, -sine, c])
+    p2 = np.array([0.3, 0.0, 5.0])
+    cn = common_normal(Line([0, 0, 1], [0, 0, 0]), Line(u2, p2))
+    # The normal is along x; its feet are where line 2 has y = 0, i.e. at p2.
+    np.testing.assert_allclose(cn.foot2, p2, atol=1e-9)
+    np.testing.assert_allclose(cn.foot1, [0.0, 0.0, 5.0], atol=1e-9)
+    assert cn.distance == pytest.approx(0.3, abs=1e-12)

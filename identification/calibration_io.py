@@ -1,0 +1,339 @@
+"""Writer and reader of ``calibration.json`` (format ``triadcal-calibration/1``).
+
+The file holds, in S0 (the sensor frame S at the reference configuration),
+every joint's identified line (unit direction, signed so that positive counts
+turn the distal links right-handedly; the point of the line nearest the S0
+origin, m) with one-standard-deviation uncertainties (rad, m), the triad's
+percussion offset d (m), and the standard DH table
+
+    A_i = Rot_z(theta_i) Trans_z(d_i) Trans_x(a_i) Rot_x(alpha_i),
+    theta_i = theta_offset_i + 2 pi counts_i / counts_per_revolution_i,
+    T(q) = A_1 ... A_n tool,
+
+with a_i, d_i in m, alpha_i, theta_offset_i in rad and the tool T_nS a 4x4
+homogeneous transform (m). The contract is ``formats/campaign.md`` of the
+design notes.
+
+Writing is atomic (a temporary file and a rename), so no half-written file is
+ever left. Floats are written with full (repr) precision; NaN and infinity
+are refused. Reading validates every key and raises
+:class:`CalibrationFormatError` naming the file and the key; keys the format
+does not define are refused too.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+from kinematics.atomic_io import write_text_atomic
+from kinematics.dh import DHJoint, DHModel
+from kinematics.lines import Line
+
+FORMAT = "triadcal-calibration/1"
+FRAME = "S0"
+DH_CONVENTION = "standard"
+
+TOP_KEYS = ("format", "frame", "joints", "percussion_offset_m", "dh")
+JOINT_KEYS = ("joint", "axis_direction", "axis_point", "axis_direction_std_rad", "axis_point_std_m")
+DH_KEYS = ("convention", "joints", "tool")
+DH_JOINT_KEYS = ("joint", "a", "alpha", "d", "theta_offset")
+
+#: Largest accepted | |axis_direction| - 1 |. Assumption: a unit vector
+#: written with at least 7 significant digits.
+UNIT_TOLERANCE = 1e-6
+#: A written axis_point closer than this (m) to the point of its line nearest
+#: the S0 origin is written as given. Assumption: far below any resolution.
+NEAREST_POINT_TOLERANCE_M = 1e-12
+#: Largest accepted deviation of the tool's rotation from orthonormal.
+ROTATION_TOLERANCE = 1e-6
+
+
+class CalibrationFormatError(ValueError):
+    """A calibration file or dict is malformed; the message names the key."""
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """Content of ``calibration.json``.
+
+    Attributes
+    ----------
+    axis_directions : ndarray, shape (n, 3)
+        Unit direction of each joint's line in S0.
+    axis_points : ndarray, shape (n, 3)
+        Point of each line nearest the S0 origin (m, S0).
+    axis_direction_std_rad, axis_point_std_m : ndarray, shape (n,)
+        One standard deviation of the direction (rad) and of the point (m).
+    percussion_offset_m : float
+        The triad's percussion offset d (m).
+    dh_parameters : ndarray, shape (n, 4)
+        Per joint (a [m], alpha [rad], d [m], theta_offset [rad]), standard DH.
+    tool : ndarray, shape (4, 4)
+        T_nS, the sensor frame in DH frame n (m).
+    """
+
+    axis_directions: np.ndarray
+    axis_points: np.ndarray
+    axis_direction_std_rad: np.ndarray
+    axis_point_std_m: np.ndarray
+    percussion_offset_m: float
+    dh_parameters: np.ndarray
+    tool: np.ndarray
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return len(self.axis_directions)
+
+    def lines(self) -> list[Line]:
+        """The joints' lines in S0 (unit directions, points in m)."""
+        return [Line(u, p) for u, p in zip(self.axis_directions, self.axis_points)]
+
+    def dh_model(self, counts_per_revolution, ranges=None, name: str = "calibrated") -> DHModel:
+        """The DH table as a :class:`DHModel` (base = identity). The file has
+        no encoder resolutions or ranges: give ``counts_per_revolution`` (n,)
+        and optionally ``ranges`` (n, 2) rad (default (-pi, pi))."""
+        cpr = np.asarray(counts_per_revolution)
+        ranges = np.tile([-np.pi, np.pi], (self.n, 1)) if ranges is None else np.asarray(ranges, dtype=float)
+        if cpr.shape != (self.n,) or ranges.shape != (self.n, 2):
+            raise ValueError(f"need {self.n} counts_per_revolution and ranges of shape ({self.n}, 2)")
+        joints = tuple(
+            DHJoint(float(a), float(alpha), float(d), float(offset), (float(lo), float(hi)), int(c))
+            for (a, alpha, d, offset), (lo, hi), c in zip(self.dh_parameters, ranges, cpr)
+        )
+        return DHModel(name=name, joints=joints, tool=self.tool)
+
+
+# --- validation ---------------------------------------------------------------
+
+
+def _keys(value, expected, where: str) -> dict:
+    if not isinstance(value, dict):
+        raise CalibrationFormatError(f"{where}: expected a mapping with keys {list(expected)}")
+    for key in value:
+        if key not in expected:
+            raise CalibrationFormatError(f"{where}: unknown key {key!r} (expected {list(expected)})")
+    for key in expected:
+        if key not in value:
+            raise CalibrationFormatError(f"{where}: missing key {key!r}")
+    return value
+
+
+def _number(value, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise CalibrationFormatError(f"{where}: expected a number, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise CalibrationFormatError(f"{where}: expected a finite number, got {value!r}")
+    return value
+
+
+def _vector(value, size: int, where: str) -> np.ndarray:
+    if not isinstance(value, (list, tuple)) or len(value) != size:
+        raise CalibrationFormatError(f"{where}: expected a list of {size} numbers, got {value!r}")
+    return np.array([_number(v, f"{where}[{k}]") for k, v in enumerate(value)])
+
+
+def _std(value, where: str) -> float:
+    value = _number(value, where)
+    if value < 0.0:
+        raise CalibrationFormatError(f"{where}: a standard deviation must be >= 0, got {value!r}")
+    return value
+
+
+def _joint_number(value, expected: int, where: str) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value != expected:
+        raise CalibrationFormatError(
+            f"{where}.joint: expected {expected} (joints numbered 1..n in order), got {value!r}"
+        )
+
+
+def _tool(value, where: str) -> np.ndarray:
+    if not isinstance(value, (list, tuple)) or len(value) != 4:
+        raise CalibrationFormatError(f"{where}: expected a 4x4 list of numbers")
+    T = np.array([_vector(row, 4, f"{where}[{r}]") for r, row in enumerate(value)])
+    R = T[:3, :3]
+    if not np.allclose(R.T @ R, np.eye(3), atol=ROTATION_TOLERANCE) or np.linalg.det(R) < 0.0:
+        raise CalibrationFormatError(f"{where}: rotation part is not a proper orthonormal matrix")
+    if not np.array_equal(T[3], [0.0, 0.0, 0.0, 1.0]):
+        raise CalibrationFormatError(f"{where}: last row must be [0, 0, 0, 1], got {T[3].tolist()}")
+    return T
+
+
+def calibration_from_dict(data, source: str = "calibration") -> Calibration:
+    """Validated :class:`Calibration` from a dict as in the file; raises
+    :class:`CalibrationFormatError` naming ``source`` and the bad key."""
+    _keys(data, TOP_KEYS, source)
+    if data["format"] != FORMAT:
+        raise CalibrationFormatError(f"{source}: key 'format' is {data['format']!r}, expected {FORMAT!r}")
+    if data["frame"] != FRAME:
+        raise CalibrationFormatError(f"{source}: key 'frame' is {data['frame']!r}, expected {FRAME!r}")
+    joints = data["joints"]
+    if not isinstance(joints, list) or not joints:
+        raise CalibrationFormatError(f"{source}: key 'joints' must be a non-empty list")
+    directions, points, direction_std, point_std = [], [], [], []
+    for i, entry in enumerate(joints, start=1):
+        where = f"{source}: joints[{i - 1}]"
+        _keys(entry, JOINT_KEYS, where)
+        _joint_number(entry["joint"], i, where)
+        u = _vector(entry["axis_direction"], 3, f"{where}.axis_direction")
+        if abs(np.linalg.norm(u) - 1.0) > UNIT_TOLERANCE:
+            raise CalibrationFormatError(
+                f"{where}.axis_direction: expected a unit vector, norm is {np.linalg.norm(u)!r}"
+            )
+        directions.append(u)
+        points.append(_vector(entry["axis_point"], 3, f"{where}.axis_point"))
+        direction_std.append(_std(entry["axis_direction_std_rad"], f"{where}.axis_direction_std_rad"))
+        point_std.append(_std(entry["axis_point_std_m"], f"{where}.axis_point_std_m"))
+    offset = _number(data["percussion_offset_m"], f"{source}: percussion_offset_m")
+    dh = _keys(data["dh"], DH_KEYS, f"{source}: dh")
+    if dh["convention"] != DH_CONVENTION:
+        raise CalibrationFormatError(
+            f"{source}: dh.convention is {dh['convention']!r}, expected {DH_CONVENTION!r}"
+        )
+    dh_joints = dh["joints"]
+    if not isinstance(dh_joints, list) or len(dh_joints) != len(joints):
+        raise CalibrationFormatError(f"{source}: dh.joints must be a list of {len(joints)} entries, one per joint")
+    params = []
+    for i, entry in enumerate(dh_joints, start=1):
+        where = f"{source}: dh.joints[{i - 1}]"
+        _keys(entry, DH_JOINT_KEYS, where)
+        _joint_number(entry["joint"], i, where)
+        params.append([_number(entry[k], f"{where}.{k}") for k in DH_JOINT_KEYS[1:]])
+    return Calibration(
+        axis_directions=np.array(directions),
+        axis_points=np.array(points),
+        axis_direction_std_rad=np.array(direction_std),
+        axis_point_std_m=np.array(point_std),
+        percussion_offset_m=offset,
+        dh_parameters=np.array(params),
+        tool=_tool(dh["tool"], f"{source}: dh.tool"),
+    )
+
+
+# --- writing --------------------------------------------------------------------
+
+
+def _floats(values) -> list:
+    return [float(v) for v in np.asarray(values, dtype=float).ravel()]
+
+
+def calibration_to_dict(
+    *,
+    axis_directions,
+    axis_points,
+    axis_direction_std_rad,
+    axis_point_std_m,
+    percussion_offset_m: float,
+    model: DHModel,
+) -> dict:
+    """The ``triadcal-calibration/1`` dict (JSON-ready, validated).
+
+    Parameters
+    ----------
+    axis_directions : array_like, shape (n, 3)
+        Unit direction of each joint's line in S0.
+    axis_points : array_like, shape (n, 3)
+        A point of each line (m, S0); written as the line's point nearest the
+        S0 origin.
+    axis_direction_std_rad, axis_point_std_m : array_like, shape (n,)
+        One standard deviation of each direction (rad) and point (m).
+    percussion_offset_m : float
+        The triad's percussion offset d (m).
+    model : DHModel
+        The standard DH table (a, alpha, d, theta_offset) and tool T_nS; its
+        base, ranges and encoder resolutions are not part of the format.
+
+    Returns
+    -------
+    dict
+    """
+    directions = np.asarray(axis_directions, dtype=float)
+    points = np.asarray(axis_points, dtype=float)
+    direction_std = np.asarray(axis_direction_std_rad, dtype=float)
+    point_std = np.asarray(axis_point_std_m, dtype=float)
+    n = model.n
+    for key, value, shape in (
+        ("axis_directions", directions, (n, 3)),
+        ("axis_points", points, (n, 3)),
+        ("axis_direction_std_rad", direction_std, (n,)),
+        ("axis_point_std_m", point_std, (n,)),
+    ):
+        if value.shape != shape:
+            raise CalibrationFormatError(f"{key}: expected shape {shape} for a {n}-joint model, got {value.shape}")
+    joints = []
+    for i in range(n):
+        u, p = directions[i], points[i]
+        # The point nearest the S0 origin (the format's axis_point), moved
+        # there only if it is not already within rounding (so written values
+        # round-trip bit for bit); a bad direction passes through to the
+        # validation below.
+        usable = np.all(np.isfinite(u)) and np.all(np.isfinite(p)) and u @ u > 0.0
+        moved = usable and abs(u @ p) / np.sqrt(u @ u) > NEAREST_POINT_TOLERANCE_M
+        nearest = Line(u, p).point if moved else p
+        joints.append(
+            {
+                "joint": i + 1,
+                "axis_direction": _floats(u),
+                "axis_point": _floats(nearest),
+                "axis_direction_std_rad": float(direction_std[i]),
+                "axis_point_std_m": float(point_std[i]),
+            }
+        )
+    data = {
+        "format": FORMAT,
+        "frame": FRAME,
+        "joints": joints,
+        "percussion_offset_m": float(percussion_offset_m),
+        "dh": {
+            "convention": DH_CONVENTION,
+            "joints": [
+                {
+                    "joint": i,
+                    "a": float(j.a),
+                    "alpha": float(j.alpha),
+                    "d": float(j.d),
+                    "theta_offset": float(j.theta_offset),
+                }
+                for i, j in enumerate(model.joints, start=1)
+            ],
+            "tool": [[float(x) for x in row] for row in model.tool],
+        },
+    }
+    calibration_from_dict(data, source="calibration to write")
+    return data
+
+
+def write_calibration(path, **fields) -> None:
+    """Validate and write ``calibration.json`` at ``path`` atomically; the
+    keyword arguments are those of :func:`calibration_to_dict`. On any error
+    nothing is written and an existing file is left untouched."""
+    text = json.dumps(calibration_to_dict(**fields), indent=2, allow_nan=False) + "\n"
+    write_text_atomic(path, text)
+
+
+def _refuse_constant(name):
+    raise ValueError(f"{name} is not allowed (finite numbers only)")
+
+
+def read_calibration(path) -> Calibration:
+    """Read and validate ``calibration.json`` (format ``triadcal-calibration/1``);
+    raises :class:`CalibrationFormatError` naming the file and the key (or the
+    line and column of a JSON syntax error)."""
+    path = os.fspath(path)
+    with open(path, encoding="utf-8") as f:
+        text = f.read()
+    try:
+        data = json.loads(text, parse_constant=_refuse_constant)
+    except json.JSONDecodeError as exc:
+        raise CalibrationFormatError(
+            f"{path}: not valid JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}"
+        ) from None
+    except ValueError as exc:
+        raise CalibrationFormatError(f"{path}: {exc}") from None
+    return calibration_from_dict(data, source=path)
