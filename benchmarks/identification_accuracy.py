@@ -1,0 +1,111 @@
+"""Accuracy and speed of the identification on a campaign with truth.yaml.
+
+Usage::
+
+    python benchmarks/identification_accuracy.py CAMPAIGN_DIR
+    python benchmarks/identification_accuracy.py --synthetic OUT_DIR   # closed-form campaign
+
+Prints, per joint and centre-of-rotation method, the axis error (mrad) and
+the point error (mm) against truth.yaml, the estimators' own standard
+deviations, the triad-to-encoder lag used (ms) and the identification wall
+time. The paper's methods run twice: as in the paper (no lag), and with the
+lag the direct fit estimated ("+lag"). Targets (project issue 4): axis
+<= 0.3 mrad; paper's methods <= 3 mm (Canepa et al., sec. 4); direct <= 0.5 mm;
+all tests identified in < 10 s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+from identification.campaign import read_campaign, write_campaign  # noqa: E402
+from identification.identify import METHODS, identify_campaign, identify_joint  # noqa: E402
+from identification.triad_calibration import corrected_campaign, triad_correction_from_campaign  # noqa: E402
+
+
+def _angle(a, b):
+    return float(np.arctan2(np.linalg.norm(np.cross(a, b)), a @ b))
+
+
+def write_synthetic(folder, seed=0, steps=60):
+    """A 7-joint closed-form campaign (QA700-like white noise, eq. 11 motion)."""
+    from identification.synthetic import SyntheticProtocol, synthetic_campaign
+
+    rng = np.random.default_rng(seed)
+    g = 9.80665
+    f0 = g * np.array([0.1, -0.15, 1.0]) / np.linalg.norm([0.1, -0.15, 1.0])
+    lines = []
+    for _ in range(7):
+        while True:
+            z = rng.standard_normal(3)
+            z /= np.linalg.norm(z)
+            if np.linalg.norm(np.cross(z, f0 / g)) > 0.5:  # gravity must see the axis
+                break
+        lines.append((z, rng.uniform(-0.8, 0.8, 3)))
+    proto = SyntheticProtocol(n_steps=steps)
+    robot, sensor, tests, truth = synthetic_campaign(lines, f0=f0, protocol=proto, noise_std_m_s2=0.8e-3,
+                                                     seed=seed)
+    write_campaign(folder, robot, sensor, tests, truth)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("campaign", help="campaign folder (format triadcal-campaign/1) with truth.yaml")
+    ap.add_argument("--synthetic", action="store_true", help="first write a closed-form campaign there")
+    ap.add_argument("--correct-triad", action="store_true",
+                    help="self-calibrate the triad's symmetric gain and bias first")
+    ap.add_argument("--steps", type=int, default=60, help="static steps of 1 deg in the synthetic campaign")
+    ap.add_argument("--max-other-joint-motion-counts", type=int, default=None,
+                    help="tolerate this much motion (counts) of the joints not under test")
+    args = ap.parse_args(argv)
+    if args.synthetic:
+        write_synthetic(args.campaign, steps=args.steps)
+    t0 = time.perf_counter()
+    checks = {}
+    if args.max_other_joint_motion_counts is not None:
+        checks["max_other_joint_motion_counts"] = args.max_other_joint_motion_counts
+    cam = read_campaign(args.campaign, **checks)
+    t_read = time.perf_counter() - t0
+    if args.correct_triad:
+        t0 = time.perf_counter()
+        truth = cam.truth
+        correction = triad_correction_from_campaign(cam)
+        cam = corrected_campaign(cam, correction)
+        cam.truth = truth
+        print(f"triad self-calibration: {correction.n_windows} windows, residual "
+              f"{1e3 * correction.residual_std:.3f} mm/s^2, {time.perf_counter() - t0:.2f} s")
+    if cam.truth is None:
+        ap.error(f"{args.campaign}: no truth.yaml, nothing to compare against")
+    print(f"campaign {args.campaign}: {len(cam.tests)} tests, read in {t_read:.2f} s")
+    print(f"{'joint':>5} {'method':>22} {'axis mrad':>10} {'std mrad':>9} {'point mm':>9} {'std mm':>8} "
+          f"{'lag ms':>7} {'time s':>7}")
+    lags = {}
+    runs = [(m, None) for m in METHODS] + [(m, "lag") for m in METHODS if m != "direct"]
+    for method, variant in runs:
+        t0 = time.perf_counter()
+        if variant == "lag":
+            # The paper's methods given the triad lag that the direct fit found.
+            estimates = [identify_joint(cam, j, method, accel_delay_s=lags[j]) for j in cam.joints_tested()]
+        else:
+            estimates = identify_campaign(cam, method)
+        wall = time.perf_counter() - t0
+        label = method + ("+lag" if variant else "")
+        for e in estimates:
+            if method == "direct":
+                lags[e.joint] = e.centre.delay_s
+            tj = cam.truth.joint(e.joint)
+            print(f"{e.joint:>5} {label:>22} {1e3 * _angle(e.direction, tj.axis_direction):>10.4f} "
+                  f"{1e3 * e.direction_std_rad:>9.4f} {1e3 * np.linalg.norm(e.point - tj.axis_point):>9.4f} "
+                  f"{1e3 * e.point_std_m:>8.4f} {1e3 * e.centre.delay_s:>7.2f} {e.wall_time_s:>7.3f}")
+        print(f"{'all':>5} {label:>22} {'':>10} {'':>9} {'':>9} {'':>8} {'':>7} {wall:>7.3f}")
+
+
+if __name__ == "__main__":
+    main()

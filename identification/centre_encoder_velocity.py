@@ -1,0 +1,106 @@
+"""Centre of rotation from the first integral and the encoder rate (Canepa et al., method 2).
+
+After the same filtering, percussion correction (eq. 9-10, here with the
+encoder's omega), projection and rotation into the fixed frame (eq. 6) as
+method 1, the acceleration is integrated once (eq. 7) to the sensor origin's
+in-plane velocity v (fixed frame, m/s). For a rotation about the axis,
+
+    v = omega J rho,    rho = Rot(theta) rho0,    J = [[0, -1], [1, 0]],
+
+with rho the origin's in-plane position relative to the axis. The paper takes
+r = |v| / omega and the angle of v (sec. 2.2, 4); here both are one linear
+least-squares problem over the samples where the joint moves fast enough,
+
+    min sum_i | omega_i Rot(theta_i) rho0 + J v_i |^2,
+
+whose solution is rho0 = -sum omega_i Rot(-theta_i) J v_i / sum omega_i^2.
+The line's point in S0 is -r, r = rho0 on the S0 basis perpendicular to z.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.integrate import cumulative_trapezoid
+
+from identification.axis_direction import tangent_basis
+from identification.centre_direct import CentreFit, percussion_weights
+from identification.centre_double_integration import (CUTOFF_HZ, FILTER_ORDER, fixed_frame_acceleration,
+                                                      lowpass, rot2)
+
+#: Samples with |omega| below this fraction of the peak are not used
+#: (assumption; the paper keeps the samples "where v is different from zero").
+MIN_SPEED_FRACTION = 0.3
+
+
+def fit_centre_encoder_velocity(t, a_hat, theta, omega, z, *, percussion_offset_m, cutoff_hz=CUTOFF_HZ,
+                                order=FILTER_ORDER, min_speed_fraction=MIN_SPEED_FRACTION, start=0,
+                                stop=None):
+    """Paper method 2: one integration, encoder rate, least squares.
+
+    Parameters
+    ----------
+    t : ndarray, shape (N,)
+        s, uniform.
+    a_hat : ndarray, shape (N, 3)
+        Specific force minus gravity + bias, m/s^2 in S.
+    theta : ndarray, shape (N,)
+        Encoder angle from q_ref, rad.
+    omega : ndarray, shape (N,)
+        Encoder rate, rad/s.
+    z : ndarray, shape (3,)
+        Unit axis in S0.
+    percussion_offset_m : float
+        d, m.
+    cutoff_hz, order : float, int
+        Low-pass corner (Hz) and Butterworth order.
+    min_speed_fraction : float
+        Use samples with |omega| >= this fraction of max |omega|.
+    start, stop : int
+        Integration range; the arm must be at rest at ``start``.
+
+    Returns
+    -------
+    CentreFit
+        ``residual_std`` in m/s.
+    """
+    z = np.asarray(z, dtype=float) / np.linalg.norm(z)
+    stop = len(t) if stop is None else stop
+    af = lowpass(t, a_hat, cutoff_hz, order)[start:stop]
+    tt, th, om = t[start:stop], theta[start:stop], omega[start:stop]
+    q = percussion_weights(z)
+    a_corr = af + percussion_offset_m * (om ** 2)[:, None] * q[None, :]
+    v = cumulative_trapezoid(fixed_frame_acceleration(a_corr, th, z), tt, axis=0, initial=0.0)
+    use = np.abs(om) >= min_speed_fraction * np.max(np.abs(om))
+    jmat = np.array([[0.0, -1.0], [1.0, 0.0]])
+    jv = v[use] @ jmat.T
+    rt = rot2(-th[use])  # Rot(-theta_i)
+    w = om[use]
+    rho0 = -np.einsum("n,nij,nj->i", w, rt, jv) / np.sum(w * w)
+    res = w[:, None] * np.einsum("nij,j->ni", rot2(th[use]), rho0) + jv
+    sigma2 = float(np.sum(res * res)) / max(1, 2 * len(w) - 2)
+    basis = tangent_basis(z)
+    r = basis @ rho0
+    cov_r = sigma2 / float(np.sum(w * w)) * (basis @ basis.T)
+    return CentreFit(point=-r, cov_point=cov_r, point_std_m=float(np.sqrt(np.trace(cov_r))), offset=r,
+                     percussion_offset_m=float(percussion_offset_m), percussion_offset_std_m=None,
+                     bias_change=None, residual_std=float(np.sqrt(sigma2)), n_samples=int(use.sum()),
+                     method="encoder-velocity")
+
+
+def centre_encoder_velocity(data, z, *, percussion_offset_m, **options):
+    """:func:`fit_centre_encoder_velocity` on a prepared dynamic test.
+
+    Parameters
+    ----------
+    data : DynamicData
+        Integration runs over ``[data.start, data.stop)`` (rest to rest).
+    z : ndarray, shape (3,)
+        Unit axis in S0.
+    percussion_offset_m : float
+        d, m.
+    **options
+        ``cutoff_hz``, ``order``, ``min_speed_fraction``.
+    """
+    return fit_centre_encoder_velocity(data.t, data.a_hat, data.theta, data.omega, z,
+                                       percussion_offset_m=percussion_offset_m, start=data.start,
+                                       stop=data.stop, **options)

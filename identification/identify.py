@@ -1,0 +1,247 @@
+"""Identification of each joint's line in S0 from a campaign.
+
+Per joint (Canepa et al., sec. 2): the static test's still windows give the
+axis direction z (the paper's unit-norm fit and the fit that also uses the
+encoder angles) and a predictor of gravity + bias at any encoder angle; the
+dynamic test, after that prediction is subtracted, gives the centre of
+rotation by one of three methods:
+
+* ``"direct"``: :mod:`identification.centre_direct` (default);
+* ``"double-integration"``: :mod:`identification.centre_double_integration`
+  (paper method 1);
+* ``"encoder-velocity"``: :mod:`identification.centre_encoder_velocity`
+  (paper method 2).
+
+The direct fit also estimates the lag of the triad's samples behind the
+encoder's (the conditioning filter's group delay, a few ms), by minimising its
+residual; the paper's methods run without a lag unless one is given.
+Optionally (``identify_campaign(..., correct_triad=True)``) the triad's
+symmetric gain and bias are first self-calibrated from all static tests.
+
+Results are unit directions and points nearest the S0 origin (m), with
+covariances, for the joint numbering 1..n of the campaign.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import minimize_scalar
+
+from identification.axis_direction import (AxisFit, StaticModel, fit_axis_unit_norm, fit_gravity_predictor,
+                                           fit_static_model)
+from identification.centre_direct import CentreFit, centre_direct
+from identification.centre_double_integration import centre_double_integration
+from identification.centre_encoder_velocity import centre_encoder_velocity
+from identification.joint_motion import prepare_dynamic
+from identification.still_windows import still_windows_of_test
+from identification.triad_calibration import corrected_campaign, triad_correction_from_campaign
+
+METHODS = ("direct", "double-integration", "encoder-velocity")
+
+
+@dataclass
+class JointEstimate:
+    """One joint's identified line in S0.
+
+    Attributes
+    ----------
+    joint : int
+        1-based joint number.
+    method : str
+        Centre-of-rotation method.
+    direction : ndarray, shape (3,)
+        Unit axis in S0; positive counts turn the distal links
+        right-handedly about it.
+    direction_cov : ndarray, shape (3, 3)
+        Covariance of the direction, rad^2 (rank 2, tangent plane).
+    direction_std_rad : float
+        sqrt(trace(direction_cov)), rad.
+    point : ndarray, shape (3,)
+        Point of the axis nearest the S0 origin, m in S0.
+    point_cov : ndarray, shape (3, 3)
+        Its covariance, m^2 (from the centre fit, direction held fixed).
+    point_std_m : float
+        sqrt(trace(point_cov)), m.
+    percussion_offset_m : float
+        d used or estimated, m.
+    static_model : StaticModel
+        Rotation model of the static test (gives the direction).
+    gravity : StaticModel or GravityPredictor
+        What was subtracted from the dynamic test as gravity + bias.
+    axis_fit : AxisFit
+        The paper's unit-norm fit (for comparison).
+    centre : CentreFit
+    windows : list of StillWindow
+    wall_time_s : float
+        Time spent identifying this joint, s.
+    """
+
+    joint: int
+    method: str
+    direction: np.ndarray
+    direction_cov: np.ndarray
+    direction_std_rad: float
+    point: np.ndarray
+    point_cov: np.ndarray
+    point_std_m: float
+    percussion_offset_m: float
+    static_model: StaticModel
+    gravity: object
+    axis_fit: AxisFit
+    centre: CentreFit
+    windows: list
+    wall_time_s: float
+
+    def as_line(self):
+        """The line as a :class:`kinematics.lines.Line` (S0, m)."""
+        from kinematics.lines import Line
+
+        return Line(self.direction, self.point)
+
+    @property
+    def unit_norm_disagreement_rad(self):
+        """Angle between the paper's fit and the encoder-angle fit, rad."""
+        a, b = self.axis_fit.direction, self.direction
+        return float(np.arctan2(np.linalg.norm(np.cross(a, b)), a @ b))
+
+
+#: Search range of the triad-to-encoder lag, s (assumption: a few times the
+#: group delay of the 250 Hz conditioning filter, Canepa et al. sec. 3.1,
+#: plus one 500 Hz sample).
+MAX_ACCEL_DELAY_S = 0.01
+
+
+def estimate_accel_delay(residual_of_delay, max_delay_s=MAX_ACCEL_DELAY_S):
+    """Lag (s) of the triad behind the encoder that minimises a fit's residual.
+
+    A scan at 0.5 ms then a bounded scalar minimisation around the best
+    point.
+
+    Parameters
+    ----------
+    residual_of_delay : callable
+        delay (s) -> residual (any units, to be minimised).
+    max_delay_s : float
+        Search over [-max_delay_s, max_delay_s].
+    """
+    grid = np.arange(-max_delay_s, max_delay_s + 1e-12, 0.0005)
+    vals = [residual_of_delay(t) for t in grid]
+    k = int(np.argmin(vals))
+    lo, hi = grid[max(0, k - 1)], grid[min(len(grid) - 1, k + 1)]
+    res = minimize_scalar(residual_of_delay, bounds=(lo, hi), method="bounded", options={"xatol": 1e-6})
+    return float(res.x) if res.fun <= vals[k] else float(grid[k])
+
+
+def identify_joint(campaign, joint, method="direct", *, axis="static-model", gravity_model="ellipse",
+                   estimate_percussion=False, estimate_bias=True, accel_delay_s=None, window_options=None,
+                   centre_options=None):
+    """Identify one joint's line in S0 from its static and dynamic tests.
+
+    Parameters
+    ----------
+    campaign : Campaign
+    joint : int
+        1-based joint number.
+    method : {"direct", "double-integration", "encoder-velocity"}
+        Centre-of-rotation method.
+    axis : {"static-model", "unit-norm"}
+        Which fit gives the direction: the one that also uses the encoder
+        angles (default), or the paper's unit-norm fit.
+    gravity_model : {"ellipse", "rotation"}
+        Gravity + bias subtracted from the dynamic test: the free ellipse
+        :class:`~identification.axis_direction.GravityPredictor` (default;
+        absorbs the triad's linear distortions), or the rotation model of
+        :class:`~identification.axis_direction.StaticModel`.
+    estimate_percussion : bool
+        ``direct`` only: make the percussion offset d an unknown.
+    estimate_bias : bool
+        ``direct`` only: make a constant bias change an unknown.
+    accel_delay_s : float or None
+        Lag of the triad behind the encoder, s. ``None``: estimated by the
+        ``direct`` fit (minimum residual, :func:`estimate_accel_delay`) and
+        taken as 0 by the paper's methods, which the paper ran without one.
+    window_options : dict, optional
+        Forwarded to :func:`identification.still_windows.find_still_windows`.
+    centre_options : dict, optional
+        Forwarded to the centre method's function.
+
+    Returns
+    -------
+    JointEstimate
+    """
+    if method not in METHODS:
+        raise ValueError(f"unknown method {method!r}; expected one of {', '.join(METHODS)}")
+    if axis not in ("static-model", "unit-norm"):
+        raise ValueError(f"unknown axis fit {axis!r}; expected 'static-model' or 'unit-norm'")
+    if gravity_model not in ("ellipse", "rotation"):
+        raise ValueError(f"unknown gravity model {gravity_model!r}; expected 'ellipse' or 'rotation'")
+    t0 = time.perf_counter()
+    static = campaign.test(joint, "static")
+    dynamic = campaign.test(joint, "dynamic")
+    windows = still_windows_of_test(campaign, static, **(window_options or {}))
+    s = np.array([w.specific_force for w in windows])
+    th = np.array([w.angle for w in windows])
+    model = fit_static_model(s, th)
+    paper = fit_axis_unit_norm(s, th)
+    gravity = fit_gravity_predictor(s, th) if gravity_model == "ellipse" else model
+    if axis == "unit-norm":
+        z, zcov, zstd = paper.direction, paper.cov, paper.std_rad
+    else:
+        z, zcov, zstd = model.direction, model.cov, model.std_rad
+    d = campaign.sensor.percussion_offset_m
+    opts = dict(centre_options or {})
+    delay = float(accel_delay_s or 0.0)
+    if method == "direct":
+        def fit(tau):
+            data = prepare_dynamic(campaign, dynamic, gravity, accel_delay_s=tau)
+            return centre_direct(data, z, percussion_offset_m=d, estimate_percussion=estimate_percussion,
+                                 estimate_bias=estimate_bias, **opts)
+
+        if accel_delay_s is None:
+            delay = estimate_accel_delay(lambda tau: fit(tau).residual_std)
+        centre = fit(delay)
+    else:
+        data = prepare_dynamic(campaign, dynamic, gravity, accel_delay_s=delay)
+        if method == "double-integration":
+            centre = centre_double_integration(data, z, percussion_offset_m=d, **opts)
+        else:
+            centre = centre_encoder_velocity(data, z, percussion_offset_m=d, **opts)
+    centre.delay_s = delay
+    return JointEstimate(joint=joint, method=method, direction=z, direction_cov=zcov, direction_std_rad=zstd,
+                         point=centre.point, point_cov=centre.cov_point, point_std_m=centre.point_std_m,
+                         percussion_offset_m=centre.percussion_offset_m, static_model=model, gravity=gravity,
+                         axis_fit=paper,
+                         centre=centre, windows=windows, wall_time_s=time.perf_counter() - t0)
+
+
+def identify_campaign(campaign, method="direct", *, correct_triad=False, **options):
+    """Identify every joint that has a static and a dynamic test.
+
+    Parameters
+    ----------
+    campaign : Campaign
+    method : str
+        As in :func:`identify_joint`.
+    correct_triad : bool
+        First self-calibrate the triad's symmetric gain and bias from the
+        still windows of all static tests
+        (:mod:`identification.triad_calibration`) and identify on the
+        corrected readings. Not in the paper.
+    **options
+        Forwarded to :func:`identify_joint`.
+
+    Returns
+    -------
+    list of JointEstimate
+        In joint order.
+    """
+    joints = campaign.joints_tested()
+    if not joints:
+        raise ValueError(f"{campaign.path}: no joint has both a static and a dynamic test")
+    if correct_triad:
+        correction = triad_correction_from_campaign(campaign, **(options.get("window_options") or {}))
+        campaign = corrected_campaign(campaign, correction)
+    return [identify_joint(campaign, j, method, **options) for j in joints]

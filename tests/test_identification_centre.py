@@ -1,0 +1,127 @@
+"""Centre-of-rotation methods on closed-form rotation about known lines."""
+
+import numpy as np
+import pytest
+
+from identification.axis_direction import rotation_about
+from identification.centre_direct import fit_centre_direct
+from identification.centre_double_integration import fit_centre_double_integration
+from identification.centre_encoder_velocity import fit_centre_encoder_velocity
+from identification.synthetic import cosine_move, quintic_move, triad_reading
+
+D = 0.0182  # percussion offset, m (Canepa et al., sec. 3.1: 18.2 +- 0.25 mm)
+
+
+def _unit(v):
+    v = np.asarray(v, dtype=float)
+    return v / np.linalg.norm(v)
+
+
+# Lines (unit direction, a point on it) at several orientations and distances
+# from the sensor origin: 0.1 m to 1.2 m.
+LINES = [
+    (_unit([1.0, 0.0, 0.0]), np.array([0.0, 0.1, 0.0])),
+    (_unit([0.3, -0.8, 0.5]), np.array([0.4, 0.2, -0.3])),
+    (_unit([0.0, 0.2, 1.0]), np.array([-0.9, 0.7, 0.4])),
+    (_unit([-0.6, 0.6, 0.5]), np.array([0.2, -0.5, 0.1])),
+]
+
+
+def _nearest(z, p):
+    return p - (p @ z) * z
+
+
+def _motion(kind, t):
+    if kind == "cosine":  # eq. 11, f0 = 0.5 Hz, theta_s = 150 deg (sec. 5)
+        return cosine_move(t, 0.5, 0.5, 0.0, np.deg2rad(150.0))
+    return quintic_move(t, 0.5, 2.0, 0.0, np.deg2rad(150.0))
+
+
+@pytest.mark.parametrize("kind", ["cosine", "quintic"])
+@pytest.mark.parametrize("z, p", LINES)
+def test_direct_noise_free_exact_rates(kind, z, p):
+    t = np.arange(1501) / 500.0
+    th, om, al = _motion(kind, t)
+    a = triad_reading(th, om, al, z, p, np.zeros(3), D, np.zeros(3))
+    for estimate_percussion in (False, True):
+        fit = fit_centre_direct(a, om, al, z, percussion_offset_m=D if not estimate_percussion else 0.0,
+                                estimate_percussion=estimate_percussion)
+        assert np.linalg.norm(fit.point - _nearest(z, p)) < 1e-9
+        assert abs(fit.point @ z) < 1e-12
+        assert abs(fit.percussion_offset_m - D) < 1e-9
+        assert np.all(np.abs(fit.bias_change) < 1e-9)
+
+
+def test_direct_recovers_bias_change():
+    z, p = LINES[1]
+    t = np.arange(1501) / 500.0
+    th, om, al = _motion("cosine", t)
+    b = np.array([0.005, -0.002, 0.001])
+    a = triad_reading(th, om, al, z, p, np.zeros(3), D, b)
+    fit = fit_centre_direct(a, om, al, z, percussion_offset_m=D)
+    np.testing.assert_allclose(fit.bias_change, b, atol=1e-12)
+    assert np.linalg.norm(fit.point - _nearest(z, p)) < 1e-9
+
+
+@pytest.mark.parametrize("estimate_percussion", [False, True])
+def test_direct_predicted_std_matches_scatter_over_200_trials(estimate_percussion):
+    rng = np.random.default_rng(99)
+    sigma = 0.8e-3 * 10  # 8 mm/s^2 white: QA700 noise plus vibration, order of magnitude (assumption)
+    t = np.arange(401) / 200.0  # small arrays keep 200 trials fast
+    th, om, al = _motion("cosine", t)
+    z, p = LINES[3]
+    exact = triad_reading(th, om, al, z, p, np.zeros(3), D, np.zeros(3))
+    truth = _nearest(z, p)
+    err2, var = [], []
+    for _ in range(200):
+        a = exact + sigma * rng.standard_normal(exact.shape)
+        fit = fit_centre_direct(a, om, al, z, percussion_offset_m=D, estimate_percussion=estimate_percussion)
+        err2.append(np.sum((fit.point - truth) ** 2))
+        var.append(fit.point_std_m ** 2)
+    ratio = np.sqrt(np.mean(err2) / np.mean(var))
+    assert 0.7 <= ratio <= 1.4, ratio
+
+
+def _discretisation_bounds(z, p, t, h, fine=20):
+    """Trapezoid-rule error bounds for one and two integrations of the in-plane
+    acceleration of the sensor origin over [t0, t1] at step h (m/s, m).
+
+    |E_v| <= T h^2/12 max|a''|; |E_x| <= T^2 h^2/24 max|a''| + T h^2/12 max|a'|
+    (composite trapezoid rule); derivatives of the closed-form motion
+    rho(t) = Rot(theta(t)) rho0 taken by finite differences on a fine grid."""
+    tf = np.linspace(t[0], t[-1], (len(t) - 1) * fine + 1)
+    th, _, _ = _motion("quintic", tf)
+    rho0 = -_nearest(z, p)
+    x = np.einsum("nij,j->ni", rotation_about(z, th), rho0)
+    dt = tf[1] - tf[0]
+    a = np.gradient(np.gradient(x, dt, axis=0), dt, axis=0)
+    a1 = np.gradient(a, dt, axis=0)
+    a2 = np.gradient(a1, dt, axis=0)
+    m1 = np.max(np.linalg.norm(a1[5:-5], axis=1))
+    m2 = np.max(np.linalg.norm(a2[5:-5], axis=1))
+    T = t[-1] - t[0]
+    return T * h * h / 12 * m2, T * T * h * h / 24 * m2 + T * h * h / 12 * m1
+
+
+@pytest.mark.parametrize("z, p", LINES)
+def test_paper_methods_noise_free_within_discretisation_error(z, p):
+    h = 1.0 / 500.0  # the paper's 500 Hz (sec. 5)
+    t = np.arange(1501) * h
+    th, om, al = _motion("quintic", t)
+    a = triad_reading(th, om, al, z, p, np.zeros(3), D, np.zeros(3))
+    ev, ex = _discretisation_bounds(z, p, t, h)
+    truth = _nearest(z, p)
+    # Circle fit through points each off by <= ex: the centre moves by a
+    # few ex over a 150 deg arc (factor 4 taken as the bound, assumption).
+    fit1 = fit_centre_double_integration(t, a, th, z, percussion_offset_m=D, cutoff_hz=None, tolerance_m=1e-12)
+    assert np.linalg.norm(fit1.point - truth) <= 4 * ex + 1e-9
+    # r = -J v / omega over |omega| >= 0.3 max: error <= E_v / (0.3 max omega).
+    fit2 = fit_centre_encoder_velocity(t, a, th, om, z, percussion_offset_m=D, cutoff_hz=None)
+    assert np.linalg.norm(fit2.point - truth) <= ev / (0.3 * np.max(np.abs(om))) + 1e-9
+    # With the paper's 20 Hz zero-phase low-pass (sec. 5) on this 0.5 Hz
+    # motion, the filter adds well under 0.1 mm (its gain error at the
+    # motion's harmonics is < 1e-6).
+    fit1f = fit_centre_double_integration(t, a, th, z, percussion_offset_m=D, cutoff_hz=20.0)
+    fit2f = fit_centre_encoder_velocity(t, a, th, om, z, percussion_offset_m=D, cutoff_hz=20.0)
+    assert np.linalg.norm(fit1f.point - truth) <= 4 * ex + 1e-4
+    assert np.linalg.norm(fit2f.point - truth) <= ev / (0.3 * np.max(np.abs(om))) + 1e-4
