@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.common import RandomGenerator
 from pydrake.math import RigidTransform
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Demultiplexer, LogVectorOutput, Multiplexer, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
@@ -38,9 +38,6 @@ from systems.hydraulic_servo import HydraulicServo
 from systems.joint_sensor_quantizer import JointSensorParams, JointSensorQuantizer
 from systems.triaxial_accelerometer import add_triaxial_accelerometer
 
-# Knot spacing of the tabulated feed-forward torque (s). ASSUMPTION: fine
-# enough for the 0.5 Hz cosine and the 0.25 s step ramps.
-FEEDFORWARD_KNOT_S = 0.005
 
 
 @dataclass
@@ -49,8 +46,7 @@ class RigLogs:
 
     t_accel (N,) s; accel (N, 3) m/s^2, specific force in S after the A/D;
     temperature (N,) deg C after the A/D; t_joints (M,) s; counts (M, n)
-    int64; q_true (M, n) rad, the plant's joint angles at the joint-sensor
-    sample times (for tests and truth; not written to campaigns); analog
+    int64; q_true (M, n) rad, the plant's joint angles at the times t_joints (for tests and truth; not written to campaigns); analog
     (K, 3) m/s^2 and t_analog (K,) s, the triad before the A/D, when logged.
     """
 
@@ -69,7 +65,15 @@ def feedforward_torque(plant, trajectory: PiecewisePolynomial, servo_params, dur
     M(q) qdd + C(q, qd) qd - tau_g(q) + damping qd, plus Dm^2/(Kc + Ctl) qd_d,
     the torque-equivalent of the valve opening that a rate qd_d needs."""
     context = plant.CreateDefaultContext()
-    times = np.arange(0.0, duration_s + FEEDFORWARD_KNOT_S, FEEDFORWARD_KNOT_S)
+    # Knots inside each segment of the command: just after its start, its
+    # middle and just before its end, so that a jump of the commanded
+    # acceleration at a breakpoint stays a jump (the command holds still
+    # between breakpoints far apart).
+    breaks = np.array(trajectory.get_segment_times())
+    a, b = breaks[:-1], breaks[1:]
+    eps = 1e-6 * (b - a)
+    times = np.sort(np.concatenate([a + eps, 0.5 * (a + b), b - eps]))
+    times[0], times[-1] = breaks[0], breaks[-1]
     d1, d2 = trajectory.derivative(1), trajectory.derivative(2)
     damping = np.array([plant.get_joint(j).default_damping() for j in plant.GetJointIndices()
                         if plant.get_joint(j).num_velocities() == 1])
@@ -101,6 +105,7 @@ class CalibrationRig:
     analog_log: object
     feedforward: PiecewisePolynomial
     duration_s: float
+    time_step: float
 
 
 def make_calibration_rig(*, true_model, servo_params, triad_params, ad_config, joint_sensor_config,
@@ -115,7 +120,11 @@ def make_calibration_rig(*, true_model, servo_params, triad_params, ad_config, j
     the arm.
     """
     builder = DiagramBuilder()
-    arm = build_arm_plant(builder, true_model, time_step=time_step)
+    # A continuous plant, integrated by the simulator with fixed-step
+    # semi-explicit Euler at ``time_step`` (see ``simulate_rig``): the same
+    # scheme a discrete plant uses, at half its cost a step here (no contact
+    # solver), and its acceleration output is the instantaneous one.
+    arm = build_arm_plant(builder, true_model, time_step=0.0)
     plant = arm.plant
     n = plant.num_positions()
     trajectory = arm_trajectory(q_start, joint_index, motion)
@@ -130,7 +139,7 @@ def make_calibration_rig(*, true_model, servo_params, triad_params, ad_config, j
     builder.Connect(servo.torque_output, plant.get_actuation_input_port())
 
     triad = add_triaxial_accelerometer(builder, plant, arm.triad_body, RigidTransform(),
-                                       params=triad_params, name="triad")
+                                       params=triad_params, time_step=time_step, name="triad")
     ad_params = triad_ad_params(
         accel_range=ad_config.accel_range_m_s2, accel_bits=ad_config.accel_bits,
         sample_period=1.0 / ad_config.sample_rate_hz, filter_period=time_step,
@@ -160,7 +169,7 @@ def make_calibration_rig(*, true_model, servo_params, triad_params, ad_config, j
         MeshcatVisualizer.AddToBuilder(builder, arm.scene_graph, meshcat)
     diagram = builder.Build()
     return CalibrationRig(diagram, arm, servo, triad, ad, sensors, accel_log, joints_log, state_log,
-                          analog_log, ff_trajectory, motion.duration_s)
+                          analog_log, ff_trajectory, motion.duration_s, time_step)
 
 
 def simulate_rig(rig: CalibrationRig, *, q_start, seed: int) -> RigLogs:
@@ -168,6 +177,8 @@ def simulate_rig(rig: CalibrationRig, *, q_start, seed: int) -> RigLogs:
     pressures holding the feed-forward torque, filters settled), noise seeded
     with ``seed``, to the end of its motion."""
     simulator = Simulator(rig.diagram)
+    ResetIntegratorFromFlags(simulator, "semi_explicit_euler", rig.time_step)
+    simulator.get_mutable_integrator().set_fixed_step_mode(True)
     context = simulator.get_mutable_context()
     rig.diagram.SetRandomContext(context, RandomGenerator(int(seed)))
     plant = rig.arm.plant
@@ -186,13 +197,18 @@ def simulate_rig(rig: CalibrationRig, *, q_start, seed: int) -> RigLogs:
     state = rig.state_log.FindLog(context)
     n = plant.num_positions()
     analog = rig.analog_log.FindLog(context) if rig.analog_log is not None else None
+    # A logger publishing at t_k reads a sample-and-hold output sampled at
+    # t_k-1 (Drake's event order): stamp each sample with the time it was
+    # taken, and drop the first log entry (the initial value).
+    accel_period = rig.ad.params.sample_period
+    joints_period = rig.joint_sensors.params.sample_period
     return RigLogs(
-        t_accel=accel.sample_times().copy(),
-        accel=accel.data()[:3].T.copy(),
-        temperature=accel.data()[3].copy(),
-        t_joints=joints.sample_times().copy(),
-        counts=np.rint(joints.data().T).astype(np.int64),
-        q_true=state.data()[:n].T.copy(),
-        t_analog=None if analog is None else analog.sample_times().copy(),
-        analog=None if analog is None else analog.data().T.copy(),
+        t_accel=accel.sample_times()[1:] - accel_period,
+        accel=accel.data()[:3, 1:].T.copy(),
+        temperature=accel.data()[3, 1:].copy(),
+        t_joints=joints.sample_times()[1:] - joints_period,
+        counts=np.rint(joints.data()[:, 1:].T).astype(np.int64),
+        q_true=state.data()[:n, :-1].T.copy(),
+        t_analog=None if analog is None else analog.sample_times()[:-1].copy(),
+        analog=None if analog is None else analog.data()[:, :-1].T.copy(),
     )

@@ -31,9 +31,22 @@ import yaml
 FORMAT = "triadcal-campaign/1"
 TRUTH_FORMAT = "triadcal-truth/1"
 
-#: Largest excursion, in counts, tolerated on a joint that is not under test.
-#: Assumption: a held hydraulic joint may dither by a count or two.
-MAX_OTHER_JOINT_MOTION_COUNTS = 3
+#: Largest lasting excursion (counts) of a joint that is not under test:
+#: its readings, after a running median over HELD_JOINT_MEDIAN_S, may stray
+#: this far from the first reading. Assumption: a held hydraulic joint gives
+#: a little under the reaction of the moving one (the simulated Sarcos-like
+#: arm: up to ~30 counts in the 150 deg, 0.5 Hz dynamic test, a few counts in
+#: static tests); 50 counts (0.8 mrad at 400,000 counts/rev) moves a triad
+#: 0.5 m away by 0.4 mm. Beyond that the test is not a one-joint test.
+MAX_OTHER_JOINT_MOTION_COUNTS = 50
+
+#: Window (s) of that running median: it passes the lasting deflection and
+#: removes the oil-column ringing (tens of Hz) that a sudden start excites.
+HELD_JOINT_MEDIAN_S = 0.1
+
+#: A held joint whose raw readings stray more than this many times
+#: MAX_OTHER_JOINT_MOTION_COUNTS is reported even if the median does not.
+HELD_JOINT_RAW_FACTOR = 10
 
 #: A joint under test whose readings span no more than this many counts is
 #: reported as never moved. Assumption (well above encoder dither).
@@ -493,6 +506,16 @@ def _static_change(t, accel, chunk_s=0.5):
     return float(2.0 * np.max(np.linalg.norm(meds - centre, axis=1)))
 
 
+def _running_median(values, t, window_s):
+    """Running median of ``values`` over ``window_s`` seconds of samples at
+    the times ``t`` (s)."""
+    from scipy.ndimage import median_filter
+
+    step = float(np.median(np.diff(t))) if len(t) > 1 else window_s
+    size = max(1, int(round(window_s / step)) | 1)
+    return median_filter(values, size=size, mode="nearest")
+
+
 def read_test(folder, name, joint, kind, robot, *,
               max_other_joint_motion_counts=MAX_OTHER_JOINT_MOTION_COUNTS,
               min_test_joint_motion_counts=MIN_TEST_JOINT_MOTION_COUNTS,
@@ -512,7 +535,9 @@ def read_test(folder, name, joint, kind, robot, *,
         ``"static"`` or ``"dynamic"``.
     robot : RobotInfo
     max_other_joint_motion_counts : int
-        Largest excursion (counts) allowed on joints other than ``joint``.
+        Largest lasting excursion (counts) allowed on joints other than
+        ``joint``, after a running median over ``HELD_JOINT_MEDIAN_S``; raw
+        excursions may be ``HELD_JOINT_RAW_FACTOR`` times larger (ringing).
     min_test_joint_motion_counts : int
         The joint under test must span more than this many counts.
     min_static_change_m_s2 : float
@@ -552,14 +577,22 @@ def read_test(folder, name, joint, kind, robot, *,
                     f"never moved (its readings span {int(counts[:, i].max() - counts[:, i].min())} "
                     f"counts, expected more than {min_test_joint_motion_counts})"
                 )
-        elif dev.max() > max_other_joint_motion_counts:
-            row = int(np.argmax(dev > max_other_joint_motion_counts))
-            raise CampaignFormatError(
-                f"{jfile}: line {row + 2}, column {i + 2} ('{qnames[i]}'): joint {i + 1} must stay "
-                f"still while joint {joint} is tested, but it moved {int(dev[row])} counts from its "
-                f"first reading (allowed: {max_other_joint_motion_counts}; a larger tolerance can be "
-                f"given as max_other_joint_motion_counts)"
-            )
+        else:
+            lasting = np.abs(_running_median(counts[:, i], jt["t"], HELD_JOINT_MEDIAN_S) - counts[0, i])
+            worst = None
+            if lasting.max() > max_other_joint_motion_counts:
+                worst = int(np.argmax(lasting > max_other_joint_motion_counts)), "lasting "
+            elif dev.max() > HELD_JOINT_RAW_FACTOR * max_other_joint_motion_counts:
+                worst = int(np.argmax(dev > HELD_JOINT_RAW_FACTOR * max_other_joint_motion_counts)), ""
+            if worst is not None:
+                row, what = worst
+                raise CampaignFormatError(
+                    f"{jfile}: line {row + 2}, column {i + 2} ('{qnames[i]}'): joint {i + 1} must stay "
+                    f"still while joint {joint} is tested, but it moved {int(dev[row])} counts from its "
+                    f"first reading ({what}motion allowed: {max_other_joint_motion_counts} counts after a "
+                    f"{HELD_JOINT_MEDIAN_S} s running median; a larger tolerance can be given as "
+                    f"max_other_joint_motion_counts)"
+                )
     accel = np.column_stack([acc["ax"], acc["ay"], acc["az"]])
     _warn_saturation(accel, afile, ["ax", "ay", "az"], saturation_run_length)
     if kind == "static" and min_static_change_m_s2 > 0:

@@ -26,7 +26,7 @@ import math
 import numpy as np
 import pydrake.symbolic as sym
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import AffineSystem, LinearSystem, SymbolicVectorSystem
+from pydrake.systems.primitives import AffineSystem, LinearSystem, SymbolicVectorSystem, ZeroOrderHold
 
 
 @dc.dataclass
@@ -157,16 +157,20 @@ class ADSampler(Diagram):
         filt = builder.AddNamedSystem("analog_filter", LinearSystem(
             np.diag(a), np.diag(b), np.diag(c), np.diag(d), params.filter_period))
         y = sym.MakeVectorVariable(m, "y")
-        code = sym.MakeVectorVariable(m, "code")
-        update = [sym.min(sym.max(sym.floor((y[i] - lo[i]) * (1.0 / lsb[i]) + 0.5), 0.0),
-                          2.0**nb[i] - 1) for i in range(m)]
+        codes = [sym.min(sym.max(sym.floor((y[i] - lo[i]) * (1.0 / lsb[i]) + 0.5), 0.0),
+                         2.0**nb[i] - 1) for i in range(m)]
+        # Sample and hold in C++ (ZeroOrderHold), then round and saturate in a
+        # stateless SymbolicVectorSystem; its one constant continuous state
+        # only lets it sit in a diagram with a continuous plant.
+        hold = builder.AddNamedSystem("sample_and_hold", ZeroOrderHold(params.sample_period, m))
+        unused = sym.Variable("unused")
         conv = builder.AddNamedSystem("converter", SymbolicVectorSystem(
-            state=code, input=y, dynamics=update, output=code,
-            time_period=params.sample_period))
+            state=[unused], dynamics=[sym.Expression(0.0)], input=y, output=codes))
+        builder.Connect(filt.get_output_port(), hold.get_input_port())
         scale = builder.AddNamedSystem("code_to_units", AffineSystem(
             np.zeros((0, 0)), np.zeros((0, m)), np.zeros(0), np.zeros((m, 0)),
             np.diag(lsb), lo))
-        builder.Connect(filt.get_output_port(), conv.get_input_port())
+        builder.Connect(hold.get_output_port(), conv.get_input_port())
         builder.Connect(conv.get_output_port(), scale.get_input_port())
         builder.ExportInput(filt.get_input_port(), "analog")
         builder.ExportOutput(conv.get_output_port(), "codes")
@@ -174,7 +178,7 @@ class ADSampler(Diagram):
         builder.ExportOutput(filt.get_output_port(), "filtered")
         builder.BuildInto(self)
         self._filter = filt
-        self._converter = conv
+        self._hold = hold
         self.analog_input = self.GetInputPort("analog")
         self.codes_output = self.GetOutputPort("codes")
         self.sampled_output = self.GetOutputPort("sampled")
@@ -200,7 +204,4 @@ class ADSampler(Diagram):
             self._params.filter_period)
         x = b * v / (1 - a)
         self._filter.GetMyMutableContextFromRoot(context).SetDiscreteState(x)
-        ch = self._params.channels
-        codes, _ = quantize(v, [c_.range_min for c_ in ch], [c_.range_max for c_ in ch],
-                            [c_.bits for c_ in ch])
-        self._converter.GetMyMutableContextFromRoot(context).SetDiscreteState(codes)
+        self._hold.GetMyMutableContextFromRoot(context).SetDiscreteState(v)

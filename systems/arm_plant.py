@@ -19,7 +19,11 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
+from pydrake.multibody.plant import (
+    AddMultibodyPlantSceneGraph,
+    DiscreteContactApproximation,
+    MultibodyPlant,
+)
 from pydrake.multibody.tree import (
     FixedOffsetFrame,
     Frame,
@@ -96,6 +100,7 @@ def build_arm_plant(
     gravity_m_s2: float = STANDARD_GRAVITY_M_S2,
     link_masses_kg=LINK_MASSES_KG,
     joint_damping=JOINT_DAMPING_N_M_S,
+    discrete_contact_approximation: str = "",
 ) -> ArmPlant:
     """Add the arm of ``model`` to ``builder`` (a DiagramBuilder; when None a
     bare MultibodyPlant is made) and finalize it.
@@ -113,6 +118,9 @@ def build_arm_plant(
     else:
         plant, scene_graph = MultibodyPlant(time_step), None
     plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -gravity_m_s2])
+    if discrete_contact_approximation:
+        plant.set_discrete_contact_approximation(
+            DiscreteContactApproximation.__members__[discrete_contact_approximation])
 
     frame0 = plant.AddFrame(FixedOffsetFrame("frame0", plant.world_frame(), _rigid(model.base_matrix)))
     parent_frame = frame0

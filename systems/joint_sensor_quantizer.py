@@ -19,7 +19,7 @@ import math
 import numpy as np
 import pydrake.symbolic as sym
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import SymbolicVectorSystem
+from pydrake.systems.primitives import SymbolicVectorSystem, ZeroOrderHold
 
 # Paper, Section 3.2: "encoders with interpolation boxes capable of a
 # resolution of 400,000 counts per revolution", "encoder data read at a
@@ -88,18 +88,24 @@ class JointSensorQuantizer(Diagram):
             raise ValueError("counts_per_revolution must be positive")
         self._params = params
         width = n if positions_only else 2 * n
+        self._n, self._width = n, width
         u = sym.MakeVectorVariable(width, "theta")
-        c = sym.MakeVectorVariable(n, "c")
-        update = [sym.floor((u[i] - zero[i]) * (cpr[i] / (2 * math.pi)))
-                  for i in range(n)]
+        counts = [sym.floor((u[i] - zero[i]) * (cpr[i] / (2 * math.pi))) for i in range(n)]
         builder = DiagramBuilder()
-        sampler = builder.AddNamedSystem("encoder_sampler", SymbolicVectorSystem(
-            state=c, input=u, dynamics=update, output=c,
-            time_period=params.sample_period))
-        builder.ExportInput(sampler.get_input_port(), "joint_state")
-        builder.ExportOutput(sampler.get_output_port(), "counts")
+        # Sample and hold in C++ (ZeroOrderHold), then floor to counts in a
+        # stateless SymbolicVectorSystem. Its one constant continuous state
+        # only lets it sit in a diagram with a continuous plant, where every
+        # subsystem is asked for time derivatives.
+        hold = builder.AddNamedSystem("encoder_sampler", ZeroOrderHold(params.sample_period, width))
+        unused = sym.Variable("unused")
+        floor = builder.AddNamedSystem("encoder_floor", SymbolicVectorSystem(
+            state=[unused], dynamics=[sym.Expression(0.0)], input=u, output=counts))
+        builder.Connect(hold.get_output_port(), floor.get_input_port())
+        builder.ExportInput(hold.get_input_port(), "joint_state")
+        builder.ExportOutput(floor.get_output_port(), "counts")
         builder.BuildInto(self)
-        self._sampler = sampler
+        self._sampler = hold
+        self._cpr, self._zero = cpr, zero
         self.joint_state_input = self.GetInputPort("joint_state")
         self.counts_output = self.GetOutputPort("counts")
 
@@ -111,5 +117,8 @@ class JointSensorQuantizer(Diagram):
     def set_counts(self, context, counts) -> None:
         """Sets the held counts (n) in the root ``context``, e.g. to the
         reading at the initial configuration."""
+        angles = (np.asarray(counts, dtype=float) + 0.5) * 2 * math.pi / self._cpr + self._zero
+        held = np.zeros(self._width)
+        held[:self._n] = angles
         sub = self._sampler.GetMyMutableContextFromRoot(context)
-        sub.SetDiscreteState(np.asarray(counts, dtype=float))
+        sub.SetDiscreteState(held)

@@ -225,8 +225,12 @@ class TriaxialAccelerometer(Diagram):
         y = apply_sensor_errors(params, fvar, tvar, noise, vib)
         y = [e if isinstance(e, sym.Expression) else sym.Expression(e) for e in y]
         inputs = np.concatenate([fvar, [tvar], wvar, vvar])
+        # Stateless; its one constant continuous state only lets it sit in a
+        # diagram with a continuous plant, where every subsystem is asked for
+        # time derivatives.
+        unused = sym.Variable("unused")
         errors = builder.AddNamedSystem("error_model", SymbolicVectorSystem(
-            input=inputs, output=y))
+            state=[unused], dynamics=[sym.Expression(0.0)], input=inputs, output=y))
         emux = builder.AddNamedSystem("error_mux", Multiplexer([9, 1, 3, 3]))
         builder.Connect(mux9.get_output_port(), emux.get_input_port(0))
         builder.Connect(temp.get_output_port(), emux.get_input_port(1))

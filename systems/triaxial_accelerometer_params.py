@@ -101,7 +101,11 @@ QA700_BIAS_THERMAL_MAX = 700e-6        # m/s^2/degC, "Bias Thermal Coefficient"
 QA700_SCALE_THERMAL_MAX = 200e-6       # 1/degC, "Scale Factor Thermal Coef."
 QA700_SCALE_RESIDUAL_MAX = 200e-6      # "Residual Scale Factor Error: 200 ppm"
 QA700_K2_MAX = 4.8e-6                  # s^2/m, "Second Order Nonlinearity"
-QA700_MISALIGNMENT_MAX = 2e-3          # rad, "Axis Misalignment < 2 mrad"
+QA700_MISALIGNMENT_MAX = 2e-3          # rad, "Axis Misalignment < 2 mrad" (one QA700 vs its case)
+# The paper's triad: the three QA700s sit in a CNC-machined frame and "the
+# real orientation errors of the accelerometer axes is less than 0.05 mrad"
+# (Section 4). The triad preset uses that, not the single-sensor figure.
+QA700_TRIAD_MISALIGNMENT_MAX = 0.05e-3  # rad
 QA700_RANGE = 300.0                    # m/s^2, "Output Range"
 # "Noise 0-10 Hz < 80 um/s^2 rms": a white density with 80 um/s^2 in 10 Hz,
 # 25.3 um/s^2/sqrt(Hz).  It also meets "10-500 Hz < 800 um/s^2 rms" (566) and
@@ -183,12 +187,16 @@ def qa700(seed: int = 0) -> TriadParams:
     return _preset("QA700 triad", seed, bias=QA700_BIAS_MAX,
                    bias_thermal=QA700_BIAS_THERMAL_MAX, scale=QA700_SCALE_RESIDUAL_MAX,
                    scale_thermal=QA700_SCALE_THERMAL_MAX, k2=QA700_K2_MAX,
-                   misalignment=QA700_MISALIGNMENT_MAX, noise_density=QA700_NOISE_DENSITY)
+                   misalignment=QA700_TRIAD_MISALIGNMENT_MAX, noise_density=QA700_NOISE_DENSITY)
 
 
-# QA3000-class: no data sheet at hand.  Assumptions except the 1 mrad
-# misalignment: bias and its thermal coefficient a fifth of the QA700's, the
-# scale-factor terms and K2 half, the noise density a third.
+# QA3000-class: no data sheet at hand.  Assumptions: bias and its thermal
+# coefficient a fifth of the QA700's, the scale-factor terms and K2 half, the
+# noise density a third.  The triad's axis misalignment is set by its
+# mounting frame, not by the accelerometer class: the same 0.05 mrad frame as
+# the paper's (Section 4).  (A single QA3000 is specified to about 1 mrad
+# against its case; mounted in a frame that is not machined to the paper's
+# standard, pass a larger value through TriadParams.misalignment.)
 def qa3000(seed: int = 0) -> TriadParams:
     """A better (QA3000-like) triad; figures assumed, see the module source.
     Instance drawn like `qa700`."""
@@ -196,7 +204,8 @@ def qa3000(seed: int = 0) -> TriadParams:
                    bias_thermal=QA700_BIAS_THERMAL_MAX / 5,
                    scale=QA700_SCALE_RESIDUAL_MAX / 2,
                    scale_thermal=QA700_SCALE_THERMAL_MAX / 2, k2=QA700_K2_MAX / 2,
-                   misalignment=1e-3, noise_density=QA700_NOISE_DENSITY / 3)
+                   misalignment=QA700_TRIAD_MISALIGNMENT_MAX,
+                   noise_density=QA700_NOISE_DENSITY / 3)
 
 
 PRESETS = {"ideal": lambda seed=0: ideal(), "qa700": qa700, "qa3000": qa3000}

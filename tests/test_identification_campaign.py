@@ -134,10 +134,32 @@ def test_non_integer_counts(folder):
 def test_other_joint_moving(folder):
     path, _ = folder
     f = os.path.join(path, "joint1_dynamic.joints.csv")
-    # q2 is held at 1000 counts while joint 1 is tested; 4 counts is over the limit of 3.
-    _edit_line(f, 40, lambda line: ",".join(line.split(",")[:2] + ["1004"]))
+    # q2 is held at 1000 counts while joint 1 is tested; from line 40 on it
+    # sits 51 counts away, one over the default limit of 50.
+    _edit(f, lambda t: "\n".join(
+        line if k < 39 else ",".join(line.split(",")[:2] + ["1051"] + line.split(",")[3:])
+        for k, line in enumerate(t.split("\n")) if line) + "\n")
     _raises(path, r"joint1_dynamic\.joints\.csv", r"line 40, column 3 \('q2'\)", r"joint 2 must stay still",
-            r"moved 4 counts", r"allowed: 3")
+            r"moved 51 counts", r"allowed: 50")
+
+
+def test_other_joint_ringing_is_tolerated_but_a_jump_is_not(folder):
+    path, _ = folder
+    f = os.path.join(path, "joint1_dynamic.joints.csv")
+    # A 20-sample burst of +-200 counts on q2 (oil-column ringing after a
+    # sudden start) passes; a single reading 501 counts off does not.
+    def ring(t):
+        lines = t.split("\n")
+        for k in range(40, 60):
+            parts = lines[k].split(",")
+            parts[2] = str(1000 + (200 if k % 2 else -200))
+            lines[k] = ",".join(parts)
+        return "\n".join(lines)
+
+    _edit(f, ring)
+    read_campaign(path)
+    _edit_line(f, 80, lambda line: ",".join(line.split(",")[:2] + ["1501"] + line.split(",")[3:]))
+    _raises(path, r"joint1_dynamic\.joints\.csv", r"line 80, column 3 \('q2'\)", r"moved 501 counts")
 
 
 def test_joint_under_test_never_moved(folder):

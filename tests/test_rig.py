@@ -43,10 +43,10 @@ def test_ideal_triad_matches_specific_force_from_fk_during_dynamic_test():
     T_WS = model.base_matrix @ model.forward_kinematics(logs.q_true)
     R = T_WS[:, :3, :3]
     g_W = np.array([0.0, 0.0, -STANDARD_GRAVITY_M_S2])
-    # Second differences of the logged joint trajectory through numpy FK. The
-    # discrete plant reports the acceleration of the step that led to the
-    # logged state, (v_k - v_k-1)/h, which is the second difference of the
-    # positions centred one sample earlier.
+    # Second differences of the logged joint trajectory through numpy FK. A
+    # logged reading is the acceleration of the plant step before it (the
+    # simulator publishes before that sample's torque update), i.e. the
+    # second difference of the positions centred one sample earlier.
     expected = np.full((len(logs.t_joints), 3), np.nan)
     for k in range(3):
         e_k = np.zeros(3)

@@ -18,7 +18,7 @@ from pydrake.systems.primitives import LogVectorOutput
 
 from systems.triaxial_accelerometer import (add_triaxial_accelerometer, apply_sensor_errors,
                                             misaligned_axes, vibration_basis)
-from systems.triaxial_accelerometer_params import (QA700_BIAS_MAX, QA700_MISALIGNMENT_MAX,
+from systems.triaxial_accelerometer_params import (QA700_BIAS_MAX, QA700_TRIAD_MISALIGNMENT_MAX,
                                                    TriadParams, ideal, qa700, qa3000,
                                                    with_paper_vibration)
 
@@ -181,10 +181,10 @@ def test_presets_are_seeded_bounded_and_load_from_yaml():
     assert a == b and a != c
     assert max(abs(v) for v in a.bias) <= QA700_BIAS_MAX
     tilt = np.asarray(a.misalignment).reshape(3, 2)
-    assert np.all(np.linalg.norm(tilt, axis=1) <= QA700_MISALIGNMENT_MAX)
+    assert np.all(np.linalg.norm(tilt, axis=1) <= QA700_TRIAD_MISALIGNMENT_MAX)
     assert abs(a.percussion_offset - 0.0182) < 4 * 0.00025
     hi = qa3000(seed=2)
-    assert np.all(np.linalg.norm(np.asarray(hi.misalignment).reshape(3, 2), axis=1) <= 1e-3)
+    assert np.all(np.linalg.norm(np.asarray(hi.misalignment).reshape(3, 2), axis=1) <= QA700_TRIAD_MISALIGNMENT_MAX)
     assert hi.noise_density[0] < a.noise_density[0]
     text = yaml_dump_typed(a)
     assert yaml_load_typed(schema=TriadParams, data=text) == a

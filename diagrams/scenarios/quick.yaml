@@ -1,5 +1,6 @@
 # The default rig with short tests, for tests and smoke runs: a few static
-# steps of 10 degrees (1.5 s settle, 0.5 s collect) and one dynamic cycle.
+# steps of 10 degrees (0.6 s ramps, 1.5 s settle, 0.5 s collect) and one
+# dynamic cycle.
 name: quick
 robot:
   true_robot_seed: 1
@@ -12,6 +13,7 @@ static:
   settle_s: 1.5
   collect_s: 0.5
   max_steps: 8
+  move_s: 0.6
 dynamic:
   frequency_hz: 0.5
   max_span_deg: 150.0
