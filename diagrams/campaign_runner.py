@@ -24,6 +24,7 @@ from diagrams.calibration_rig import make_calibration_rig, simulate_rig
 from diagrams.campaign_writer import campaign_dict, truth_dict, write_test_files, write_yaml
 from diagrams.scenario import Scenario, ScenarioError
 from diagrams.test_plan import JointMotion, dynamic_motion, static_motion
+from kinematics.atomic_io import check_output_folder, install_folder, temporary_folder_beside
 from kinematics.dh import load_model
 from kinematics.lines import joint_lines_in_s0
 from kinematics.sarcos import DHErrors, reference_counts, true_robot
@@ -40,10 +41,6 @@ from systems.triaxial_accelerometer_params import (
 
 TRIAD_PRESETS = {"ideal": lambda seed: ideal(), "qa700": qa700, "qa3000": qa3000}
 KINDS = ("static", "dynamic")
-
-
-class CampaignExistsError(FileExistsError):
-    """The output folder exists and is not empty (use force)."""
 
 
 @dataclass
@@ -168,25 +165,6 @@ class _Progress:
             sys.stderr.flush()
 
 
-def _prepare_output(out_dir: str, force: bool) -> None:
-    if os.path.exists(out_dir):
-        if not os.path.isdir(out_dir):
-            raise CampaignExistsError(f"{out_dir} exists and is not a folder")
-        if os.listdir(out_dir) and not force:
-            raise CampaignExistsError(f"{out_dir} exists and is not empty; use --force to replace it")
-
-
-def _install(tmp: str, out_dir: str) -> None:
-    """Move the finished campaign ``tmp`` to ``out_dir`` (replacing it)."""
-    old = None
-    if os.path.exists(out_dir):
-        old = f"{out_dir}.old-{os.getpid()}"
-        os.rename(out_dir, old)
-    os.rename(tmp, out_dir)
-    if old:
-        shutil.rmtree(old)
-
-
 @dataclass
 class CampaignSummary:
     """What a run did: folder, per-test (name, simulated s, wall s), totals."""
@@ -207,7 +185,7 @@ def run_campaign(scenario: Scenario, out_dir: str, *, joints=None, jobs=None, fo
     """
     start = time.perf_counter()
     out_dir = os.path.abspath(out_dir)
-    _prepare_output(out_dir, force)
+    check_output_folder(out_dir, force)
     model = scenario_true_model(scenario)
     ref = reference_counts()
     q_start = start_configuration(model, ref)
@@ -216,12 +194,7 @@ def run_campaign(scenario: Scenario, out_dir: str, *, joints=None, jobs=None, fo
     triad = TRIAD_PRESETS[scenario.triad.preset](scenario.triad.instance_seed)
     jobs = max(1, min(jobs or os.cpu_count() or 1, len(specs)))
 
-    parent = os.path.dirname(out_dir)
-    os.makedirs(parent, exist_ok=True)
-    tmp = os.path.join(parent, f".{os.path.basename(out_dir)}.partial-{os.getpid()}")
-    if os.path.exists(tmp):
-        shutil.rmtree(tmp)
-    os.makedirs(tmp)
+    tmp = temporary_folder_beside(out_dir)
     try:
         # Longest tests first, for a balanced load.
         order = sorted(specs, key=lambda s: -s.motion.duration_s)
@@ -250,7 +223,7 @@ def run_campaign(scenario: Scenario, out_dir: str, *, joints=None, jobs=None, fo
             tests=[(s.name, s.joint, s.kind) for s in specs],
             extra={"simulation": {"scenario": scenario.name, "seed": int(scenario.seed),
                                   "true_robot": model.name, "triad_preset": scenario.triad.preset}}))
-        _install(tmp, out_dir)
+        install_folder(tmp, out_dir)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

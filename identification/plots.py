@@ -21,7 +21,11 @@ truth, with the estimators' one-sigma) and ``validation.png`` (end-point
 position errors of the identified and the nominal model).
 
 Every figure has a function that returns the data it draws (SI units), so the
-values can be checked apart from the rendering. Figures are drawn on
+values can be checked apart from the rendering. The campaign given with an
+estimate must be the one it was identified from (with
+``identify_campaign(..., correct_triad=True)``, the corrected campaign of
+:func:`identification.triad_calibration.corrected_campaign`), since the
+estimate's still windows and gravity model refer to its readings. Figures are drawn on
 :class:`matplotlib.figure.Figure` with the Agg canvas (no pyplot, no global
 state), rendered to PNG bytes and written atomically.
 
@@ -659,6 +663,12 @@ def plot_reconstructed_trajectory(campaign, estimate, path):
         tc = d.truth_centre * mm
         a.plot(*tc, "s", mfc="none", color="tab:green", ms=9, mew=1.2, label="true centre")
     a.plot(0.0, 0.0, ".", color="k", ms=4, label="S0 origin (sensor at q$_{ref}$)")
+    lines = [f"|circle centre - identified| = {mm * np.linalg.norm(d.circle_centre - d.identified_centre):.2f} mm"]
+    if d.truth_centre is not None:
+        lines += [f"|circle centre - true| = {mm * np.linalg.norm(d.circle_centre - d.truth_centre):.2f} mm",
+                  f"|identified - true| = {mm * np.linalg.norm(d.identified_centre - d.truth_centre):.2f} mm"]
+    lines.append(f"{len(d.t)} samples over {d.t[-1] - d.t[0]:.2f} s, {d.iterations} passes")
+    a.text(1.02, 0.0, "\n".join(lines), transform=a.transAxes, fontsize="small", va="bottom", ha="left")
     a.set_aspect("equal", adjustable="datalim")
     a.set_xlabel("x$_w$ [mm]")
     a.set_ylabel("y$_w$ [mm]")

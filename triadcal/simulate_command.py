@@ -1,9 +1,10 @@
 """``triadcal simulate``: simulate a scenario and write a campaign folder."""
 
-import os
+import sys
 
-from diagrams.campaign_runner import CampaignExistsError, run_campaign
+from diagrams.campaign_runner import run_campaign
 from diagrams.scenario import ScenarioError, load_scenario, scenario_names, with_overrides
+from kinematics.atomic_io import OutputExistsError
 
 
 def parse_joints(text: str) -> list:
@@ -36,8 +37,8 @@ def run(args) -> int:
         joints = parse_joints(args.joints) if args.joints else None
         summary = run_campaign(scenario, args.out, joints=joints, jobs=args.jobs, force=args.force,
                                progress=not args.quiet)
-    except (ScenarioError, CampaignExistsError, ValueError) as exc:
-        print(f"triadcal simulate: {exc}", file=os.sys.stderr)
+    except (ScenarioError, OutputExistsError, ValueError) as exc:
+        print(f"triadcal simulate: {exc}", file=sys.stderr)
         return 2
     print(f"campaign written to {summary.folder}: {len(summary.tests)} tests, "
           f"{summary.simulated_s:.0f} simulated s in {summary.wall_s:.1f} s wall on {summary.jobs} processes")

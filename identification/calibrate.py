@@ -1,0 +1,170 @@
+"""From a campaign folder to a calibration folder: identify every joint's
+line, turn the lines into a standard DH model, validate it against the truth
+when the campaign has one, and write calibration.json, a URDF, report.md and
+the figures.
+
+The output folder is built under a temporary name and renamed when complete,
+so an interrupted run leaves no half-written calibration.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from identification.calibration_io import write_calibration
+from identification.campaign import CampaignWarning, read_campaign
+from identification.identify import identify_campaign
+from identification.lines_to_dh import DHFromLines, isotropic_line_covariance, lines_to_dh
+from identification.report import report_markdown
+from identification.validation import ValidationResult, validate
+from kinematics.atomic_io import check_output_folder, install_folder, temporary_folder_beside
+from kinematics.dh import DHModel, load_model
+from kinematics.lines import Line, angle_between
+from kinematics.sarcos import nominal_model
+from kinematics.urdf import save_urdf
+
+#: Configurations of the validation (at least 1,000, the project's brief).
+VALIDATION_CONFIGURATIONS = 1000
+
+
+@dataclass
+class JointError:
+    """One joint's line against truth.yaml: axis angle (rad) and the distance
+    (m) between the points nearest the S0 origin."""
+
+    joint: int
+    axis_error_rad: float
+    point_error_m: float
+
+
+@dataclass
+class CalibrationResult:
+    """Everything ``calibrate`` found.
+
+    estimates: per joint (identification.identify.JointEstimate); dh:
+    DHFromLines (None when not every joint was tested); nominal: the
+    uncalibrated DHModel (or None); errors: JointError per joint when the
+    campaign has truth; validation: ValidationResult or None; timings (s).
+    """
+
+    campaign: object
+    method: str
+    estimates: list
+    dh: DHFromLines | None
+    nominal: DHModel | None
+    errors: list
+    validation: ValidationResult | None
+    warnings: list = field(default_factory=list)
+    timings: dict = field(default_factory=dict)
+
+
+def default_nominal(campaign) -> DHModel | None:
+    """The nominal model a campaign implies: the Sarcos-like model for a
+    campaign of the simulated Sarcos-like arm, else None."""
+    if str(campaign.robot.name).startswith("sarcos-like") and campaign.robot.joints == 7:
+        return nominal_model()
+    return None
+
+
+def _truth_model(campaign, nominal) -> DHModel:
+    lines = [Line(j.axis_direction, j.axis_point) for j in sorted(campaign.truth.joints, key=lambda j: j.joint)]
+    return lines_to_dh(lines, campaign.robot.reference_counts, campaign.robot.counts_per_revolution,
+                       ranges=None if nominal is None else nominal.ranges, sign_hint=nominal,
+                       name="truth").model
+
+
+def calibrate(campaign_folder, *, method="direct", nominal: DHModel | str | None = None,
+              correct_triad=False, validation_count=VALIDATION_CONFIGURATIONS, seed=0,
+              read_options=None) -> CalibrationResult:
+    """Read and identify ``campaign_folder``.
+
+    method: centre-of-rotation method ("direct", "double-integration",
+    "encoder-velocity"). nominal: the uncalibrated DHModel or a path to its
+    YAML (joint ranges for validation and DH sign conventions; default: the
+    Sarcos-like model for a simulated Sarcos-like campaign). correct_triad:
+    self-calibrate the triad's gain and bias from the still windows first.
+    """
+    t0 = time.perf_counter()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", CampaignWarning)
+        campaign = read_campaign(campaign_folder, **(read_options or {}))
+    t_read = time.perf_counter() - t0
+    if isinstance(nominal, (str, os.PathLike)):
+        nominal = load_model(nominal)
+    if nominal is None:
+        nominal = default_nominal(campaign)
+    if nominal is not None and nominal.n != campaign.robot.joints:
+        raise ValueError(f"the nominal model has {nominal.n} joints, the campaign {campaign.robot.joints}")
+    t1 = time.perf_counter()
+    estimates = identify_campaign(campaign, method, correct_triad=correct_triad)
+    t_identify = time.perf_counter() - t1
+    notes = [str(w.message) for w in caught]
+
+    dh = None
+    n = campaign.robot.joints
+    if [e.joint for e in estimates] == list(range(1, n + 1)):
+        covariances = [isotropic_line_covariance(e.as_line(), e.direction_std_rad, e.point_std_m) for e in estimates]
+        dh = lines_to_dh([e.as_line() for e in estimates], campaign.robot.reference_counts,
+                         campaign.robot.counts_per_revolution,
+                         ranges=None if nominal is None else nominal.ranges, sign_hint=nominal,
+                         line_covariances=covariances, name=f"{campaign.robot.name}-calibrated")
+    else:
+        notes.append(f"only joints {[e.joint for e in estimates]} of 1..{n} were tested: "
+                     f"no DH model, URDF or validation without every joint's line")
+
+    errors, validation = [], None
+    if campaign.truth is not None:
+        for e in estimates:
+            tj = campaign.truth.joint(e.joint)
+            truth_line = Line(tj.axis_direction, tj.axis_point)
+            errors.append(JointError(e.joint, angle_between(e.direction, truth_line.direction),
+                                     float(np.linalg.norm(e.as_line().point - truth_line.point))))
+        if dh is not None and len(campaign.truth.joints) == n:
+            validation = validate(dh.model, _truth_model(campaign, nominal), campaign.robot.reference_counts,
+                                  nominal=nominal, count=validation_count, seed=seed)
+    return CalibrationResult(campaign, method, estimates, dh, nominal, errors, validation, notes,
+                             {"read_s": t_read, "identify_s": t_identify,
+                              "total_s": time.perf_counter() - t0})
+
+
+def write_calibration_folder(result: CalibrationResult, out_dir, *, force=False, plots=True) -> list:
+    """Write calibration.json, calibrated.urdf, report.md and the figures
+    into ``out_dir`` (refused if it is not empty, unless ``force``); returns
+    the file names written."""
+    check_output_folder(out_dir, force)
+    tmp = temporary_folder_beside(out_dir)
+    try:
+        written = []
+        figures = []
+        if plots:
+            from identification.plots import write_all_plots
+
+            figures = [os.path.basename(p) for p in
+                       write_all_plots(result.campaign, result.estimates, tmp, validation=result.validation)]
+        if result.dh is not None:
+            est = result.estimates
+            write_calibration(
+                os.path.join(tmp, "calibration.json"),
+                axis_directions=[e.direction for e in est], axis_points=[e.point for e in est],
+                axis_direction_std_rad=[e.direction_std_rad for e in est],
+                axis_point_std_m=[e.point_std_m for e in est],
+                percussion_offset_m=float(np.mean([e.percussion_offset_m for e in est])),
+                model=result.dh.model)
+            save_urdf(result.dh.model, os.path.join(tmp, "calibrated.urdf"))
+            written += ["calibration.json", "calibrated.urdf"]
+        from kinematics.atomic_io import write_text_atomic
+
+        write_text_atomic(os.path.join(tmp, "report.md"), report_markdown(result, figures))
+        written += ["report.md"] + figures
+        install_folder(tmp, out_dir)
+    except BaseException:
+        import shutil
+
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return written
