@@ -44,10 +44,11 @@ from systems.triaxial_accelerometer import add_triaxial_accelerometer
 class RigLogs:
     """What one simulated test produced.
 
-    t_accel (N,) s; accel (N, 3) m/s^2, specific force in S after the A/D;
-    temperature (N,) deg C after the A/D; t_joints (M,) s; counts (M, n)
-    int64; q_true (M, n) rad, the plant's joint angles at the times t_joints (for tests and truth; not written to campaigns); analog
-    (K, 3) m/s^2 and t_analog (K,) s, the triad before the A/D, when logged.
+    t_accel (N,) s: sampling instants; accel (N, 3) m/s^2, specific force in
+    S after the A/D; temperature (N,) deg C after the A/D; t_joints (M,) s;
+    counts (M, n) int64. When logged (for tests, never written to
+    campaigns): q_true (M, n) rad, the plant's joint angles at t_joints;
+    analog (K, 3) m/s^2 at t_analog (K,) s, the triad before the A/D.
     """
 
     t_accel: np.ndarray
@@ -55,7 +56,7 @@ class RigLogs:
     temperature: np.ndarray
     t_joints: np.ndarray
     counts: np.ndarray
-    q_true: np.ndarray
+    q_true: np.ndarray = None
     t_analog: np.ndarray = None
     analog: np.ndarray = None
 
@@ -110,21 +111,23 @@ class CalibrationRig:
 
 def make_calibration_rig(*, true_model, servo_params, triad_params, ad_config, joint_sensor_config,
                          q_start, joint_index: int, motion: JointMotion, time_step: float,
-                         log_analog: bool = False, meshcat=None) -> CalibrationRig:
+                         log_analog: bool = False, log_state: bool = False,
+                         meshcat=None) -> CalibrationRig:
     """Build the rig for one test of joint ``joint_index`` (0-based).
 
     true_model: DHModel of the simulated arm. q_start: (n,) rad, where every
     test starts (q_ref). motion: the joint's commanded motion. time_step:
     plant and servo step (s). log_analog: also log the triad's analog output
-    (before the A/D) at every plant step. meshcat: optional Meshcat to watch
-    the arm.
+    (before the A/D) at every plant step. log_state: also log the plant's
+    joint angles at the joint-sensor rate (for tests). meshcat: optional
+    Meshcat to watch the arm.
     """
     builder = DiagramBuilder()
     # A continuous plant, integrated by the simulator with fixed-step
     # semi-explicit Euler at ``time_step`` (see ``simulate_rig``): the same
     # scheme a discrete plant uses, at half its cost a step here (no contact
     # solver), and its acceleration output is the instantaneous one.
-    arm = build_arm_plant(builder, true_model, time_step=0.0)
+    arm = build_arm_plant(builder, true_model, time_step=0.0, with_scene_graph=meshcat is not None)
     plant = arm.plant
     n = plant.num_positions()
     trajectory = arm_trajectory(q_start, joint_index, motion)
@@ -160,7 +163,8 @@ def make_calibration_rig(*, true_model, servo_params, triad_params, ad_config, j
     joints_period = 1.0 / joint_sensor_config.sample_rate_hz
     accel_log = LogVectorOutput(ad.sampled_output, builder, publish_period=accel_period)
     joints_log = LogVectorOutput(sensors.counts_output, builder, publish_period=joints_period)
-    state_log = LogVectorOutput(plant.get_state_output_port(), builder, publish_period=joints_period)
+    state_log = (LogVectorOutput(plant.get_state_output_port(), builder, publish_period=joints_period)
+                 if log_state else None)
     analog_log = (LogVectorOutput(triad.specific_force_output, builder, publish_period=time_step)
                   if log_analog else None)
     if meshcat is not None:
@@ -194,7 +198,7 @@ def simulate_rig(rig: CalibrationRig, *, q_start, seed: int) -> RigLogs:
     simulator.AdvanceTo(rig.duration_s)
     accel = rig.accel_log.FindLog(context)
     joints = rig.joints_log.FindLog(context)
-    state = rig.state_log.FindLog(context)
+    state = rig.state_log.FindLog(context) if rig.state_log is not None else None
     n = plant.num_positions()
     analog = rig.analog_log.FindLog(context) if rig.analog_log is not None else None
     # A logger publishing at t_k reads a sample-and-hold output sampled at
@@ -208,7 +212,7 @@ def simulate_rig(rig: CalibrationRig, *, q_start, seed: int) -> RigLogs:
         temperature=accel.data()[3, 1:].copy(),
         t_joints=joints.sample_times()[1:] - joints_period,
         counts=np.rint(joints.data()[:, 1:].T).astype(np.int64),
-        q_true=state.data()[:n, :-1].T.copy(),
+        q_true=None if state is None else state.data()[:n, :-1].T.copy(),
         t_analog=None if analog is None else analog.sample_times()[:-1].copy(),
         analog=None if analog is None else analog.data()[:, :-1].T.copy(),
     )

@@ -101,6 +101,7 @@ def build_arm_plant(
     link_masses_kg=LINK_MASSES_KG,
     joint_damping=JOINT_DAMPING_N_M_S,
     discrete_contact_approximation: str = "",
+    with_scene_graph: bool = True,
 ) -> ArmPlant:
     """Add the arm of ``model`` to ``builder`` (a DiagramBuilder; when None a
     bare MultibodyPlant is made) and finalize it.
@@ -108,13 +109,17 @@ def build_arm_plant(
     time_step: plant step (s), 0 for continuous. gravity_m_s2: magnitude of
     gravity along world -z. Every joint gets an actuator (torque input, N m)
     with no effort limit; the hydraulic servo sets the torque.
+    with_scene_graph: also add a SceneGraph (needed only to visualise); a
+    plant without one is cheaper to simulate.
     """
     if model is None:
         raise ValueError("build_arm_plant needs a DHModel")
     if len(link_masses_kg) != model.n:
         raise ValueError(f"{len(link_masses_kg)} link masses for {model.n} joints")
-    if builder is not None:
+    if builder is not None and with_scene_graph:
         plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step)
+    elif builder is not None:
+        plant, scene_graph = builder.AddNamedSystem("plant", MultibodyPlant(time_step)), None
     else:
         plant, scene_graph = MultibodyPlant(time_step), None
     plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -gravity_m_s2])

@@ -19,7 +19,7 @@ import math
 import numpy as np
 import pydrake.symbolic as sym
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import SymbolicVectorSystem, ZeroOrderHold
+from pydrake.systems.primitives import MatrixGain, SymbolicVectorSystem, ZeroOrderHold
 
 # Paper, Section 3.2: "encoders with interpolation boxes capable of a
 # resolution of 400,000 counts per revolution", "encoder data read at a
@@ -88,20 +88,24 @@ class JointSensorQuantizer(Diagram):
             raise ValueError("counts_per_revolution must be positive")
         self._params = params
         width = n if positions_only else 2 * n
-        self._n, self._width = n, width
-        u = sym.MakeVectorVariable(width, "theta")
+        self._n = n
+        u = sym.MakeVectorVariable(n, "theta")
         counts = [sym.floor((u[i] - zero[i]) * (cpr[i] / (2 * math.pi))) for i in range(n)]
         builder = DiagramBuilder()
-        # Sample and hold in C++ (ZeroOrderHold), then floor to counts in a
-        # stateless SymbolicVectorSystem. Its one constant continuous state
-        # only lets it sit in a diagram with a continuous plant, where every
-        # subsystem is asked for time derivatives.
-        hold = builder.AddNamedSystem("encoder_sampler", ZeroOrderHold(params.sample_period, width))
+        # Angles only (a C++ MatrixGain drops the rates), sampled and held in
+        # C++ (ZeroOrderHold), then floored to counts in a stateless
+        # SymbolicVectorSystem of n inputs (its cost grows with its inputs).
+        # Its one constant continuous state only lets it sit in a diagram
+        # with a continuous plant, where every subsystem is asked for time
+        # derivatives.
+        select = builder.AddNamedSystem("angles", MatrixGain(np.eye(n, width)))
+        hold = builder.AddNamedSystem("encoder_sampler", ZeroOrderHold(params.sample_period, n))
         unused = sym.Variable("unused")
         floor = builder.AddNamedSystem("encoder_floor", SymbolicVectorSystem(
             state=[unused], dynamics=[sym.Expression(0.0)], input=u, output=counts))
+        builder.Connect(select.get_output_port(), hold.get_input_port())
         builder.Connect(hold.get_output_port(), floor.get_input_port())
-        builder.ExportInput(hold.get_input_port(), "joint_state")
+        builder.ExportInput(select.get_input_port(), "joint_state")
         builder.ExportOutput(floor.get_output_port(), "counts")
         builder.BuildInto(self)
         self._sampler = hold
@@ -118,7 +122,4 @@ class JointSensorQuantizer(Diagram):
         """Sets the held counts (n) in the root ``context``, e.g. to the
         reading at the initial configuration."""
         angles = (np.asarray(counts, dtype=float) + 0.5) * 2 * math.pi / self._cpr + self._zero
-        held = np.zeros(self._width)
-        held[:self._n] = angles
-        sub = self._sampler.GetMyMutableContextFromRoot(context)
-        sub.SetDiscreteState(held)
+        self._sampler.GetMyMutableContextFromRoot(context).SetDiscreteState(angles)

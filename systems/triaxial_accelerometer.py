@@ -10,11 +10,15 @@ component.  The error model (`apply_sensor_errors`, parameters in
 the conditioning filter of the A/D (`systems.ad_sampler`), as on the rig.
 
 Implementation note (speed): the chain is evaluated once per 1 ms plant
-step.  The error model is one ``SymbolicVectorSystem`` (Drake C++) built by
-calling `apply_sensor_errors` on symbolic variables, so the tested numeric
-function and the simulated system are the same code.  Measured on the
-reference machine at 1 kHz: ~3 us a step as a SymbolicVectorSystem, ~35 us a
-step as a Python LeafSystem output calling the same function.  Noise comes
+step.  The error model's linear parts (misalignment, noise, vibration,
+clipping) are Drake C++ primitives; its scale, bias and second-order terms
+are one small ``SymbolicVectorSystem`` built by calling
+`scale_bias_nonlinearity` on symbolic variables, the same function
+`apply_sensor_errors` uses, so the tested numeric model and the simulated
+system are the same code.  A SymbolicVectorSystem's cost grows with its
+number of inputs (it fills a symbolic environment each call): with all 16
+inputs it took over a quarter of the rig's time; a Python LeafSystem output
+calling the same function cost ~35 us a step.  Noise comes
 from Drake ``RandomSource`` systems (Gaussian), seeded by
 ``Diagram.SetRandomContext``; the temperature is a discrete ``AffineSystem``
 (drift plus Gauss-Markov term); the vibration a Drake ``Sine``.
@@ -29,8 +33,8 @@ import pydrake.symbolic as sym
 from pydrake.common import RandomDistribution
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import (AffineSystem, MatrixGain, Multiplexer,
-                                        RandomSource, Sine, SymbolicVectorSystem)
+from pydrake.systems.primitives import (Adder, AffineSystem, MatrixGain, Multiplexer,
+                                        RandomSource, Saturation, Sine, SymbolicVectorSystem)
 from pydrake.systems.sensors import Accelerometer
 
 from systems.triaxial_accelerometer_params import TriadParams
@@ -61,6 +65,46 @@ def vibration_basis(direction) -> np.ndarray:
     return np.column_stack([t, n1, n2])
 
 
+def misalignment_matrix(params: TriadParams) -> np.ndarray:
+    """The (3, 9) matrix that maps the stacked ideal specific forces
+    [f(p_x); f(p_y); f(p_z)] (m/s^2 in S) to the three sensed components
+    m_k . f(p_k) along the (misaligned) sensing directions."""
+    M = misaligned_axes(params.misalignment)
+    G = np.zeros((3, 9))
+    for k in range(3):
+        G[k, 3 * k:3 * k + 3] = M[k]
+    return G
+
+
+def scale_bias_nonlinearity(params: TriadParams, sensed, temperature):
+    """Readings before noise, vibration and clipping, from the sensed
+    components a_k = m_k . f(p_k) (m/s^2): (1 + scale error(T)) a_k + K2 a_k^2
+    + bias(T), with third-order temperature models. Float or
+    ``pydrake.symbolic`` entries."""
+    dT = temperature - params.reference_temperature
+    sth = np.asarray(params.scale_factor_thermal, dtype=float).reshape(3, 3)
+    bth = np.asarray(params.bias_thermal, dtype=float).reshape(3, 3)
+    out = []
+    for k in range(3):
+        a = sensed[k]
+        scale = 1.0 + params.scale_factor_error[k]
+        bias = params.bias[k]
+        dTj = 1.0
+        for j in range(3):
+            dTj = dTj * dT
+            if sth[k, j] != 0.0:
+                scale = scale + sth[k, j] * dTj
+            if bth[k, j] != 0.0:
+                bias = bias + bth[k, j] * dTj
+        y = a if (isinstance(scale, float) and scale == 1.0) else scale * a
+        if params.second_order_nonlinearity[k] != 0.0:
+            y = y + params.second_order_nonlinearity[k] * a * a
+        if not (isinstance(bias, float) and bias == 0.0):
+            y = y + bias
+        out.append(y)
+    return out
+
+
 def apply_sensor_errors(params: TriadParams, specific_forces, temperature,
                         noise=None, vibration=None, *, clip: bool = True):
     """Readings of the three accelerometers from the ideal specific forces.
@@ -81,35 +125,17 @@ def apply_sensor_errors(params: TriadParams, specific_forces, temperature,
     Returns
     -------
     array (3,)
-        y_k (m/s^2), the model in `systems.triaxial_accelerometer_params`.
-        With `ideal` parameters y_k = f(p_k)[k] exactly.
+        y_k (m/s^2), the model in `systems.triaxial_accelerometer_params`:
+        clip(scale_bias_nonlinearity(misalignment_matrix f, T) + noise +
+        vibration). With `ideal` parameters y_k = f(p_k)[k] exactly.
     """
     params.check()
-    f = np.asarray(specific_forces).reshape(3, 3)
-    M = misaligned_axes(params.misalignment)
-    dT = temperature - params.reference_temperature
-    sth = np.asarray(params.scale_factor_thermal, dtype=float).reshape(3, 3)
-    bth = np.asarray(params.bias_thermal, dtype=float).reshape(3, 3)
+    f = np.asarray(specific_forces).reshape(9)
+    G = misalignment_matrix(params)
+    sensed = [f[3 * k + k] if np.array_equal(G[k], np.eye(9)[3 * k + k]) else
+              sum(G[k, j] * f[j] for j in range(9) if G[k, j] != 0.0) for k in range(3)]
     out = []
-    for k in range(3):
-        if np.array_equal(M[k], _AXES[k]):
-            a = f[k, k]
-        else:
-            a = sum(M[k, j] * f[k, j] for j in range(3))
-        scale = 1.0 + params.scale_factor_error[k]
-        bias = params.bias[k]
-        dTj = 1.0
-        for j in range(3):
-            dTj = dTj * dT
-            if sth[k, j] != 0.0:
-                scale = scale + sth[k, j] * dTj
-            if bth[k, j] != 0.0:
-                bias = bias + bth[k, j] * dTj
-        y = a if (isinstance(scale, float) and scale == 1.0) else scale * a
-        if params.second_order_nonlinearity[k] != 0.0:
-            y = y + params.second_order_nonlinearity[k] * a * a
-        if not (isinstance(bias, float) and bias == 0.0):
-            y = y + bias
+    for k, y in enumerate(scale_bias_nonlinearity(params, sensed, temperature)):
         if noise is not None:
             y = y + noise[k]
         if vibration is not None:
@@ -211,39 +237,48 @@ class TriaxialAccelerometer(Diagram):
             RandomDistribution.kGaussian, 1, h_t))
         builder.Connect(temp_noise.get_output_port(), temp.get_input_port())
 
-        # Error model, symbolic (see module docstring).
-        fvar = sym.MakeVectorVariable(9, "f")
+        # Error model (see module docstring): the linear parts in C++
+        # primitives, only scale, bias and K2 (3 sensed components and T) in a
+        # SymbolicVectorSystem, whose cost grows with its number of inputs.
+        sensed = builder.AddNamedSystem("misalignment", MatrixGain(misalignment_matrix(params)))
+        builder.Connect(mux9.get_output_port(), sensed.get_input_port())
+        avar = sym.MakeVectorVariable(3, "a")
         tvar = sym.Variable("T")
-        wvar = sym.MakeVectorVariable(3, "w")
-        vvar = sym.MakeVectorVariable(3, "v")
-        sig_n = np.asarray(params.noise_density, dtype=float) * math.sqrt(0.5 / time_step)
-        noise = [sig_n[k] * wvar[k] for k in range(3)] if np.any(sig_n > 0) else None
-        amp = np.asarray(params.vibration_amplitude, dtype=float)
-        basis = vibration_basis(params.vibration_tangential_direction)
-        vib = ([sum(basis[k, j] * vvar[j] for j in range(3)) for k in range(3)]
-               if np.any(amp != 0) else None)
-        y = apply_sensor_errors(params, fvar, tvar, noise, vib)
+        y = scale_bias_nonlinearity(params, avar, tvar)
         y = [e if isinstance(e, sym.Expression) else sym.Expression(e) for e in y]
-        inputs = np.concatenate([fvar, [tvar], wvar, vvar])
         # Stateless; its one constant continuous state only lets it sit in a
         # diagram with a continuous plant, where every subsystem is asked for
         # time derivatives.
         unused = sym.Variable("unused")
-        errors = builder.AddNamedSystem("error_model", SymbolicVectorSystem(
-            state=[unused], dynamics=[sym.Expression(0.0)], input=inputs, output=y))
-        emux = builder.AddNamedSystem("error_mux", Multiplexer([9, 1, 3, 3]))
-        builder.Connect(mux9.get_output_port(), emux.get_input_port(0))
+        errors = builder.AddNamedSystem("scale_bias_nonlinearity", SymbolicVectorSystem(
+            state=[unused], dynamics=[sym.Expression(0.0)], input=np.concatenate([avar, [tvar]]),
+            output=y))
+        emux = builder.AddNamedSystem("error_mux", Multiplexer([3, 1]))
+        builder.Connect(sensed.get_output_port(), emux.get_input_port(0))
         builder.Connect(temp.get_output_port(), emux.get_input_port(1))
+        builder.Connect(emux.get_output_port(), errors.get_input_port())
+        # Additive white noise (density -> per-sample std at time_step) and
+        # vibration (amplitudes along the tangential basis), then clipping.
+        sig_n = np.asarray(params.noise_density, dtype=float) * math.sqrt(0.5 / time_step)
         noise_src = builder.AddNamedSystem("accel_noise", RandomSource(
             RandomDistribution.kGaussian, 3, time_step))
-        builder.Connect(noise_src.get_output_port(), emux.get_input_port(2))
+        noise_gain = builder.AddNamedSystem("noise_std", MatrixGain(np.diag(sig_n)))
+        builder.Connect(noise_src.get_output_port(), noise_gain.get_input_port())
+        amp = np.asarray(params.vibration_amplitude, dtype=float)
         sine = builder.AddNamedSystem("vibration", Sine(
             amp, 2 * math.pi * np.asarray(params.vibration_frequency_hz, dtype=float),
             np.asarray(params.vibration_phase, dtype=float)))
-        builder.Connect(sine.get_output_port(0), emux.get_input_port(3))
-        builder.Connect(emux.get_output_port(), errors.get_input_port())
-
-        builder.ExportOutput(errors.get_output_port(), "specific_force")
+        vib_gain = builder.AddNamedSystem("vibration_axes", MatrixGain(
+            vibration_basis(params.vibration_tangential_direction)))
+        builder.Connect(sine.get_output_port(0), vib_gain.get_input_port())
+        total = builder.AddNamedSystem("add_noise_vibration", Adder(3, 3))
+        builder.Connect(errors.get_output_port(), total.get_input_port(0))
+        builder.Connect(noise_gain.get_output_port(), total.get_input_port(1))
+        builder.Connect(vib_gain.get_output_port(), total.get_input_port(2))
+        r = params.output_range
+        clip = builder.AddNamedSystem("output_range", Saturation(-r * np.ones(3), r * np.ones(3)))
+        builder.Connect(total.get_output_port(), clip.get_input_port())
+        builder.ExportOutput(clip.get_output_port(), "specific_force")
         builder.ExportOutput(ideal_out.get_output_port(), "ideal_specific_force")
         builder.ExportOutput(temp.get_output_port(), "temperature")
         builder.BuildInto(self)

@@ -30,7 +30,7 @@ def _simulate(joint, kind, triad_params):
     rig = make_calibration_rig(
         true_model=model, servo_params=servo, triad_params=triad_params, ad_config=scenario.ad,
         joint_sensor_config=scenario.joint_sensors, q_start=q_start, joint_index=joint - 1,
-        motion=spec.motion, time_step=scenario.plant_time_step_s, log_analog=True)
+        motion=spec.motion, time_step=scenario.plant_time_step_s, log_analog=True, log_state=True)
     return model, q_start, spec, simulate_rig(rig, q_start=q_start, seed=3)
 
 
