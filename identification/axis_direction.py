@@ -428,28 +428,29 @@ def fit_static_model(s, theta, z_init=None):
     # Gauss-Newton steps in a minimal parameterisation about the program's
     # solution: they polish it to machine precision and their Jacobian gives
     # the covariance.
-    for _ in range(3):
+    # Converged when the last step turns z by less than a thousandth of z's
+    # own standard deviation (or 1e-12 rad): an absolute limit alone fails on
+    # short, noisy tests where rounding moves z by more.
+    for _ in range(10):
         b0 = tangent_basis(zs)
         p0 = np.concatenate([[0.0, 0.0], cs, b0.T @ us])
         r0 = _static_residual(p0, zs, b0, s, theta)
         jac = _static_jacobian(p0, zs, b0, s, theta)
         step, *_ = np.linalg.lstsq(jac, -r0, rcond=None)
+        dof = r0.size - 7
+        sigma2 = float(r0 @ r0) / dof
+        cov = sigma2 * np.linalg.inv(jac.T @ jac)
+        ct = cov[:2, :2]
+        turn = float(np.linalg.norm(step[:2]))
+        if turn <= max(1e-3 * float(np.sqrt(np.trace(ct))), 1e-12):
+            break
         p1 = p0 + step
         dz = b0 @ p1[:2]
         rot = rotation_about(_unit(dz), np.linalg.norm(dz)) if np.linalg.norm(dz) > 0 else np.eye(3)
         zs, cs, us = rot @ zs, p1[2:5], rot @ (b0 @ p1[5:7])
-    b0 = tangent_basis(zs)
-    p0 = np.concatenate([[0.0, 0.0], cs, b0.T @ us])
-    r0 = _static_residual(p0, zs, b0, s, theta)
-    jac = _static_jacobian(p0, zs, b0, s, theta)
-    step, *_ = np.linalg.lstsq(jac, -r0, rcond=None)
-    if np.linalg.norm(step[:2]) > 1e-9:
+    else:
         raise RuntimeError(f"static model fit did not converge: last Gauss-Newton step turns z by "
-                           f"{np.linalg.norm(step[:2]):.3g} rad (SNOPT info {info})")
-    dof = r0.size - 7
-    sigma2 = float(r0 @ r0) / dof
-    cov = sigma2 * np.linalg.inv(jac.T @ jac)
-    ct = cov[:2, :2]
+                           f"{turn:.3g} rad (SNOPT info {info})")
     return StaticModel(direction=zs, c=cs, u=us, cov_tangent=ct, tangent=b0,
                        std_rad=float(np.sqrt(np.trace(ct))), cov_params=cov,
                        residual_std=float(np.sqrt(sigma2)), solver=result.get_solver_id().name())

@@ -1,0 +1,71 @@
+"""End-point accuracy of the calibrated arm for each centre-of-rotation
+method, beside the nominal model and the paper's estimate.
+
+    python benchmarks/endpoint_accuracy.py [CAMPAIGN_DIR] [--scenario default] [--seed 0]
+
+Without CAMPAIGN_DIR the scenario is simulated into a temporary folder first.
+Prints, per method, the end-point position error (mm) and orientation error
+(mrad) of T(q_ref)^-1 T(q) against the simulated truth over 1,000 random
+configurations (RMS, median, max), and the identification time. The paper
+(Canepa et al., Section 6) estimated a cumulative end-point error of 15 mm
+for its experiment. Target (the project's issue): `direct` end-point RMS
+<= 1 mm on the default campaign.
+"""
+
+import argparse
+import os
+import shutil
+import sys
+import tempfile
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+from identification.calibrate import calibrate  # noqa: E402
+from identification.identify import METHODS  # noqa: E402
+
+PAPER_ENDPOINT_ERROR_MM = 15.0  # Canepa et al., Section 6
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("campaign", nargs="?", help="campaign folder with truth.yaml (default: simulate)")
+    parser.add_argument("--scenario", default="default")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--correct-triad", action="store_true")
+    args = parser.parse_args()
+    tmp = None
+    folder = args.campaign
+    if folder is None:
+        from diagrams.campaign_runner import run_campaign
+        from diagrams.scenario import load_scenario, with_overrides
+
+        tmp = tempfile.mkdtemp(prefix="triadcal-endpoint-")
+        folder = os.path.join(tmp, "campaign")
+        run_campaign(with_overrides(load_scenario(args.scenario), seed=args.seed), folder)
+    rows = []
+    nominal = None
+    for method in METHODS:
+        start = time.perf_counter()
+        result = calibrate(folder, method=method, correct_triad=args.correct_triad)
+        wall = time.perf_counter() - start
+        v = result.validation
+        if v is None:
+            print("the campaign has no truth.yaml (or not every joint): nothing to compare with")
+            return 2
+        nominal = v
+        rows.append((method, v.position, v.orientation, wall))
+    print(f"campaign {folder}: end-point pose error over {len(nominal.counts)} configurations")
+    print(f"{'model':<20} {'pos rms':>8} {'median':>8} {'max':>8} [mm]  {'ori rms':>8} {'median':>8} {'max':>8} [mrad]  time [s]")
+    for method, p, o, wall in rows:
+        print(f"{method:<20} {p.rms:8.3f} {p.median:8.3f} {p.max:8.3f}       {o.rms:8.3f} {o.median:8.3f} {o.max:8.3f}  {wall:8.1f}")
+    p, o = nominal.nominal_position, nominal.nominal_orientation
+    print(f"{'nominal (uncalib.)':<20} {p.rms:8.3f} {p.median:8.3f} {p.max:8.3f}       {o.rms:8.3f} {o.median:8.3f} {o.max:8.3f}")
+    print(f"{'paper (estimate)':<20} {PAPER_ENDPOINT_ERROR_MM:8.1f}")
+    if tmp:
+        shutil.rmtree(tmp)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
