@@ -259,22 +259,28 @@ class TriaxialAccelerometer(Diagram):
         builder.Connect(emux.get_output_port(), errors.get_input_port())
         # Additive white noise (density -> per-sample std at time_step) and
         # vibration (amplitudes along the tangential basis), then clipping.
+        # A term that is off adds no systems (each one costs a little at
+        # every step, even when it outputs zeros).
+        terms = [errors.get_output_port()]
         sig_n = np.asarray(params.noise_density, dtype=float) * math.sqrt(0.5 / time_step)
-        noise_src = builder.AddNamedSystem("accel_noise", RandomSource(
-            RandomDistribution.kGaussian, 3, time_step))
-        noise_gain = builder.AddNamedSystem("noise_std", MatrixGain(np.diag(sig_n)))
-        builder.Connect(noise_src.get_output_port(), noise_gain.get_input_port())
+        if np.any(sig_n > 0):
+            noise_src = builder.AddNamedSystem("accel_noise", RandomSource(
+                RandomDistribution.kGaussian, 3, time_step))
+            noise_gain = builder.AddNamedSystem("noise_std", MatrixGain(np.diag(sig_n)))
+            builder.Connect(noise_src.get_output_port(), noise_gain.get_input_port())
+            terms.append(noise_gain.get_output_port())
         amp = np.asarray(params.vibration_amplitude, dtype=float)
-        sine = builder.AddNamedSystem("vibration", Sine(
-            amp, 2 * math.pi * np.asarray(params.vibration_frequency_hz, dtype=float),
-            np.asarray(params.vibration_phase, dtype=float)))
-        vib_gain = builder.AddNamedSystem("vibration_axes", MatrixGain(
-            vibration_basis(params.vibration_tangential_direction)))
-        builder.Connect(sine.get_output_port(0), vib_gain.get_input_port())
-        total = builder.AddNamedSystem("add_noise_vibration", Adder(3, 3))
-        builder.Connect(errors.get_output_port(), total.get_input_port(0))
-        builder.Connect(noise_gain.get_output_port(), total.get_input_port(1))
-        builder.Connect(vib_gain.get_output_port(), total.get_input_port(2))
+        if np.any(amp != 0):
+            sine = builder.AddNamedSystem("vibration", Sine(
+                amp, 2 * math.pi * np.asarray(params.vibration_frequency_hz, dtype=float),
+                np.asarray(params.vibration_phase, dtype=float)))
+            vib_gain = builder.AddNamedSystem("vibration_axes", MatrixGain(
+                vibration_basis(params.vibration_tangential_direction)))
+            builder.Connect(sine.get_output_port(0), vib_gain.get_input_port())
+            terms.append(vib_gain.get_output_port())
+        total = builder.AddNamedSystem("add_noise_vibration", Adder(len(terms), 3))
+        for k, port in enumerate(terms):
+            builder.Connect(port, total.get_input_port(k))
         r = params.output_range
         clip = builder.AddNamedSystem("output_range", Saturation(-r * np.ones(3), r * np.ones(3)))
         builder.Connect(total.get_output_port(), clip.get_input_port())
