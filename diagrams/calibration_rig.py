@@ -123,11 +123,17 @@ def make_calibration_rig(*, true_model, servo_params, triad_params, ad_config, j
     Meshcat to watch the arm.
     """
     builder = DiagramBuilder()
-    # A continuous plant, integrated by the simulator with fixed-step
-    # semi-explicit Euler at ``time_step`` (see ``simulate_rig``): the same
-    # scheme a discrete plant uses, at half its cost a step here (no contact
-    # solver), and its acceleration output is the instantaneous one.
-    arm = build_arm_plant(builder, true_model, time_step=0.0, with_scene_graph=meshcat is not None)
+    # A discrete plant and a discrete servo, both updated every ``time_step``
+    # from the same state, so the plant's reported acceleration (that of the
+    # step just taken) and its pose form a consistent pair, one step old: a
+    # pure lag the identification estimates. (A continuous plant was half the
+    # cost a step, but with the servo's torque changing at the instant the
+    # sensors sample, the triad saw the previous step's torque with the new
+    # pose: a 1 % error that biased the wrist joints' centres by 3 mm; a
+    # continuous servo integrated with it by RK2 at 1 ms went unstable on
+    # the coupled arm.)
+    arm = build_arm_plant(builder, true_model, time_step=time_step, with_scene_graph=meshcat is not None,
+                          discrete_contact_approximation="kTamsi")
     plant = arm.plant
     n = plant.num_positions()
     trajectory = arm_trajectory(q_start, joint_index, motion)
@@ -181,6 +187,9 @@ def simulate_rig(rig: CalibrationRig, *, q_start, seed: int) -> RigLogs:
     pressures holding the feed-forward torque, filters settled), noise seeded
     with ``seed``, to the end of its motion."""
     simulator = Simulator(rig.diagram)
+    # The only continuous states left are constant placeholders (see the
+    # sensors' SymbolicVectorSystems): a fixed-step first-order integrator
+    # keeps them from costing anything.
     ResetIntegratorFromFlags(simulator, "semi_explicit_euler", rig.time_step)
     simulator.get_mutable_integrator().set_fixed_step_mode(True)
     context = simulator.get_mutable_context()

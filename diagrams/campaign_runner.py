@@ -96,7 +96,8 @@ def plan_tests(scenario: Scenario, model, q_start, joints=None) -> list:
 
 
 def servo_params_for_campaign(model, q_start, specs, time_step) -> HydraulicServoParams:
-    """One servo design for the whole campaign: each joint sized for the
+    """One servo design for the whole campaign, for a discrete plant at
+    ``time_step`` (s): each joint sized for the
     geometric mean of the smallest and largest inertia about its axis over
     the commanded test configurations, so its oil-column mode stays stable
     and damped at the plant step across the campaign."""

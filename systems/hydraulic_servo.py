@@ -181,8 +181,11 @@ class HydraulicServo(Diagram):
       discrete plant is explicit: the torque of step k uses the pressure of
       step k.
 
-    The discrete state is [x_v (n); P (n, Pa)], updated every ``time_step``
-    seconds (use the plant's step).
+    The state is [x_v (n); P (n, Pa)]: discrete, updated every
+    ``time_step`` seconds (use the plant's step) with the exact
+    zero-order-hold discretisation; or, with ``time_step`` 0, continuous, to
+    be integrated together with a continuous plant (then everything that
+    reads the plant's accelerations sees the torque the plant moves with).
     """
 
     def __init__(self, *, params: HydraulicServoParams, time_step: float,
@@ -195,7 +198,10 @@ class HydraulicServo(Diagram):
         a = params.arrays()
         self._a = a
         A, B, C = continuous_servo_matrices(params)
-        Ad, Bd = discretize_zoh(A, B, time_step)
+        if time_step > 0:
+            Ad, Bd = discretize_zoh(A, B, time_step)
+        else:
+            Ad, Bd = A, B  # continuous: integrated with the plant
         # Input of the discrete part: [u_sat (n); measured_state (2n)].
         builder = DiagramBuilder()
         sizes = [2 * n, 2 * n] + ([n] if with_feedforward else [])
@@ -250,14 +256,21 @@ class HydraulicServo(Diagram):
         P = tau / a["displacement"]
         xv = (a["flow_pressure_coefficient"] + a["leakage_coefficient"]) * P / a["flow_gain"]
         sub = self._lin.GetMyMutableContextFromRoot(context)
-        sub.SetDiscreteState(np.concatenate([xv, P]))
+        if self._time_step > 0:
+            sub.SetDiscreteState(np.concatenate([xv, P]))
+        else:
+            sub.SetContinuousState(np.concatenate([xv, P]))
 
     def get_pressure(self, context) -> np.ndarray:
         """Load pressures P (n, Pa), from the root context."""
-        sub = self._lin.GetMyContextFromRoot(context)
-        return np.array(sub.get_discrete_state_vector().value()[self._n:])
+        return self._state(context)[self._n:]
 
     def get_spool_position(self, context) -> np.ndarray:
         """Spool positions x_v (n, fraction of full stroke), from the root context."""
+        return self._state(context)[:self._n]
+
+    def _state(self, context) -> np.ndarray:
         sub = self._lin.GetMyContextFromRoot(context)
-        return np.array(sub.get_discrete_state_vector().value()[:self._n])
+        if self._time_step > 0:
+            return np.array(sub.get_discrete_state_vector().value())
+        return np.array(sub.get_continuous_state_vector().CopyToVector())
