@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.common import RandomGenerator
 from pydrake.math import RigidTransform
-from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
+from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Demultiplexer, LogVectorOutput, Multiplexer, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
@@ -187,11 +187,6 @@ def simulate_rig(rig: CalibrationRig, *, q_start, seed: int) -> RigLogs:
     pressures holding the feed-forward torque, filters settled), noise seeded
     with ``seed``, to the end of its motion."""
     simulator = Simulator(rig.diagram)
-    # The only continuous states left are constant placeholders (see the
-    # sensors' SymbolicVectorSystems): a fixed-step first-order integrator
-    # keeps them from costing anything.
-    ResetIntegratorFromFlags(simulator, "semi_explicit_euler", rig.time_step)
-    simulator.get_mutable_integrator().set_fixed_step_mode(True)
     context = simulator.get_mutable_context()
     rig.diagram.SetRandomContext(context, RandomGenerator(int(seed)))
     plant = rig.arm.plant

@@ -160,12 +160,11 @@ class ADSampler(Diagram):
         codes = [sym.min(sym.max(sym.floor((y[i] - lo[i]) * (1.0 / lsb[i]) + 0.5), 0.0),
                          2.0**nb[i] - 1) for i in range(m)]
         # Sample and hold in C++ (ZeroOrderHold), then round and saturate in a
-        # stateless SymbolicVectorSystem; its one constant continuous state
-        # only lets it sit in a diagram with a continuous plant.
+        # stateless SymbolicVectorSystem (of m inputs: its cost grows with
+        # them). Stateless SymbolicVectorSystems refuse CalcTimeDerivatives,
+        # so the diagram must have no continuous state (a discrete plant).
         hold = builder.AddNamedSystem("sample_and_hold", ZeroOrderHold(params.sample_period, m))
-        unused = sym.Variable("unused")
-        conv = builder.AddNamedSystem("converter", SymbolicVectorSystem(
-            state=[unused], dynamics=[sym.Expression(0.0)], input=y, output=codes))
+        conv = builder.AddNamedSystem("converter", SymbolicVectorSystem(input=y, output=codes))
         builder.Connect(filt.get_output_port(), hold.get_input_port())
         scale = builder.AddNamedSystem("code_to_units", AffineSystem(
             np.zeros((0, 0)), np.zeros((0, m)), np.zeros(0), np.zeros((m, 0)),

@@ -184,8 +184,7 @@ class HydraulicServo(Diagram):
     The state is [x_v (n); P (n, Pa)]: discrete, updated every
     ``time_step`` seconds (use the plant's step) with the exact
     zero-order-hold discretisation; or, with ``time_step`` 0, continuous, to
-    be integrated together with a continuous plant (then everything that
-    reads the plant's accelerations sees the torque the plant moves with).
+    be integrated together with a continuous plant.
     """
 
     def __init__(self, *, params: HydraulicServoParams, time_step: float,

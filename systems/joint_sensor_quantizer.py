@@ -95,14 +95,11 @@ class JointSensorQuantizer(Diagram):
         # Angles only (a C++ MatrixGain drops the rates), sampled and held in
         # C++ (ZeroOrderHold), then floored to counts in a stateless
         # SymbolicVectorSystem of n inputs (its cost grows with its inputs).
-        # Its one constant continuous state only lets it sit in a diagram
-        # with a continuous plant, where every subsystem is asked for time
-        # derivatives.
+        # Stateless SymbolicVectorSystems refuse CalcTimeDerivatives, so the
+        # diagram must have no continuous state (a discrete plant).
         select = builder.AddNamedSystem("angles", MatrixGain(np.eye(n, width)))
         hold = builder.AddNamedSystem("encoder_sampler", ZeroOrderHold(params.sample_period, n))
-        unused = sym.Variable("unused")
-        floor = builder.AddNamedSystem("encoder_floor", SymbolicVectorSystem(
-            state=[unused], dynamics=[sym.Expression(0.0)], input=u, output=counts))
+        floor = builder.AddNamedSystem("encoder_floor", SymbolicVectorSystem(input=u, output=counts))
         builder.Connect(select.get_output_port(), hold.get_input_port())
         builder.Connect(hold.get_output_port(), floor.get_input_port())
         builder.ExportInput(select.get_input_port(), "joint_state")

@@ -246,13 +246,10 @@ class TriaxialAccelerometer(Diagram):
         tvar = sym.Variable("T")
         y = scale_bias_nonlinearity(params, avar, tvar)
         y = [e if isinstance(e, sym.Expression) else sym.Expression(e) for e in y]
-        # Stateless; its one constant continuous state only lets it sit in a
-        # diagram with a continuous plant, where every subsystem is asked for
-        # time derivatives.
-        unused = sym.Variable("unused")
+        # Stateless, so the diagram must have no continuous state (a discrete
+        # plant): stateless SymbolicVectorSystems refuse CalcTimeDerivatives.
         errors = builder.AddNamedSystem("scale_bias_nonlinearity", SymbolicVectorSystem(
-            state=[unused], dynamics=[sym.Expression(0.0)], input=np.concatenate([avar, [tvar]]),
-            output=y))
+            input=np.concatenate([avar, [tvar]]), output=y))
         emux = builder.AddNamedSystem("error_mux", Multiplexer([3, 1]))
         builder.Connect(sensed.get_output_port(), emux.get_input_port(0))
         builder.Connect(temp.get_output_port(), emux.get_input_port(1))
