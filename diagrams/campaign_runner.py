@@ -152,9 +152,13 @@ class _Progress:
     def __init__(self, total: int, enabled: bool):
         self.total, self.done, self.enabled = total, 0, enabled
         self.start = time.perf_counter()
+        self._draw("started")
 
     def step(self, label: str) -> None:
         self.done += 1
+        self._draw(label)
+
+    def _draw(self, label: str) -> None:
         if self.enabled:
             width = 30
             filled = int(width * self.done / self.total)
