@@ -221,10 +221,9 @@ def fit_axis_unit_norm(s, theta=None):
     n = s.shape[0]
     if n < 4:
         raise ValueError(f"need at least 4 still windows to fit an axis with its covariance, got {n}")
-    z0, c0 = eigen_axis(s)
+    z0, _ = eigen_axis(s)
     if theta is not None:
         z0 = orient_axis(z0, s, np.asarray(theta, dtype=float))
-        c0 = float(z0 @ s.mean(axis=0))
     prog = MathematicalProgram()
     z = prog.NewContinuousVariables(3, "z")
     c = prog.NewContinuousVariables(1, "c")
@@ -236,7 +235,7 @@ def fit_axis_unit_norm(s, theta=None):
     prog.Add2NormSquaredCost(scale * np.hstack([sc, -np.ones((n, 1))]), np.zeros(n), np.concatenate([z, c]))
     prog.AddConstraint(sum(z[k] * z[k] for k in range(3)) == 1.0)
     prog.SetInitialGuess(z, z0)
-    prog.SetInitialGuess(c, [0.0])
+    prog.SetInitialGuess(c, [0.0])  # the centred c' is 0 at the eigen-solution
     solver = SnoptSolver()
     result = solver.Solve(prog, None, _snopt_options())
     info = result.get_solver_details().info

@@ -24,6 +24,8 @@ rho0 (the in-plane r at q_ref) gives the line's point -r in S0.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from scipy.integrate import cumulative_trapezoid
 from scipy.signal import butter, sosfiltfilt
@@ -140,6 +142,60 @@ def first_excursion_length(theta, fraction=0.01):
     return len(dev) if back.size == 0 else min(len(dev), peak + int(back[0]) + 1)
 
 
+@dataclass
+class IntegratedPath:
+    """Positions of the sensor origin in the joint frame from double
+    integration (paper eq. 6-8), with the circle fitted to them.
+
+    t, theta: (N,) s, rad; velocity, position: (N, 2) m/s, m, in the plane
+    perpendicular to z with the basis ``tangent_basis(z)``, zero at the
+    first sample; centre (2,) m and cov_centre (2, 2) m^2 of the circle,
+    radius m, residual_std m; iterations: percussion-correction passes.
+    """
+
+    t: np.ndarray
+    theta: np.ndarray
+    velocity: np.ndarray
+    position: np.ndarray
+    centre: np.ndarray
+    cov_centre: np.ndarray
+    radius: float
+    residual_std: float
+    iterations: int
+
+
+def double_integration_path(t, a_hat, theta, z, *, percussion_offset_m, cutoff_hz=CUTOFF_HZ,
+                            order=FILTER_ORDER, iterations=ITERATIONS, tolerance_m=TOLERANCE_M,
+                            first_excursion=True, start=0, stop=None) -> IntegratedPath:
+    """The integration of paper method 1: zero-phase low-pass, the percussion
+    correction d |e_k x z|^2 w^2 (eq. 9-10, iterated with w from the
+    integrated speed and the circle radius), rotation into the fixed frame
+    with the encoder angle (eq. 6), two trapezoid integrations from rest
+    (eq. 7-8) and a circle fit. Arguments as in
+    :func:`fit_centre_double_integration`."""
+    z = np.asarray(z, dtype=float) / np.linalg.norm(z)
+    stop = len(t) if stop is None else stop
+    if first_excursion:
+        stop = start + first_excursion_length(theta[start:stop])
+    af = lowpass(t, a_hat, cutoff_hz, order)[start:stop]
+    tt, th = t[start:stop], theta[start:stop]
+    q = percussion_weights(z)
+    omega2 = np.zeros(len(tt))
+    centre = None
+    done = 0
+    for done in range(1, max(1, iterations) + 1):
+        a_corr = af + percussion_offset_m * omega2[:, None] * q[None, :]
+        a_w = fixed_frame_acceleration(a_corr, th, z)
+        v = cumulative_trapezoid(a_w, tt, axis=0, initial=0.0)
+        x = cumulative_trapezoid(v, tt, axis=0, initial=0.0)
+        previous = centre
+        centre, radius, cov_c, res_std = fit_circle(x)
+        omega2 = np.sum(v * v, axis=1) / radius ** 2
+        if previous is not None and np.linalg.norm(centre - previous) < tolerance_m:
+            break
+    return IntegratedPath(tt, th, v, x, centre, cov_c, float(radius), float(res_std), done)
+
+
 def fit_centre_double_integration(t, a_hat, theta, z, *, percussion_offset_m, cutoff_hz=CUTOFF_HZ,
                                   order=FILTER_ORDER, iterations=ITERATIONS, tolerance_m=TOLERANCE_M,
                                   first_excursion=True, start=0, stop=None):
@@ -178,26 +234,13 @@ def fit_centre_double_integration(t, a_hat, theta, z, *, percussion_offset_m, cu
         ``residual_std`` in m (circle fit).
     """
     z = np.asarray(z, dtype=float) / np.linalg.norm(z)
-    stop = len(t) if stop is None else stop
-    if first_excursion:
-        stop = start + first_excursion_length(theta[start:stop])
-    af = lowpass(t, a_hat, cutoff_hz, order)[start:stop]
-    tt, th = t[start:stop], theta[start:stop]
-    q = percussion_weights(z)
+    path = double_integration_path(t, a_hat, theta, z, percussion_offset_m=percussion_offset_m,
+                                   cutoff_hz=cutoff_hz, order=order, iterations=iterations,
+                                   tolerance_m=tolerance_m, first_excursion=first_excursion,
+                                   start=start, stop=stop)
+    tt, th, centre, cov_c, res_std, done = path.t, path.theta, path.centre, path.cov_centre, \
+        path.residual_std, path.iterations
     basis = tangent_basis(z)
-    omega2 = np.zeros(len(tt))
-    centre = None
-    done = 0
-    for done in range(1, max(1, iterations) + 1):
-        a_corr = af + percussion_offset_m * omega2[:, None] * q[None, :]
-        a_w = fixed_frame_acceleration(a_corr, th, z)
-        v = cumulative_trapezoid(a_w, tt, axis=0, initial=0.0)
-        x = cumulative_trapezoid(v, tt, axis=0, initial=0.0)
-        previous = centre
-        centre, radius, cov_c, res_std = fit_circle(x)
-        omega2 = np.sum(v * v, axis=1) / radius ** 2
-        if previous is not None and np.linalg.norm(centre - previous) < tolerance_m:
-            break
     # Sensor origin relative to the centre at angle th[0]: -centre (x[0] = 0).
     rho0 = rot2(np.array([-th[0]]))[0] @ (-centre)
     r = basis @ rho0

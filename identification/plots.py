@@ -48,14 +48,11 @@ from dataclasses import dataclass
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
-from scipy.integrate import cumulative_trapezoid
 from scipy.signal import welch
 
 from identification.axis_direction import tangent_basis
-from identification.centre_direct import percussion_weights
 from identification.centre_double_integration import (CUTOFF_HZ, FILTER_ORDER, ITERATIONS, TOLERANCE_M,
-                                                      first_excursion_length, fit_circle,
-                                                      fixed_frame_acceleration, lowpass, rot2)
+                                                      double_integration_path, lowpass, rot2)
 from identification.joint_motion import prepare_dynamic, smooth_joint_angle
 from kinematics.atomic_io import write_bytes_atomic
 
@@ -562,9 +559,8 @@ def reconstructed_trajectory(campaign, estimate, *, cutoff_hz=CUTOFF_HZ, order=F
                              iterations=ITERATIONS, tolerance_m=TOLERANCE_M, first_excursion=True):
     """Data of Fig. 9: double integration of the dynamic test (paper method 1).
 
-    The steps of
-    :func:`~identification.centre_double_integration.fit_centre_double_integration`
-    with its own functions, keeping the integrated positions: the dynamic
+    :func:`~identification.centre_double_integration.double_integration_path`,
+    the integration that method 1 fits its circle to: the dynamic
     test with the estimate's gravity + bias removed (and its triad lag),
     zero-phase low-passed, percussion-corrected (eq. 9-10, iterated),
     rotated into the fixed frame with the encoder angle (eq. 6) and
@@ -591,25 +587,13 @@ def reconstructed_trajectory(campaign, estimate, *, cutoff_hz=CUTOFF_HZ, order=F
     data = prepare_dynamic(campaign, record, estimate.gravity, accel_delay_s=delay)
     z = np.asarray(estimate.direction, dtype=float)
     z = z / np.linalg.norm(z)
-    start, stop = data.start, data.stop
-    if first_excursion:
-        stop = start + first_excursion_length(data.theta[start:stop])
-    af = lowpass(data.t, data.a_hat, cutoff_hz, order)[start:stop]
-    tt, th = data.t[start:stop], data.theta[start:stop]
-    q = percussion_weights(z)
-    d = float(estimate.percussion_offset_m)
-    omega2 = np.zeros(len(tt))
-    centre = None
-    done = 0
-    for done in range(1, max(1, iterations) + 1):
-        a_w = fixed_frame_acceleration(af + d * omega2[:, None] * q[None, :], th, z)
-        v = cumulative_trapezoid(a_w, tt, axis=0, initial=0.0)
-        x = cumulative_trapezoid(v, tt, axis=0, initial=0.0)
-        previous = centre
-        centre, radius, _, _ = fit_circle(x)
-        omega2 = np.sum(v * v, axis=1) / radius ** 2
-        if previous is not None and np.linalg.norm(centre - previous) < tolerance_m:
-            break
+    path = double_integration_path(data.t, data.a_hat, data.theta, z,
+                                   percussion_offset_m=float(estimate.percussion_offset_m),
+                                   cutoff_hz=cutoff_hz, order=order, iterations=iterations,
+                                   tolerance_m=tolerance_m, first_excursion=first_excursion,
+                                   start=data.start, stop=data.stop)
+    tt, th, x, centre, radius, done = path.t, path.theta, path.position, path.centre, path.radius, \
+        path.iterations
     # Axis in the joint frame: A = Rot(-theta0) c; origin at theta0: A - c.
     axis_2d = rot2(np.array([-th[0]]))[0] @ centre
     offset = axis_2d - centre

@@ -81,7 +81,6 @@ def pd_gain_matrix(params: HydraulicServoParams, *, with_feedforward: bool):
     command whose steady-state pressure is exactly tau_ff / Dm.
     """
     a = params.arrays()
-    n = params.num_joints
     Kpd = np.hstack([np.diag(a["proportional_gain"]), np.diag(a["derivative_gain"])])
     blocks = [Kpd, -Kpd]
     if with_feedforward:

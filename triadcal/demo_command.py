@@ -3,7 +3,6 @@ identify it, print the per-joint table and the end-point error, and say
 where the report is."""
 
 import os
-import sys
 import time
 
 from diagrams.campaign_runner import run_campaign
