@@ -21,6 +21,7 @@ from identification.campaign import CampaignWarning, read_campaign
 from identification.identify import identify_campaign
 from identification.lines_to_dh import DHFromLines, isotropic_line_covariance, lines_to_dh
 from identification.report import report_markdown
+from identification.triad_calibration import corrected_campaign, triad_correction_from_campaign
 from identification.validation import ValidationResult, validate
 from kinematics.atomic_io import check_output_folder, install_folder, temporary_folder_beside
 from kinematics.dh import DHModel, load_model
@@ -101,9 +102,13 @@ def calibrate(campaign_folder, *, method="direct", nominal: DHModel | str | None
     if nominal is not None and nominal.n != campaign.robot.joints:
         raise ValueError(f"the nominal model has {nominal.n} joints, the campaign {campaign.robot.joints}")
     t1 = time.perf_counter()
-    estimates = identify_campaign(campaign, method, correct_triad=correct_triad)
-    t_identify = time.perf_counter() - t1
     notes = [str(w.message) for w in caught]
+    if correct_triad:
+        # Identify, report and plot the corrected readings alike.
+        campaign = corrected_campaign(campaign, triad_correction_from_campaign(campaign))
+        notes.append("triad gain and bias self-calibrated from the still windows (--correct-triad)")
+    estimates = identify_campaign(campaign, method)
+    t_identify = time.perf_counter() - t1
 
     dh = None
     n = campaign.robot.joints
