@@ -125,7 +125,8 @@ def _tangential_direction(model, q_start, joint: int) -> list:
 def _run_test(args):
     """Worker: simulate test ``name`` and write its two files into ``folder``.
     (The plan is rebuilt here: Drake trajectories do not cross processes.)"""
-    scenario, name, joints, servo_params, folder = args
+    scenario, name, joints, servo_params, folder = args[:5]
+    meshcat = args[5] if len(args) > 5 else None
     model = scenario_true_model(scenario)
     q_start = start_configuration(model, reference_counts())
     spec = next(s for s in plan_tests(scenario, model, q_start, joints) if s.name == name)
@@ -137,7 +138,7 @@ def _run_test(args):
     rig = make_calibration_rig(
         true_model=model, servo_params=servo_params, triad_params=triad, ad_config=scenario.ad,
         joint_sensor_config=scenario.joint_sensors, q_start=q_start, joint_index=spec.joint - 1,
-        motion=spec.motion, time_step=scenario.plant_time_step_s)
+        motion=spec.motion, time_step=scenario.plant_time_step_s, meshcat=meshcat)
     t0 = time.perf_counter()
     logs = simulate_rig(rig, q_start=q_start, seed=spec.seed)
     wall = time.perf_counter() - t0
@@ -182,11 +183,13 @@ class CampaignSummary:
 
 
 def run_campaign(scenario: Scenario, out_dir: str, *, joints=None, jobs=None, force: bool = False,
-                 progress: bool = True) -> CampaignSummary:
+                 progress: bool = True, meshcat=None) -> CampaignSummary:
     """Simulate ``scenario`` and write the campaign folder ``out_dir``.
 
     jobs: parallel processes (default: all cores). force: replace a
-    non-empty ``out_dir``. Returns a ``CampaignSummary``.
+    non-empty ``out_dir``. meshcat: a pydrake Meshcat to watch the arm in
+    (the tests then run one after the other in this process). Returns a
+    ``CampaignSummary``.
     """
     start = time.perf_counter()
     out_dir = os.path.abspath(out_dir)
@@ -197,13 +200,14 @@ def run_campaign(scenario: Scenario, out_dir: str, *, joints=None, jobs=None, fo
     specs = plan_tests(scenario, model, q_start, joints)
     servo_params = servo_params_for_campaign(model, q_start, specs, scenario.plant_time_step_s)
     triad = TRIAD_PRESETS[scenario.triad.preset](scenario.triad.instance_seed)
-    jobs = max(1, min(jobs or os.cpu_count() or 1, len(specs)))
+    jobs = 1 if meshcat is not None else max(1, min(jobs or os.cpu_count() or 1, len(specs)))
 
     tmp = temporary_folder_beside(out_dir)
     try:
         # Longest tests first, for a balanced load.
         order = sorted(specs, key=lambda s: -s.motion.duration_s)
-        work = [(scenario, spec.name, joints, servo_params, tmp) for spec in order]
+        work = [(scenario, spec.name, joints, servo_params, tmp) + ((meshcat,) if meshcat else ())
+                for spec in order]
         bar = _Progress(len(specs), progress)
         results = {}
         if jobs == 1:

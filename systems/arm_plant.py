@@ -18,7 +18,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.math import RigidTransform
+from pydrake.geometry import Box, Cylinder, Sphere
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import (
     AddMultibodyPlantSceneGraph,
     DiscreteContactApproximation,
@@ -92,6 +93,19 @@ def _cylinder_between(mass: float, radius: float, p_a, p_b, min_length: float) -
     return about_centre.Shift(-centre)
 
 
+def _add_segment_visual(plant, body, p_a, p_b, radius, name) -> None:
+    """A cylinder (visual only) joining points p_a and p_b (m, body frame)."""
+    axis = np.asarray(p_b, float) - np.asarray(p_a, float)
+    length = float(np.linalg.norm(axis))
+    if length < 1e-6:  # frames i-1 and i share an origin: a joint ball
+        plant.RegisterVisualGeometry(body, RigidTransform(np.asarray(p_a, float)), Sphere(radius), name,
+                                     [0.6, 0.6, 0.65, 1.0])
+        return
+    R = RotationMatrix.MakeFromOneVector(axis / length, 2)  # cylinder z along the segment
+    X = RigidTransform(R, 0.5 * (np.asarray(p_a, float) + np.asarray(p_b, float)))
+    plant.RegisterVisualGeometry(body, X, Cylinder(radius, length), name, [0.6, 0.6, 0.65, 1.0])
+
+
 def build_arm_plant(
     builder=None,
     model: DHModel | None = None,
@@ -109,8 +123,9 @@ def build_arm_plant(
     time_step: plant step (s), 0 for continuous. gravity_m_s2: magnitude of
     gravity along world -z. Every joint gets an actuator (torque input, N m)
     with no effort limit; the hydraulic servo sets the torque.
-    with_scene_graph: also add a SceneGraph (needed only to visualise); a
-    plant without one is cheaper to simulate.
+    with_scene_graph: also add a SceneGraph and visual geometry (cylinders
+    for the links and the handle, a box for the triad), to watch the arm in
+    Meshcat; a plant without them is cheaper to simulate.
     """
     if model is None:
         raise ValueError("build_arm_plant needs a DHModel")
@@ -146,6 +161,8 @@ def build_arm_plant(
         )
         joint.set_position_limits([dh.q_min], [dh.q_max])
         plant.AddJointActuator(f"actuator{i}", joint)
+        if scene_graph is not None:
+            _add_segment_visual(plant, body, X_BC[:3, 3], np.zeros(3), LINK_RADIUS_M, f"link{i}")
         links.append(body)
         joints.append(joint)
         parent_frame = body.body_frame()
@@ -161,6 +178,10 @@ def build_arm_plant(
         SpatialInertia.SolidBoxWithMass(TRIAD_MASS_KG, TRIAD_BLOCK_SIZE_M, TRIAD_BLOCK_SIZE_M, TRIAD_BLOCK_SIZE_M),
     )
     plant.WeldFrames(links[-1].body_frame(), triad.body_frame(), _rigid(tool))
+    if scene_graph is not None:
+        _add_segment_visual(plant, handle, np.zeros(3), tool[:3, 3], HANDLE_RADIUS_M, "handle")
+        plant.RegisterVisualGeometry(triad, RigidTransform(), Box(*(3 * [TRIAD_BLOCK_SIZE_M])), "triad",
+                                     [0.9, 0.5, 0.1, 1.0])
     plant.Finalize()
     return ArmPlant(
         plant=plant,

@@ -92,3 +92,16 @@ def test_cli_refuses_non_empty_output_and_unknown_scenarios(tmp_path, capsys):
     assert main(["simulate", "--scenario", "quick", "--out", str(out), "--joints", "7", "--force",
                  "--quiet"]) == 0
     assert not (out / "keep.txt").exists() and (out / "campaign.yaml").exists()
+
+
+def test_meshcat_run_shows_the_arm_and_writes_the_same_campaign(tmp_path):
+    from pydrake.geometry import Meshcat
+
+    meshcat = Meshcat()  # a local server only
+    scenario = load_scenario("quick")
+    run_campaign(scenario, tmp_path / "seen", joints=[7], progress=False, meshcat=meshcat)
+    run_campaign(scenario, tmp_path / "plain", joints=[7], progress=False)
+    assert _files(tmp_path / "seen") == _files(tmp_path / "plain")
+    # Every link, the handle and the triad were drawn.
+    for path in ("/drake/visualizer/link3", "/drake/visualizer/handle", "/drake/visualizer/triad"):
+        assert meshcat.HasPath(path), path

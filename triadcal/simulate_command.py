@@ -27,6 +27,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--jobs", type=int, help="parallel processes (default: all cores)")
     parser.add_argument("--force", action="store_true", help="replace a non-empty --out folder")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument("--meshcat", action="store_true",
+                        help="watch the arm in Drake's Meshcat (a local web page; tests run one at a time)")
 
 
 def run(args) -> int:
@@ -35,8 +37,13 @@ def run(args) -> int:
         if args.seed is not None:
             scenario = with_overrides(scenario, seed=args.seed)
         joints = parse_joints(args.joints) if args.joints else None
+        meshcat = None
+        if args.meshcat:
+            from pydrake.geometry import StartMeshcat
+
+            meshcat = StartMeshcat()
         summary = run_campaign(scenario, args.out, joints=joints, jobs=args.jobs, force=args.force,
-                               progress=not args.quiet)
+                               progress=not args.quiet, meshcat=meshcat)
     except (ScenarioError, OutputExistsError, ValueError) as exc:
         print(f"triadcal simulate: {exc}", file=sys.stderr)
         return 2
