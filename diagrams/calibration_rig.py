@@ -14,11 +14,12 @@ before the run (model-based feed-forward; without it the held joints sag by
 hundreds of counts while another joint moves). Randomness comes only from
 the RandomSource inputs, seeded once per run with ``SetRandomContext``.
 
-Timing: a logged triad sample at t is the analog specific force of about
-1.5 ms earlier: 0.64 ms is the group delay of the 250 Hz conditioning
-filter, the rest comes from the discrete 1 ms filter step and Drake's event
-order (measured with an ideal triad, see tests/test_rig.py). A real rig has
-a lag of its own; the identification estimates it.
+Timing: samples are stamped with their sampling instant, yet the triad's
+lag the encoders' by 1.3-1.9 ms (the identification's estimate on the
+default campaign): 0.64 ms is the group delay of the 250 Hz conditioning
+filter, about 1 ms comes from the plant reporting the acceleration of the
+step just taken, the rest from the discrete 1 ms filter step. A real rig
+has a lag of its own; the identification estimates it.
 """
 
 from dataclasses import dataclass
