@@ -13,6 +13,23 @@ m/s^2 in S):
 4. trapezoid integration twice from rest, eq. (7-8);
 5. least-squares circle fit of the positions; the centre gives the axis.
 
+Refinement, not in the paper (``onset_correction=True``; off by default): a
+move that starts with a jump in angular acceleration (eq. 11 does: alpha0 =
+theta_s (2 pi f0)^2 / 2 at t0) is sampled without its sub-sample position, so
+the trapezoid rule leaves a velocity error of up to |a(t0+)| h / 2 (h the
+triad's sample interval) that the second integration turns into drift. The
+encoder locates t0 to a fraction of a sample (:func:`motion_onset`: fit of
+theta - theta_rest = alpha0 (t - t0)^2 / 2 + c4 (t - t0)^4 to the first
+0.1 s of the move) and the samples around t0 are replaced so that the
+trapezoid sum over the onset interval equals the exact integral of an
+acceleration that is zero before t0 and constant just after
+(:func:`onset_corrected`). The fit is refused, and the samples left as they
+are, when the encoder does not show such a start. This is done before
+the low-pass: the zero-phase filter has unit gain at 0 Hz and commutes with
+summation, so its spreading of the jump ahead of t0 smooths the integrated
+path without adding drift, provided the integration starts at rest more
+than the filter's impulse response (about 3 / cutoff_hz) before t0.
+
 Steps 2-5 are repeated until the centre settles (the paper: no further gain
 after two passes, sec. 4; here the percussion term is larger relative to the
 motion and more passes are needed, see ``ITERATIONS``).
@@ -32,6 +49,7 @@ from scipy.signal import butter, sosfiltfilt
 
 from identification.axis_direction import tangent_basis
 from identification.centre_direct import CentreFit, percussion_weights
+from identification.joint_motion import SMOOTHING_WINDOW_S
 
 #: Low-pass corner, Hz (Canepa et al., sec. 5: 10 Hz bandwidth chosen from
 #: the spectrum, 20 Hz Butterworth in their Fig. 8).
@@ -142,6 +160,143 @@ def first_excursion_length(theta, fraction=0.01):
     return len(dev) if back.size == 0 else min(len(dev), peak + int(back[0]) + 1)
 
 
+#: Onset fit (refinement, see the module docstring): samples whose encoder
+#: angle departs from rest by more than ONSET_THRESHOLD_RAD (a few counts of
+#: a 400 000 count/rev encoder: 15.7 urad/count), during the first
+#: ONSET_WINDOW_S after the first such sample, s.
+ONSET_THRESHOLD_RAD = 1e-4
+ONSET_WINDOW_S = 0.1
+#: The fit is refused (no onset) when the angle does not depart monotonically
+#: or the fit's rms residual exceeds this fraction of the threshold: the move
+#: does not start as c2 tau^2 + c4 tau^4 (for instance a servo that starts
+#: smoothly or with a counter-swing). 0.1 x 1e-4 rad = 10 urad, 0.64 count
+#: of a 400 000 count/rev encoder, twice the rms of its rounding (0.29 count).
+ONSET_FIT_TOLERANCE = 0.1
+
+
+def motion_onset(t, theta, *, rest_angle=None, threshold_rad=ONSET_THRESHOLD_RAD, window_s=ONSET_WINDOW_S,
+                 skip_s=0.0):
+    """Start time of a move that begins with a jump in angular acceleration.
+
+    Least-squares fit (equal angle errors) of
+    theta - theta_rest = c2 tau^2 + c4 tau^4, tau = t - t0, to the samples
+    whose departure from rest exceeds ``threshold_rad``, from ``skip_s``
+    after the first of them over ``window_s``; c2 = alpha0 / 2. The quartic
+    term takes up the curvature of eq. (11), alpha0 (1 - cos w tau) / w^2 =
+    alpha0 (tau^2 / 2 - w^2 tau^4 / 24 + w^4 tau^6 / 720 - ...): the next
+    term is 1.7 urad (0.1 count) at tau = 0.1 s for f0 = 0.5 Hz,
+    theta_s = 150 deg (skip_s = 0), and c4 absorbs most of it further out.
+    A start with zero acceleration (tau^3 and up) does not fit and is
+    refused. Started from the straight line
+    sqrt(|theta - theta_rest|) = sqrt(|c2|) (t - t0).
+
+    ``skip_s`` leaves out the start of the departure where the angle is not
+    the encoder's own: a smoothed angle (the Savitzky-Golay smoothing of
+    :mod:`identification.joint_motion`) rings up to half its window either
+    side of a jump in acceleration, so the fit starts a window later.
+
+    Parameters
+    ----------
+    t : ndarray, shape (N,)
+        s.
+    theta : ndarray, shape (N,)
+        Encoder angle, rad; at rest at the first sample.
+    rest_angle : float, optional
+        theta_rest, rad; default ``theta[0]``.
+    threshold_rad, window_s, skip_s : float
+        rad, s, s.
+
+    Returns
+    -------
+    t0 : float or None
+        s; None when fewer than four samples are in the window, the angle
+        does not depart monotonically, or the model does not fit (rms
+        residual above ``ONSET_FIT_TOLERANCE * threshold_rad``).
+    alpha0 : float or None
+        Angular acceleration just after t0, 2 c2, rad/s^2.
+    """
+    t = np.asarray(t, dtype=float)
+    theta = np.asarray(theta, dtype=float)
+    rest = theta[0] if rest_angle is None else float(rest_angle)
+    dev = theta - rest
+    above = np.flatnonzero(np.abs(dev) > threshold_rad)
+    if above.size == 0:
+        return None, None
+    k1 = int(above[0])
+    sel = np.arange(k1, len(t))
+    sel = sel[(t[sel] >= t[k1] + skip_s) & (t[sel] <= t[k1] + skip_s + window_s)
+              & (np.abs(dev[sel]) > threshold_rad)]
+    if sel.size < 4:
+        return None, None
+    ts, ys = t[sel], dev[sel]
+    # A start from rest with a jump in acceleration departs monotonically.
+    if np.any(np.diff(np.sign(ys[0]) * ys) < -ONSET_FIT_TOLERANCE * threshold_rad):
+        return None, None
+    # Start: sqrt|dev| linear in t (weights sqrt|dev|: equal angle errors).
+    root = np.sqrt(np.abs(ys))
+    slope, intercept = np.polyfit(ts, root, 1, w=root)
+    if slope <= 0:
+        return None, None
+    t0 = -intercept / slope
+    c = np.array([np.sign(ys[0]) * slope * slope, 0.0])  # c2, c4
+    powers = np.array([2, 4])
+    for _ in range(20):  # Gauss-Newton in (t0, c2, c4)
+        tau = ts - t0
+        if np.any(tau <= 0):
+            return None, None
+        basis = tau[:, None] ** powers[None, :]
+        res = ys - basis @ c
+        dt0 = -(basis / tau[:, None]) @ (powers * c)
+        step, *_ = np.linalg.lstsq(np.column_stack([dt0, basis]), res, rcond=None)
+        t0 = t0 + step[0]
+        c = c + step[1:]
+        if abs(step[0]) < 1e-9:
+            break
+    tau = ts - t0
+    fit_rms = float(np.sqrt(np.mean((ys - (tau[:, None] ** powers[None, :]) @ c) ** 2)))
+    if not np.isfinite(t0) or t0 >= ts[0] or fit_rms > ONSET_FIT_TOLERANCE * threshold_rad:
+        return None, None
+    return float(t0), float(2.0 * c[0])
+
+
+def onset_corrected(t, a, t0):
+    """Accelerations whose trapezoid integral is exact across a jump at ``t0``.
+
+    The acceleration is taken as zero before t0 and constant from t0 to
+    t_(k+1) (t_(k-1) <= t0 < t_k), at its value a_(k+1): the sample at t_k
+    may lie within the onset's uncertainty of t0 and so on either side of
+    the jump, and is replaced by a_(k+1). With the samples before k-1 set to
+    zero, the trapezoid sum through t_k, h (a'_(k-1) + a'_k / 2), then
+    equals the exact a_(k+1) (t_k - t0): a'_(k-1) = a_(k+1) ((t_k - t0) / h - 1 / 2).
+    The neglected change of the acceleration over 2 h adds O(h^2 |da/dt|)
+    to the velocity.
+
+    Parameters
+    ----------
+    t : ndarray, shape (N,)
+        s, uniform.
+    a : ndarray, shape (N, ...)
+        Acceleration, m/s^2.
+    t0 : float
+        Onset, s.
+
+    Returns
+    -------
+    ndarray, shape (N, ...)
+        A copy of ``a`` with samples 0 .. k replaced; ``a`` itself when t0
+        is not inside the record or in its last interval.
+    """
+    k = int(np.searchsorted(t, t0, side="right"))
+    if k < 1 or k + 1 >= len(t):
+        return a
+    h = t[k] - t[k - 1]
+    out = np.array(a, dtype=float)
+    out[:k - 1] = 0.0
+    out[k] = out[k + 1]
+    out[k - 1] = out[k + 1] * ((t[k] - t0) / h - 0.5)
+    return out
+
+
 @dataclass
 class IntegratedPath:
     """Positions of the sensor origin in the joint frame from double
@@ -166,18 +321,28 @@ class IntegratedPath:
 
 def double_integration_path(t, a_hat, theta, z, *, percussion_offset_m, cutoff_hz=CUTOFF_HZ,
                             order=FILTER_ORDER, iterations=ITERATIONS, tolerance_m=TOLERANCE_M,
-                            first_excursion=True, start=0, stop=None) -> IntegratedPath:
+                            first_excursion=True, start=0, stop=None, onset_correction=False,
+                            onset_threshold_rad=ONSET_THRESHOLD_RAD, onset_window_s=ONSET_WINDOW_S,
+                            onset_skip_s=0.0) -> IntegratedPath:
     """The integration of paper method 1: zero-phase low-pass, the percussion
     correction d |e_k x z|^2 w^2 (eq. 9-10, iterated with w from the
     integrated speed and the circle radius), rotation into the fixed frame
     with the encoder angle (eq. 6), two trapezoid integrations from rest
-    (eq. 7-8) and a circle fit. Arguments as in
+    (eq. 7-8) and a circle fit; optionally the onset correction of the
+    module docstring (not in the paper). Arguments as in
     :func:`fit_centre_double_integration`."""
     z = np.asarray(z, dtype=float) / np.linalg.norm(z)
     stop = len(t) if stop is None else stop
     if first_excursion:
         stop = start + first_excursion_length(theta[start:stop])
-    af = lowpass(t, a_hat, cutoff_hz, order)[start:stop]
+    a_in = np.asarray(a_hat, dtype=float)
+    if onset_correction:
+        t0, _ = motion_onset(t[start:stop], theta[start:stop], threshold_rad=onset_threshold_rad,
+                             window_s=onset_window_s, skip_s=onset_skip_s)
+        if t0 is not None and t0 > t[start]:
+            a_in = np.array(a_in)
+            a_in[start:stop] = onset_corrected(t[start:stop], a_in[start:stop], t0)
+    af = lowpass(t, a_in, cutoff_hz, order)[start:stop]
     tt, th = t[start:stop], theta[start:stop]
     q = percussion_weights(z)
     omega2 = np.zeros(len(tt))
@@ -198,7 +363,9 @@ def double_integration_path(t, a_hat, theta, z, *, percussion_offset_m, cutoff_h
 
 def fit_centre_double_integration(t, a_hat, theta, z, *, percussion_offset_m, cutoff_hz=CUTOFF_HZ,
                                   order=FILTER_ORDER, iterations=ITERATIONS, tolerance_m=TOLERANCE_M,
-                                  first_excursion=True, start=0, stop=None):
+                                  first_excursion=True, start=0, stop=None, onset_correction=False,
+                                  onset_threshold_rad=ONSET_THRESHOLD_RAD, onset_window_s=ONSET_WINDOW_S,
+                                  onset_skip_s=0.0):
     """Paper method 1: double integration and circle fit.
 
     Parameters
@@ -227,6 +394,15 @@ def fit_centre_double_integration(t, a_hat, theta, z, *, percussion_offset_m, cu
         integrated.
     start, stop : int
         Integration range; the arm must be at rest at ``start``.
+    onset_correction : bool
+        Refinement, not in the paper (module docstring): locate the move's
+        start from the encoder (:func:`motion_onset`) and make the trapezoid
+        integral exact across a jump in acceleration there
+        (:func:`onset_corrected`). The triad's samples must be on the
+        encoder's time base (any lag removed) for t0 to apply to them.
+    onset_threshold_rad, onset_window_s, onset_skip_s : float
+        :func:`motion_onset` options (``threshold_rad``, ``window_s``,
+        ``skip_s``), rad, s, s.
 
     Returns
     -------
@@ -237,7 +413,9 @@ def fit_centre_double_integration(t, a_hat, theta, z, *, percussion_offset_m, cu
     path = double_integration_path(t, a_hat, theta, z, percussion_offset_m=percussion_offset_m,
                                    cutoff_hz=cutoff_hz, order=order, iterations=iterations,
                                    tolerance_m=tolerance_m, first_excursion=first_excursion,
-                                   start=start, stop=stop)
+                                   start=start, stop=stop, onset_correction=onset_correction,
+                                   onset_threshold_rad=onset_threshold_rad, onset_window_s=onset_window_s,
+                                   onset_skip_s=onset_skip_s)
     tt, th, centre, cov_c, res_std, done = path.t, path.theta, path.centre, path.cov_centre, \
         path.residual_std, path.iterations
     basis = tangent_basis(z)
@@ -265,8 +443,13 @@ def centre_double_integration(data, z, *, percussion_offset_m, **options):
         d, m.
     **options
         ``cutoff_hz``, ``order``, ``iterations``, ``tolerance_m``,
-        ``first_excursion``.
+        ``first_excursion``, ``onset_correction``, ``onset_threshold_rad``,
+        ``onset_window_s``, ``onset_skip_s`` (default here
+        ``SMOOTHING_WINDOW_S`` of :mod:`identification.joint_motion`, 0.1 s:
+        ``data.theta`` is the smoothed encoder angle, see
+        :func:`motion_onset`).
     """
+    options.setdefault("onset_skip_s", SMOOTHING_WINDOW_S)
     return fit_centre_double_integration(data.t, data.a_hat, data.theta, z,
                                          percussion_offset_m=percussion_offset_m,
                                          start=data.start, stop=data.stop, **options)
