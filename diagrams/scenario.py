@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from pydrake.common.yaml import yaml_load_typed
 
 from diagrams.test_plan import DynamicTestConfig, StaticTestConfig
+from kinematics.sarcos import DHErrors
 
 SCENARIO_FOLDER = os.path.join(os.path.dirname(__file__), "scenarios")
 
@@ -29,13 +30,13 @@ class RobotConfig:
 
     # Seed of the true robot's kinematic errors.
     true_robot_seed: int = 1
-    # Error standard deviations (m, rad). ASSUMPTIONS of an uncalibrated arm.
-    a_std_m: float = 0.002
-    d_std_m: float = 0.002
-    alpha_std_rad: float = 0.002
-    theta_offset_std_rad: float = 0.002
-    tool_position_std_m: float = 0.002
-    tool_rotation_std_rad: float = 0.002
+    # Error standard deviations (m, rad); defaults: kinematics.sarcos.DHErrors.
+    a_std_m: float = DHErrors.a_std_m
+    d_std_m: float = DHErrors.d_std_m
+    alpha_std_rad: float = DHErrors.alpha_std_rad
+    theta_offset_std_rad: float = DHErrors.theta_offset_std_rad
+    tool_position_std_m: float = DHErrors.tool_position_std_m
+    tool_rotation_std_rad: float = DHErrors.tool_rotation_std_rad
     # Optional DH model file (format triadcal-dh/1) used as the true robot
     # instead; empty: Sarcos-like nominal plus errors.
     true_model_file: str = ""

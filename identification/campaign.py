@@ -274,13 +274,19 @@ def _yaml_line(node_map, key):
     return None
 
 
-def _load_yaml(path):
-    fname = os.path.basename(path)
+def _read_text(path):
+    """The text of a campaign file; a missing one is a CampaignFormatError."""
     try:
         with open(path, encoding="utf-8") as f:
-            text = f.read()
+            return f.read()
     except FileNotFoundError:
-        raise CampaignFormatError(f"{fname}: file not found in {os.path.dirname(path) or '.'}") from None
+        raise CampaignFormatError(
+            f"{os.path.basename(path)}: file not found in {os.path.dirname(path) or '.'}") from None
+
+
+def _load_yaml(path):
+    fname = os.path.basename(path)
+    text = _read_text(path)
     try:
         doc = yaml.safe_load(text)
         node = yaml.compose(text)
@@ -389,11 +395,7 @@ def read_csv_table(path, required, optional=()):
         names the file, line (header = line 1) and column.
     """
     fname = os.path.basename(path)
-    try:
-        with open(path, encoding="utf-8") as f:
-            text = f.read()
-    except FileNotFoundError:
-        raise CampaignFormatError(f"{fname}: file not found in {os.path.dirname(path) or '.'}") from None
+    text = _read_text(path)
     nl = text.find("\n")
     header_line = (text if nl < 0 else text[:nl]).rstrip("\r")
     header = [h.strip() for h in header_line.split(",")]

@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from identification.axis_direction import rotation_about
 from identification.centre_direct import fit_centre_direct
 from identification.centre_double_integration import fit_centre_double_integration
 from identification.centre_encoder_velocity import fit_centre_encoder_velocity
 from identification.synthetic import cosine_move, quintic_move, triad_reading
+from trapezoid_bounds import trapezoid_bounds
 
 D = 0.0182  # percussion offset, m (Canepa et al., sec. 3.1: 18.2 +- 0.25 mm)
 
@@ -82,25 +82,9 @@ def test_direct_predicted_std_matches_scatter_over_200_trials(estimate_percussio
     assert 0.7 <= ratio <= 1.4, ratio
 
 
-def _discretisation_bounds(z, p, t, h, fine=20):
-    """Trapezoid-rule error bounds for one and two integrations of the in-plane
-    acceleration of the sensor origin over [t0, t1] at step h (m/s, m).
-
-    |E_v| <= T h^2/12 max|a''|; |E_x| <= T^2 h^2/24 max|a''| + T h^2/12 max|a'|
-    (composite trapezoid rule); derivatives of the closed-form motion
-    rho(t) = Rot(theta(t)) rho0 taken by finite differences on a fine grid."""
-    tf = np.linspace(t[0], t[-1], (len(t) - 1) * fine + 1)
-    th, _, _ = _motion("quintic", tf)
-    rho0 = -_nearest(z, p)
-    x = np.einsum("nij,j->ni", rotation_about(z, th), rho0)
-    dt = tf[1] - tf[0]
-    a = np.gradient(np.gradient(x, dt, axis=0), dt, axis=0)
-    a1 = np.gradient(a, dt, axis=0)
-    a2 = np.gradient(a1, dt, axis=0)
-    m1 = np.max(np.linalg.norm(a1[5:-5], axis=1))
-    m2 = np.max(np.linalg.norm(a2[5:-5], axis=1))
-    T = t[-1] - t[0]
-    return T * h * h / 12 * m2, T * T * h * h / 24 * m2 + T * h * h / 12 * m1
+def _discretisation_bounds(z, p, t, h):
+    """Trapezoid bounds (m/s, m) for the quintic motion (h: the step of t)."""
+    return trapezoid_bounds(z, p, t, lambda tf: _motion("quintic", tf))
 
 
 @pytest.mark.parametrize("z, p", LINES)

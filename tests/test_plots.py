@@ -14,6 +14,7 @@ from identification.identify import identify_campaign
 from identification.still_windows import still_windows_of_test
 from identification.synthetic import SyntheticProtocol, cosine_move, quintic_move, synthetic_campaign
 from identification.validation import ValidationResult
+from trapezoid_bounds import trapezoid_bounds
 
 G = 9.80665
 F0 = G * np.array([0.15, -0.25, 1.0]) / np.linalg.norm([0.15, -0.25, 1.0])
@@ -231,23 +232,9 @@ def test_trajectory_is_the_double_integration_estimate(cosine):
         assert 0.2 + 0.9 / COSINE.f0_hz < d.t[-1] - d.t[0] <= 0.2 + 1 / COSINE.f0_hz + 0.01
 
 
-def _discretisation_bound(z, p, t, fine=20):
-    """Error bound (m) of trapezoid double integration of the in-plane path of
-    rotation about (z, p) under the quintic motion: T^2 h^2 / 24 max|a''| +
-    T h^2 / 12 max|a'|, derivatives by finite differences on a fine grid."""
-    h = t[1] - t[0]
-    tf = np.linspace(t[0], t[-1], (len(t) - 1) * fine + 1)
-    th, _, _ = quintic_move(tf, 0.0, 2.0, 0.0, np.deg2rad(150.0))
-    rho0 = -(p - (p @ z) * z)
-    x = np.einsum("nij,j->ni", rotation_about(z, th), rho0)
-    dt = tf[1] - tf[0]
-    a = np.gradient(np.gradient(x, dt, axis=0), dt, axis=0)
-    a1 = np.gradient(a, dt, axis=0)
-    a2 = np.gradient(a1, dt, axis=0)
-    m1 = np.max(np.linalg.norm(a1[5:-5], axis=1))
-    m2 = np.max(np.linalg.norm(a2[5:-5], axis=1))
-    T = t[-1] - t[0]
-    return T * T * h * h / 24 * m2 + T * h * h / 12 * m1
+def _discretisation_bound(z, p, t):
+    """Trapezoid bound (m) of double integration under the quintic motion."""
+    return trapezoid_bounds(z, p, t, lambda tf: quintic_move(tf, 0.0, 2.0, 0.0, np.deg2rad(150.0)))[1]
 
 
 def test_reconstructed_trajectory_against_the_known_circle():
