@@ -8,8 +8,8 @@ Usage::
 Prints, per joint and centre-of-rotation method, the axis error (mrad) and
 the point error (mm) against truth.yaml, the estimators' own standard
 deviations, the triad-to-encoder lag used (ms) and the identification wall
-time. The paper's methods run twice: as in the paper (no lag), and with the
-lag the direct fit estimated ("+lag"). Targets (project issue 4): axis
+time. Every method uses the lag that minimises the direct fit's residual;
+the paper's methods also run as in the paper, with no lag ("-nolag"). Targets (project issue 4): axis
 <= 0.3 mrad; paper's methods <= 3 mm (Canepa et al., sec. 4); direct <= 0.5 mm;
 all tests identified in < 10 s.
 """
@@ -26,7 +26,7 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from identification.campaign import read_campaign, write_campaign  # noqa: E402
-from identification.identify import METHODS, identify_campaign, identify_joint  # noqa: E402
+from identification.identify import METHODS, identify_campaign  # noqa: E402
 from identification.triad_calibration import corrected_campaign, triad_correction_from_campaign  # noqa: E402
 
 
@@ -86,20 +86,13 @@ def main(argv=None):
     print(f"campaign {args.campaign}: {len(cam.tests)} tests, read in {t_read:.2f} s")
     print(f"{'joint':>5} {'method':>22} {'axis mrad':>10} {'std mrad':>9} {'point mm':>9} {'std mm':>8} "
           f"{'lag ms':>7} {'time s':>7}")
-    lags = {}
-    runs = [(m, None) for m in METHODS] + [(m, "lag") for m in METHODS if m != "direct"]
-    for method, variant in runs:
+    runs = [(m, None) for m in METHODS] + [(m, 0.0) for m in METHODS if m != "direct"]
+    for method, delay in runs:
         t0 = time.perf_counter()
-        if variant == "lag":
-            # The paper's methods given the triad lag that the direct fit found.
-            estimates = [identify_joint(cam, j, method, accel_delay_s=lags[j]) for j in cam.joints_tested()]
-        else:
-            estimates = identify_campaign(cam, method)
+        estimates = identify_campaign(cam, method, accel_delay_s=delay)
         wall = time.perf_counter() - t0
-        label = method + ("+lag" if variant else "")
+        label = method + ("-nolag" if delay == 0.0 else "")
         for e in estimates:
-            if method == "direct":
-                lags[e.joint] = e.centre.delay_s
             tj = cam.truth.joint(e.joint)
             print(f"{e.joint:>5} {label:>22} {1e3 * _angle(e.direction, tj.axis_direction):>10.4f} "
                   f"{1e3 * e.direction_std_rad:>9.4f} {1e3 * np.linalg.norm(e.point - tj.axis_point):>9.4f} "

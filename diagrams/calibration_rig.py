@@ -14,12 +14,13 @@ before the run (model-based feed-forward; without it the held joints sag by
 hundreds of counts while another joint moves). Randomness comes only from
 the RandomSource inputs, seeded once per run with ``SetRandomContext``.
 
-Timing: samples are stamped with their sampling instant, yet the triad's
-lag the encoders' by 1.3-1.9 ms (the identification's estimate on the
-default campaign): 0.64 ms is the group delay of the 250 Hz conditioning
-filter, about 1 ms comes from the plant reporting the acceleration of the
-step just taken, the rest from the discrete 1 ms filter step. A real rig
-has a lag of its own; the identification estimates it.
+Timing: encoder samples are stamped with their sampling instant, triad
+samples with the instant of the arm's motion they describe before the
+conditioning filter (the triad's specific force is a second difference of
+poses, one plant step old: ``systems.percussion_point_kinematics``). The
+triad then lags the encoders by its 250 Hz filter's group delay, 0.64 ms,
+plus the filter's discretisation at the plant step. A real rig has a lag of
+its own; the identification estimates it.
 """
 
 from dataclasses import dataclass
@@ -113,7 +114,7 @@ class CalibrationRig:
 def make_calibration_rig(*, true_model, servo_params, triad_params, ad_config, joint_sensor_config,
                          q_start, joint_index: int, motion: JointMotion, time_step: float,
                          log_analog: bool = False, log_state: bool = False,
-                         meshcat=None) -> CalibrationRig:
+                         meshcat=None, triad_kinematics: str = "second-difference") -> CalibrationRig:
     """Build the rig for one test of joint ``joint_index`` (0-based).
 
     true_model: DHModel of the simulated arm. q_start: (n,) rad, where every
@@ -121,7 +122,9 @@ def make_calibration_rig(*, true_model, servo_params, triad_params, ad_config, j
     plant and servo step (s). log_analog: also log the triad's analog output
     (before the A/D) at every plant step. log_state: also log the plant's
     joint angles at the joint-sensor rate (for tests). meshcat: optional
-    Meshcat to watch the arm.
+    Meshcat to watch the arm. triad_kinematics: how the triad's ideal
+    specific force is computed, one of
+    ``systems.triaxial_accelerometer.KINEMATICS``.
     """
     builder = DiagramBuilder()
     # A discrete plant and a discrete servo, both updated every ``time_step``
@@ -149,7 +152,8 @@ def make_calibration_rig(*, true_model, servo_params, triad_params, ad_config, j
     builder.Connect(servo.torque_output, plant.get_actuation_input_port())
 
     triad = add_triaxial_accelerometer(builder, plant, arm.triad_body, RigidTransform(),
-                                       params=triad_params, time_step=time_step, name="triad")
+                                       params=triad_params, time_step=time_step, name="triad",
+                                       kinematics=triad_kinematics)
     ad_params = triad_ad_params(
         accel_range=ad_config.accel_range_m_s2, accel_bits=ad_config.accel_bits,
         sample_period=1.0 / ad_config.sample_rate_hz, filter_period=time_step,
@@ -195,7 +199,8 @@ def simulate_rig(rig: CalibrationRig, *, q_start, seed: int) -> RigLogs:
     rig.servo.set_holding_torque(context, rig.feedforward.value(0.0).ravel())
     counts0 = np.floor(np.asarray(q_start) * rig.joint_sensors.params.counts_per_revolution[0] / (2 * np.pi))
     rig.joint_sensors.set_counts(context, counts0)
-    # Start the analog filters at the reading at rest.
+    # Start the triad's position history and the analog filters at rest.
+    rig.triad.set_at_rest(context)
     ideal = rig.triad.ideal_specific_force_output.Eval(rig.triad.GetMyContextFromRoot(context))
     temperature = rig.triad.temperature_output.Eval(rig.triad.GetMyContextFromRoot(context))
     rig.ad.set_steady_input(context, np.concatenate([ideal, temperature]))
@@ -206,18 +211,25 @@ def simulate_rig(rig: CalibrationRig, *, q_start, seed: int) -> RigLogs:
     state = rig.state_log.FindLog(context) if rig.state_log is not None else None
     n = plant.num_positions()
     analog = rig.analog_log.FindLog(context) if rig.analog_log is not None else None
-    # A logger publishing at t_k reads a sample-and-hold output sampled at
-    # t_k-1 (Drake's event order): stamp each sample with the time it was
-    # taken, and drop the first log entry (the initial value).
+    # Stamps (checked by tests/test_rig.py): every record is stamped with
+    # the instant of the plant state it describes, taking the state logger's
+    # time base as the reference. A logger publishing at t_k reads an A/D
+    # sample-and-hold output sampled at t_k - period (Drake's event order),
+    # which is the filter's output for the triad readings published at
+    # t_k - period; those readings describe the arm latency_steps plant
+    # steps earlier (PercussionPointSpecificForce). The encoder counts the
+    # joints logger publishes at t_k are those of the state it publishes at
+    # t_k. The first log entry (the initial value) is dropped. The triad
+    # then lags the encoders only by its conditioning filter.
     accel_period = rig.ad.params.sample_period
-    joints_period = rig.joint_sensors.params.sample_period
+    triad_latency = rig.triad.latency_steps * rig.time_step
     return RigLogs(
-        t_accel=accel.sample_times()[1:] - accel_period,
+        t_accel=accel.sample_times()[1:] - accel_period - triad_latency,
         accel=accel.data()[:3, 1:].T.copy(),
         temperature=accel.data()[3, 1:].copy(),
-        t_joints=joints.sample_times()[1:] - joints_period,
+        t_joints=joints.sample_times()[1:].copy(),
         counts=np.rint(joints.data()[:, 1:].T).astype(np.int64),
-        q_true=None if state is None else state.data()[:n, :-1].T.copy(),
-        t_analog=None if analog is None else analog.sample_times()[:-1].copy(),
-        analog=None if analog is None else analog.data()[:, :-1].T.copy(),
+        q_true=None if state is None else state.data()[:n, 1:].T.copy(),
+        t_analog=None if analog is None else analog.sample_times()[1:] - triad_latency,
+        analog=None if analog is None else analog.data()[:, 1:].T.copy(),
     )

@@ -40,6 +40,14 @@ from systems.triaxial_accelerometer_params import (
 )
 
 TRIAD_PRESETS = {"ideal": lambda seed: ideal(), "qa700": qa700, "qa3000": qa3000}
+
+#: The triad's kinematics per kind of test (systems.triaxial_accelerometer):
+#: dynamic tests need every term of a reading at one instant (method 1's
+#: double integration turns a half-step timing error of the centripetal term
+#: into millimetres of drift); static tests are read only in still windows,
+#: where both ways agree exactly, and the Drake Accelerometer costs half as
+#: much a step on those 97 % of the simulated time.
+TRIAD_KINEMATICS = {"dynamic": "second-difference", "static": "drake-accelerometer"}
 KINDS = ("static", "dynamic")
 
 
@@ -138,7 +146,8 @@ def _run_test(args):
     rig = make_calibration_rig(
         true_model=model, servo_params=servo_params, triad_params=triad, ad_config=scenario.ad,
         joint_sensor_config=scenario.joint_sensors, q_start=q_start, joint_index=spec.joint - 1,
-        motion=spec.motion, time_step=scenario.plant_time_step_s, meshcat=meshcat)
+        motion=spec.motion, time_step=scenario.plant_time_step_s, meshcat=meshcat,
+        triad_kinematics=TRIAD_KINEMATICS[spec.kind])
     t0 = time.perf_counter()
     logs = simulate_rig(rig, q_start=q_start, seed=spec.seed)
     wall = time.perf_counter() - t0

@@ -114,10 +114,19 @@ class JointEstimate:
 MAX_ACCEL_DELAY_S = 0.01
 
 
-def estimate_accel_delay(residual_of_delay, max_delay_s=MAX_ACCEL_DELAY_S):
+#: Double integration's own lag search: within this of the direct fit's lag,
+#: on a grid of DOUBLE_INTEGRATION_DELAY_STEP_S (assumptions: the direct
+#: fit's lag was within 0.1 ms of the double integration's best on the
+#: default campaign; the integration's residual is V-shaped, about 5 um per
+#: 0.1 ms there).
+DOUBLE_INTEGRATION_DELAY_SPAN_S = 0.0005
+DOUBLE_INTEGRATION_DELAY_STEP_S = 0.00005
+
+
+def estimate_accel_delay(residual_of_delay, max_delay_s=MAX_ACCEL_DELAY_S, *, around_s=0.0, step_s=0.0005):
     """Lag (s) of the triad behind the encoder that minimises a fit's residual.
 
-    A scan at 0.5 ms then a bounded scalar minimisation around the best
+    A scan at ``step_s`` then a bounded scalar minimisation around the best
     point.
 
     Parameters
@@ -125,9 +134,11 @@ def estimate_accel_delay(residual_of_delay, max_delay_s=MAX_ACCEL_DELAY_S):
     residual_of_delay : callable
         delay (s) -> residual (any units, to be minimised).
     max_delay_s : float
-        Search over [-max_delay_s, max_delay_s].
+        Search over [around_s - max_delay_s, around_s + max_delay_s], s.
+    around_s, step_s : float
+        Centre and step of the scan, s.
     """
-    grid = np.arange(-max_delay_s, max_delay_s + 1e-12, 0.0005)
+    grid = around_s + np.arange(-max_delay_s, max_delay_s + 1e-12, step_s)
     vals = [residual_of_delay(t) for t in grid]
     k = int(np.argmin(vals))
     lo, hi = grid[max(0, k - 1)], grid[min(len(grid) - 1, k + 1)]
@@ -160,9 +171,14 @@ def identify_joint(campaign, joint, method="direct", *, axis="static-model", gra
     estimate_bias : bool
         ``direct`` only: make a constant bias change an unknown.
     accel_delay_s : float or None
-        Lag of the triad behind the encoder, s. ``None``: estimated by the
-        ``direct`` fit (minimum residual, :func:`estimate_accel_delay`) and
-        taken as 0 by the paper's methods, which the paper ran without one.
+        Lag of the triad behind the encoder, s. ``None``: the lag that
+        minimises the ``direct`` fit's residual (:func:`estimate_accel_delay`);
+        ``double-integration`` then takes the lag within
+        ``DOUBLE_INTEGRATION_DELAY_SPAN_S`` of it that minimises its own
+        circle-fit residual (not in the paper: method 1 drifts by about
+        10 mm per ms of lag left, and the direct fit's lag was up to 0.1 ms
+        off its best). The paper ran its methods without a lag (0.0 here);
+        a real triad lags by at least its conditioning filter's group delay.
     window_options : dict, optional
         Forwarded to :func:`identification.still_windows.find_still_windows`.
     centre_options : dict, optional
@@ -193,22 +209,32 @@ def identify_joint(campaign, joint, method="direct", *, axis="static-model", gra
         z, zcov, zstd = model.direction, model.cov, model.std_rad
     d = campaign.sensor.percussion_offset_m
     opts = dict(centre_options or {})
-    delay = float(accel_delay_s or 0.0)
+
+    def direct_fit(tau, **options):
+        data = prepare_dynamic(campaign, dynamic, gravity, accel_delay_s=tau)
+        return centre_direct(data, z, percussion_offset_m=d, estimate_percussion=estimate_percussion,
+                             estimate_bias=estimate_bias, **options)
+
+    if accel_delay_s is None:
+        scan_options = opts if method == "direct" else {}
+        delay = estimate_accel_delay(lambda tau: direct_fit(tau, **scan_options).residual_std)
+    else:
+        delay = float(accel_delay_s)
     if method == "direct":
-        def fit(tau):
+        centre = direct_fit(delay, **opts)
+    elif method == "double-integration":
+        def integration_fit(tau):
             data = prepare_dynamic(campaign, dynamic, gravity, accel_delay_s=tau)
-            return centre_direct(data, z, percussion_offset_m=d, estimate_percussion=estimate_percussion,
-                                 estimate_bias=estimate_bias, **opts)
+            return centre_double_integration(data, z, percussion_offset_m=d, **opts)
 
         if accel_delay_s is None:
-            delay = estimate_accel_delay(lambda tau: fit(tau).residual_std)
-        centre = fit(delay)
+            delay = estimate_accel_delay(lambda tau: integration_fit(tau).residual_std,
+                                         DOUBLE_INTEGRATION_DELAY_SPAN_S, around_s=delay,
+                                         step_s=DOUBLE_INTEGRATION_DELAY_STEP_S)
+        centre = integration_fit(delay)
     else:
         data = prepare_dynamic(campaign, dynamic, gravity, accel_delay_s=delay)
-        if method == "double-integration":
-            centre = centre_double_integration(data, z, percussion_offset_m=d, **opts)
-        else:
-            centre = centre_encoder_velocity(data, z, percussion_offset_m=d, **opts)
+        centre = centre_encoder_velocity(data, z, percussion_offset_m=d, **opts)
     centre.delay_s = delay
     return JointEstimate(joint=joint, method=method, direction=z, direction_cov=zcov, direction_std_rad=zstd,
                          point=centre.point, point_cov=centre.cov_point, point_std_m=centre.point_std_m,

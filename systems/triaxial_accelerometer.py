@@ -2,10 +2,21 @@
 
 Geometry: three single-axis accelerometers; accelerometer k senses along e_k
 of the sensor frame S at its centre of percussion p_k = d e_k (paper,
-Section 2.2 and Figure 4).  Each is a Drake C++ ``sensors.Accelerometer``
-placed at p_k (X_BSk = X_BS * [I, d e_k]); it gives the specific force
-f(p_k) = R_SW (a_W(p_k) - g_W) in S, and accelerometer k keeps its m_k
-component.  The error model (`apply_sensor_errors`, parameters in
+Section 2.2 and Figure 4).  The specific force f(p_k) = R_SW (a_W(p_k) - g_W)
+in S at the three points comes from one of two ``KINEMATICS``, and
+accelerometer k keeps its m_k component:
+
+- ``second-difference`` (`systems.percussion_point_kinematics`): second
+  differences of the points' sampled positions, every term at one instant;
+- ``drake-accelerometer``: three Drake ``sensors.Accelerometer``s fed with
+  the pose held for one step, so that gravity and the tangential term
+  describe the same instant as the plant's body acceleration; its
+  velocity-product (centripetal) term is half a step late. Exact at rest.
+
+Both describe the arm one plant step before the reading is sampled. On the
+rig, a test step costs 46 us with ``drake-accelerometer`` and 85-90 us with
+``second-difference`` (one Python update a step); the campaign runner uses
+the second only in dynamic tests.  The error model (`apply_sensor_errors`, parameters in
 `systems.triaxial_accelerometer_params`) acts on those ideal readings, before
 the conditioning filter of the A/D (`systems.ad_sampler`), as on the rig.
 
@@ -34,9 +45,11 @@ from pydrake.common import RandomDistribution
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import (Adder, AffineSystem, MatrixGain, Multiplexer,
-                                        RandomSource, Saturation, Sine, SymbolicVectorSystem)
+                                        RandomSource, Saturation, Sine, SymbolicVectorSystem,
+                                        ZeroOrderHold)
 from pydrake.systems.sensors import Accelerometer
 
+from systems.percussion_point_kinematics import PercussionPointSpecificForce
 from systems.triaxial_accelerometer_params import TriadParams
 
 _AXES = np.eye(3)
@@ -155,6 +168,15 @@ def percussion_poses(X_BS: RigidTransform, d: float) -> list[RigidTransform]:
     return [X_BS.multiply(RigidTransform(d * _AXES[k])) for k in range(3)]
 
 
+#: Ways to compute the ideal specific force (module docstring):
+#: ``second-difference`` (`PercussionPointSpecificForce`: every term at one
+#: instant) and ``drake-accelerometer`` (three Drake ``Accelerometer``s on
+#: the pose one step old: gravity and tangential terms at one instant, the
+#: velocity-product terms half a step later; exact at rest, about half the
+#: cost a step).
+KINEMATICS = ("second-difference", "drake-accelerometer")
+
+
 class TriaxialAccelerometer(Diagram):
     """Three single-axis accelerometers at their centres of percussion, with
     scale, bias, nonlinearity, misalignment, thermal, noise and vibration errors.
@@ -164,28 +186,32 @@ class TriaxialAccelerometer(Diagram):
         name: TriaxialAccelerometer
         input_ports:
         - body_poses
-        - body_spatial_velocities
-        - body_spatial_accelerations
         output_ports:
         - specific_force
         - ideal_specific_force
         - temperature
 
-    - ``body_poses``, ``body_spatial_velocities``,
-      ``body_spatial_accelerations``: the plant's outputs of the same names
-      (use `add_triaxial_accelerometer` to connect them).
+    - ``body_poses``: the plant's output of that name (use
+      `add_triaxial_accelerometer` to connect it).
     - ``specific_force`` (3, m/s^2): readings y_k of the accelerometers along
       their (misaligned) axes, components in S, with every error of
       ``params``; the analog signal before conditioning and A/D.
     - ``ideal_specific_force`` (3, m/s^2): e_k . (a(p_k) - g), no error.
     - ``temperature`` (1, degC): the triad's internal temperature sensor.
 
-    At rest the ideal readings are R_WS^T (-g_W), i.e. (0, 0, +9.81) with S
-    level and gravity along world -z.
+    The readings describe the instant ``latency_steps`` plant steps before
+    the update of the discrete system that samples them
+    (`PercussionPointSpecificForce`). Call :meth:`set_at_rest` before a
+    simulation that starts at rest. At rest the ideal readings are
+    R_WS^T (-g_W), i.e. (0, 0, +9.81) with S level and gravity along
+    world -z.
     """
 
+    #: See `PercussionPointSpecificForce.latency_steps`.
+    latency_steps = PercussionPointSpecificForce.latency_steps
+
     def __init__(self, *, params: TriadParams, body, X_BS: RigidTransform,
-                 gravity_vector, time_step: float):
+                 gravity_vector, time_step: float, kinematics: str = "second-difference"):
         """
         Parameters
         ----------
@@ -197,32 +223,51 @@ class TriaxialAccelerometer(Diagram):
         gravity_vector : (3,)
             g_W (m/s^2), e.g. ``plant.gravity_field().gravity_vector()``.
         time_step : float
-            Sampling interval of the white noise (s); use the plant step.
+            The plant step (s): the interval of the position differences
+            and of the white noise samples.
+        kinematics : str
+            One of ``KINEMATICS``: how the ideal specific force is computed.
+            ``drake-accelerometer`` adds the input ports
+            ``body_spatial_velocities`` and ``body_spatial_accelerations``.
         """
         super().__init__()
         params.check()
         self._params = params
         g = np.asarray(gravity_vector, dtype=float)
         builder = DiagramBuilder()
-        accs = []
-        for k, X in enumerate(percussion_poses(X_BS, params.percussion_offset)):
-            accs.append(builder.AddNamedSystem(
-                f"accelerometer_{'xyz'[k]}", Accelerometer(body, X, g)))
-        mux9 = builder.AddNamedSystem("percussion_mux", Multiplexer([3, 3, 3]))
-        for k, a in enumerate(accs):
-            builder.Connect(a.get_measurement_output_port(), mux9.get_input_port(k))
-        for name, getter in (("body_poses", "get_body_poses_input_port"),
-                             ("body_spatial_velocities", "get_body_velocities_input_port"),
-                             ("body_spatial_accelerations",
-                              "get_body_accelerations_input_port")):
-            builder.ExportInput(getattr(accs[0], getter)(), name)
-            for a in accs[1:]:
-                builder.ConnectInput(name, getattr(a, getter)())
+        if kinematics not in KINEMATICS:
+            raise ValueError(f"kinematics {kinematics!r} is not one of {', '.join(KINEMATICS)}")
+        self._kinematics = kinematics
+        if kinematics == "second-difference":
+            source = builder.AddNamedSystem("percussion_points", PercussionPointSpecificForce(
+                body_index=int(body.index()), X_BS=X_BS, percussion_offset=params.percussion_offset,
+                gravity_vector=g, time_step=time_step))
+            builder.ExportInput(source.body_poses_input, "body_poses")
+            ideal9 = source.specific_force_output
+            self._source = source
+        else:
+            # The pose one step old, as the body acceleration (v_n - v_(n-1)) / h.
+            hold = builder.AddNamedSystem("pose_hold", ZeroOrderHold(
+                time_step, body.GetParentPlant().get_body_poses_output_port().Allocate()))
+            builder.ExportInput(hold.get_input_port(), "body_poses")
+            accs = [builder.AddNamedSystem(f"accelerometer_{'xyz'[k]}", Accelerometer(body, X, g))
+                    for k, X in enumerate(percussion_poses(X_BS, params.percussion_offset))]
+            mux9 = builder.AddNamedSystem("percussion_mux", Multiplexer([3, 3, 3]))
+            for k, a in enumerate(accs):
+                builder.Connect(hold.get_output_port(), a.get_body_poses_input_port())
+                builder.Connect(a.get_measurement_output_port(), mux9.get_input_port(k))
+            for name, getter in (("body_spatial_velocities", "get_body_velocities_input_port"),
+                                 ("body_spatial_accelerations", "get_body_accelerations_input_port")):
+                builder.ExportInput(getattr(accs[0], getter)(), name)
+                for a in accs[1:]:
+                    builder.ConnectInput(name, getattr(a, getter)())
+            ideal9 = mux9.get_output_port()
+            self._source = hold
         select = np.zeros((3, 9))
         for k in range(3):
             select[k, 4 * k] = 1.0   # component k of f(p_k)
         ideal_out = builder.AddNamedSystem("ideal_readings", MatrixGain(select))
-        builder.Connect(mux9.get_output_port(), ideal_out.get_input_port())
+        builder.Connect(ideal9, ideal_out.get_input_port())
 
         # Temperature: x = [ramp, gauss_markov], T = T0 + ramp + gm.
         h_t = params.temperature_update_period
@@ -241,7 +286,7 @@ class TriaxialAccelerometer(Diagram):
         # primitives, only scale, bias and K2 (3 sensed components and T) in a
         # SymbolicVectorSystem, whose cost grows with its number of inputs.
         sensed = builder.AddNamedSystem("misalignment", MatrixGain(misalignment_matrix(params)))
-        builder.Connect(mux9.get_output_port(), sensed.get_input_port())
+        builder.Connect(ideal9, sensed.get_input_port())
         avar = sym.MakeVectorVariable(3, "a")
         tvar = sym.Variable("T")
         y = scale_bias_nonlinearity(params, avar, tvar)
@@ -286,12 +331,27 @@ class TriaxialAccelerometer(Diagram):
         builder.ExportOutput(temp.get_output_port(), "temperature")
         builder.BuildInto(self)
         self.body_poses_input = self.GetInputPort("body_poses")
-        self.body_spatial_velocities_input = self.GetInputPort("body_spatial_velocities")
-        self.body_spatial_accelerations_input = self.GetInputPort(
-            "body_spatial_accelerations")
+        self.body_spatial_velocities_input = (self.GetInputPort("body_spatial_velocities")
+                                              if self.HasInputPort("body_spatial_velocities") else None)
+        self.body_spatial_accelerations_input = (self.GetInputPort("body_spatial_accelerations")
+                                                 if self.HasInputPort("body_spatial_accelerations") else None)
         self.specific_force_output = self.GetOutputPort("specific_force")
         self.ideal_specific_force_output = self.GetOutputPort("ideal_specific_force")
         self.temperature_output = self.GetOutputPort("temperature")
+
+    def set_at_rest(self, root_context) -> None:
+        """Start the pose history at rest at the pose on the ``body_poses``
+        input (``root_context``: the whole diagram's)."""
+        context = self._source.GetMyMutableContextFromRoot(root_context)
+        if self._kinematics == "second-difference":
+            self._source.set_at_rest_from_input(context)
+        else:
+            context.SetAbstractState(0, self._source.get_input_port().Eval(context))
+
+    @property
+    def kinematics(self) -> str:
+        """How the ideal specific force is computed (``KINEMATICS``)."""
+        return self._kinematics
 
     @property
     def params(self) -> TriadParams:
@@ -300,21 +360,22 @@ class TriaxialAccelerometer(Diagram):
 
 
 def add_triaxial_accelerometer(builder: DiagramBuilder, plant, body, X_BS, *,
-                               params: TriadParams, time_step=None,
-                               name: str = "triad") -> TriaxialAccelerometer:
+                               params: TriadParams, time_step=None, name: str = "triad",
+                               kinematics: str = "second-difference") -> TriaxialAccelerometer:
     """Adds a `TriaxialAccelerometer` on ``body`` (pose X_BS of S in B, m) of
     the finalised ``plant`` to ``builder`` and connects the plant's body
-    pose, velocity and acceleration outputs.  ``time_step`` defaults to the
-    plant's step (noise sampling, s).  Gravity from the plant."""
+    outputs it needs.  ``time_step`` defaults to the plant's step (s);
+    ``kinematics`` is one of ``KINEMATICS``.  Gravity from the plant."""
     dt = plant.time_step() if time_step is None else time_step
     if dt <= 0:
         raise ValueError("need a discrete plant or an explicit time_step")
     triad = builder.AddNamedSystem(name, TriaxialAccelerometer(
         params=params, body=body, X_BS=X_BS,
-        gravity_vector=plant.gravity_field().gravity_vector(), time_step=dt))
+        gravity_vector=plant.gravity_field().gravity_vector(), time_step=dt, kinematics=kinematics))
     builder.Connect(plant.get_body_poses_output_port(), triad.body_poses_input)
-    builder.Connect(plant.get_body_spatial_velocities_output_port(),
-                    triad.body_spatial_velocities_input)
-    builder.Connect(plant.get_body_spatial_accelerations_output_port(),
-                    triad.body_spatial_accelerations_input)
+    if triad.body_spatial_velocities_input is not None:
+        builder.Connect(plant.get_body_spatial_velocities_output_port(),
+                        triad.body_spatial_velocities_input)
+        builder.Connect(plant.get_body_spatial_accelerations_output_port(),
+                        triad.body_spatial_accelerations_input)
     return triad

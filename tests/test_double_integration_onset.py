@@ -193,10 +193,13 @@ def test_onset_correction_through_the_pipeline(tmp_path):
                                                      seed=3)
     write_campaign(str(tmp_path), robot, sensor, tests, truth)
     cam = read_campaign(str(tmp_path))
+    # The data have no lag: given as such, so that the double integration's
+    # own lag search does not trade the onset error for a lag.
     for j in (1, 2):
         tj = cam.truth.joint(j)
-        plain = identify_joint(cam, j, "double-integration")
-        fixed = identify_joint(cam, j, "double-integration", centre_options={"onset_correction": True})
+        plain = identify_joint(cam, j, "double-integration", accel_delay_s=0.0)
+        fixed = identify_joint(cam, j, "double-integration", accel_delay_s=0.0,
+                               centre_options={"onset_correction": True})
         data = prepare_dynamic(cam, cam.test(j, "dynamic"), fixed.gravity)
         t0_est, _ = motion_onset(data.t[data.start:], data.theta[data.start:], skip_s=0.1)
         assert abs(t0_est - proto.rest_s) < 0.05 * H

@@ -109,3 +109,43 @@ def test_paper_methods_noise_free_within_discretisation_error(z, p):
     fit2f = fit_centre_encoder_velocity(t, a, th, om, z, percussion_offset_m=D, cutoff_hz=20.0)
     assert np.linalg.norm(fit1f.point - truth) <= 4 * ex + 1e-4
     assert np.linalg.norm(fit2f.point - truth) <= ev / (0.3 * np.max(np.abs(om))) + 1e-4
+
+
+def test_double_integration_rest_zeroing_removes_a_bias_change_and_a_vibration():
+    # Quintic move (150 deg in 2 s) after 1 s of rest, 500 Hz. The triad's
+    # bias has changed since the static test by b, and a 9 Hz vibration of
+    # 100 mm/s^2 (the paper's tangential amplitude, sec. 4) runs throughout.
+    # From rest at the first sample (the paper) b drifts by |b| T^2 / 2 and
+    # the vibration's integration constant, up to A / w, by A T / w; both are
+    # millimetres. Re-zeroed on the rest window the centre is back within the
+    # noise-free discretisation bound plus the vibration's leakage into the
+    # Hann-weighted window means (bounded by 1e-3 A / w over the move, far
+    # below the bound's own 0.1 mm allowance).
+    z, p = LINES[1]
+    h = 1.0 / 500.0
+    t = np.arange(int(3.5 / h) + 1) * h
+    th, om, al = quintic_move(t, 1.0, 2.0, 0.0, np.deg2rad(150.0))
+    b = np.array([0.004, -0.003, 0.002])
+    w = 2 * np.pi * 9.0
+    vib = 0.1 * np.outer(np.sin(w * t + 0.7), _unit([1.0, 2.0, -1.0]))
+    a = triad_reading(th, om, al, z, p, np.zeros(3), D, b) + vib
+    truth = _nearest(z, p)
+    _, ex = trapezoid_bounds(z, p, t, lambda tf: quintic_move(tf, 1.0, 2.0, 0.0, np.deg2rad(150.0)))
+    paper = fit_centre_double_integration(t, a, th, z, percussion_offset_m=D, rest_zeroing=False)
+    zeroed = fit_centre_double_integration(t, a, th, z, percussion_offset_m=D)
+    assert np.linalg.norm(paper.point - truth) > 1e-3
+    assert np.linalg.norm(zeroed.point - truth) <= 4 * ex + 1e-4
+    # The removed mean is the bias change (the vibration averages out).
+    np.testing.assert_allclose(zeroed.bias_change, b, atol=1e-5)
+
+
+def test_double_integration_warns_without_rest_before_the_motion():
+    z, p = LINES[1]
+    t = np.arange(1251) / 500.0
+    th, om, al = quintic_move(t, 0.0, 2.0, 0.0, np.deg2rad(150.0))
+    a = triad_reading(th, om, al, z, p, np.zeros(3), D, np.zeros(3))
+    with pytest.warns(RuntimeWarning, match="rest before the motion"):
+        fit = fit_centre_double_integration(t, a, th, z, percussion_offset_m=D)
+    assert fit.bias_change is None
+    plain = fit_centre_double_integration(t, a, th, z, percussion_offset_m=D, rest_zeroing=False)
+    np.testing.assert_allclose(fit.point, plain.point, rtol=0, atol=1e-15)

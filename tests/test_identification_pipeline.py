@@ -60,7 +60,12 @@ def test_paper_methods_on_exact_campaign(exact_campaign, method):
     # 150 deg, 500 Hz) but a 20 Hz filter: 0.1 mm covers both (see
     # tests/test_identification_centre.py).
     for j in (1, 2, 3):
-        e = identify_joint(exact_campaign, j, method)
+        if method == "double-integration":
+            # The move starts at once: no rest to re-zero on, integrated as the paper.
+            with pytest.warns(RuntimeWarning, match="rest before the motion"):
+                e = identify_joint(exact_campaign, j, method)
+        else:
+            e = identify_joint(exact_campaign, j, method)
         tj = exact_campaign.truth.joint(j)
         assert _angle(e.direction, tj.axis_direction) < 1e-9
         assert np.linalg.norm(e.point - tj.axis_point) < 1e-4, (j, e.point - tj.axis_point)

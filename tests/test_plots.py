@@ -10,6 +10,7 @@ from matplotlib.image import imread
 from identification import plots
 from identification.axis_direction import rotation_about, tangent_basis
 from identification.campaign import Campaign
+from identification.centre_double_integration import REST_GUARD_S
 from identification.identify import identify_campaign
 from identification.still_windows import still_windows_of_test
 from identification.synthetic import SyntheticProtocol, cosine_move, quintic_move, synthetic_campaign
@@ -227,9 +228,11 @@ def test_trajectory_is_the_double_integration_estimate(cosine):
         assert d.path.shape == (len(d.t), 2)
         # One cycle of eq. 11 from rest: starts and ends near the S0 origin.
         assert np.linalg.norm(d.path[0]) < 1e-3
-        # Integrated from 0.2 s of rest through the first excursion and return
-        # (to within 1 % of the span: the last 0.064 s of the 2 s cycle).
-        assert 0.2 + 0.9 / COSINE.f0_hz < d.t[-1] - d.t[0] <= 0.2 + 1 / COSINE.f0_hz + 0.01
+        # Integrated from the rest window, which ends REST_GUARD_S before the
+        # motion starts at COSINE.rest_s, through the first excursion and
+        # return (to within 1 % of the span: the last 0.064 s of the 2 s cycle).
+        assert d.t[0] <= COSINE.rest_s - REST_GUARD_S
+        assert 0.9 / COSINE.f0_hz < d.t[-1] - COSINE.rest_s <= 1 / COSINE.f0_hz + 0.01
 
 
 def _discretisation_bound(z, p, t):
@@ -243,8 +246,10 @@ def test_reconstructed_trajectory_against_the_known_circle():
     proto = SyntheticProtocol(n_steps=6, move_s=0.2, settle_s=0.3, collect_s=0.5, settle_amplitude_m_s2=0.0,
                               dynamic="quintic", dynamic_duration_s=2.0, theta_s_deg=150.0)
     cam = _campaign(proto, LINES[1:])
-    (e,) = identify_campaign(cam, "double-integration")
-    d = plots.reconstructed_trajectory(cam, e)
+    # The move starts at once: no rest to re-zero on, integrated as the paper.
+    with pytest.warns(RuntimeWarning, match="rest before the motion"):
+        (e,) = identify_campaign(cam, "double-integration")
+        d = plots.reconstructed_trajectory(cam, e)
     tj = cam.truth.joint(1)
     radius = np.linalg.norm(tj.axis_point)  # the axis point is the one nearest the S0 origin
     centre = d.basis.T @ tj.axis_point
@@ -262,7 +267,8 @@ def test_reconstructed_trajectory_against_the_known_circle():
     # The percussion correction matters at this level: without it the path
     # is off by far more (d omega^2 ~ 0.1 m/s^2 integrated twice).
     e0 = dataclasses.replace(e, percussion_offset_m=0.0)
-    d0 = plots.reconstructed_trajectory(cam, e0)
+    with pytest.warns(RuntimeWarning, match="rest before the motion"):
+        d0 = plots.reconstructed_trajectory(cam, e0)
     assert np.max(np.linalg.norm(d0.path - truth, axis=1)) > 10 * (9 * ex + 3e-4)
 
 

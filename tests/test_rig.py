@@ -5,17 +5,19 @@ along the simulated joint trajectory."""
 import dataclasses
 
 import numpy as np
+from scipy.signal import lfilter, lfilter_zi
 
 from diagrams.calibration_rig import make_calibration_rig, simulate_rig
 from diagrams.campaign_runner import (
+    TRIAD_KINEMATICS,
     plan_tests,
     scenario_true_model,
     servo_params_for_campaign,
     start_configuration,
 )
 from diagrams.scenario import load_scenario
-from kinematics.lines import joint_lines_in_s0
 from kinematics.sarcos import reference_counts
+from systems.ad_sampler import lowpass_discrete
 from systems.arm_plant import STANDARD_GRAVITY_M_S2
 from systems.triaxial_accelerometer_params import ideal
 
@@ -30,7 +32,8 @@ def _simulate(joint, kind, triad_params):
     rig = make_calibration_rig(
         true_model=model, servo_params=servo, triad_params=triad_params, ad_config=scenario.ad,
         joint_sensor_config=scenario.joint_sensors, q_start=q_start, joint_index=joint - 1,
-        motion=spec.motion, time_step=scenario.plant_time_step_s, log_analog=True, log_state=True)
+        motion=spec.motion, time_step=scenario.plant_time_step_s, log_analog=True, log_state=True,
+        triad_kinematics=TRIAD_KINEMATICS[kind])
     return model, q_start, spec, simulate_rig(rig, q_start=q_start, seed=3)
 
 
@@ -39,36 +42,63 @@ def test_ideal_triad_matches_specific_force_from_fk_during_dynamic_test():
     model, q_start, spec, logs = _simulate(2, "dynamic", ideal(percussion_offset=d))
     h = 0.001
     np.testing.assert_allclose(np.diff(logs.t_joints), h, atol=1e-12)
-    np.testing.assert_allclose(logs.t_analog, logs.t_joints, atol=1e-12)
+    np.testing.assert_allclose(np.diff(logs.t_analog), h, atol=1e-12)
+    # The analog readings on the joint samples' stamps.
+    shift = int(round((logs.t_joints[0] - logs.t_analog[0]) / h))
+    assert shift >= 0
+    analog = logs.analog[shift:shift + len(logs.t_joints)]
+    np.testing.assert_allclose(logs.t_analog[shift:shift + len(analog)], logs.t_joints[:len(analog)], atol=1e-12)
     T_WS = model.base_matrix @ model.forward_kinematics(logs.q_true)
     R = T_WS[:, :3, :3]
     g_W = np.array([0.0, 0.0, -STANDARD_GRAVITY_M_S2])
-    # Second differences of the logged joint trajectory through numpy FK. A
-    # logged reading is the acceleration of the plant step before it (the
-    # simulator publishes before that sample's torque update), i.e. the
-    # second difference of the positions centred one sample earlier.
+    # Second differences of the logged joint trajectory through numpy FK,
+    # centred on each sample: the reading stamped t is the specific force of
+    # the arm at t, every term (gravity, tangential, centripetal) at that
+    # one instant. (Drake's Accelerometer on the discrete plant missed this
+    # by up to 1.3 m/s^2 here: gravity a step ahead of the motion.)
     expected = np.full((len(logs.t_joints), 3), np.nan)
     for k in range(3):
         e_k = np.zeros(3)
         e_k[k] = 1.0
         p = np.einsum("tij,j->ti", R, d * e_k) + T_WS[:, :3, 3]  # percussion point k in W
         a = (p[2:] - 2.0 * p[1:-1] + p[:-2]) / h**2  # centred at samples 1..N-2
-        expected[2:, k] = np.einsum("tij,ti->tj", R[1:-1], a - g_W)[:, k]
-    # Error of that difference: about one step of the change of acceleration,
-    # h |jerk|, bounded from the commanded eq. 11 motion alone: a point at
-    # radius r has |jerk| = r sqrt((alpha_dot - w^3)^2 + (3 w alpha)^2).
-    w0 = 2 * np.pi * 0.5
-    tt = np.linspace(0.0, 2.0, 2001)
-    half = abs(spec.motion.span_rad) / 2
-    w, alpha, alpha_dot = half * w0 * np.sin(w0 * tt), half * w0**2 * np.cos(w0 * tt), -half * w0**3 * np.sin(w0 * tt)
-    radius = joint_lines_in_s0(model, q_start)[1].distance_to_point(np.zeros(3)) + d
-    jerk = radius * np.sqrt((alpha_dot - w**3) ** 2 + (3 * w * alpha) ** 2).max()
-    bound = 2.0 * h * jerk
+        expected[1:-1, k] = np.einsum("tij,ti->tj", R[1:-1], a - g_W)[:, k]
     moving = (logs.t_joints > 0.5) & (logs.t_joints < spec.motion.duration_s - 0.2)
-    err = np.abs(logs.analog[moving] - expected[moving])
+    moving[len(analog):] = False
+    err = np.abs(analog[moving[:len(analog)]] - expected[moving])
     # The motion is real: several m/s^2 of dynamic specific force.
     assert np.ptp(expected[moving], axis=0).max() > 5.0
-    assert err.max() < bound, (err.max(axis=0), bound)
+    # Rounding only: positions of ~1 m differenced at h = 1 ms lose
+    # ~1e-16 m / 1e-6 s^2 = 1e-10 m/s^2 per term.
+    assert err.max() < 1e-7, err.max(axis=0)
+
+
+def test_encoder_counts_are_the_floor_of_the_joint_angles_at_their_stamps():
+    model, q_start, spec, logs = _simulate(2, "dynamic", ideal())
+    cpr = np.asarray(model.counts_per_revolution, dtype=float)
+    want = np.floor(logs.q_true * cpr / (2 * np.pi)).astype(np.int64)
+    moved = np.abs(logs.counts[:, 1] - logs.counts[0, 1]).max()
+    assert moved > 100_000  # the joint really turns (eq. 11, 150 deg)
+    np.testing.assert_array_equal(logs.counts, want)
+
+
+def test_ad_samples_are_the_filtered_analog_readings_at_their_stamps():
+    """The triad's only lag behind the encoders is its conditioning filter."""
+    model, q_start, spec, logs = _simulate(2, "dynamic", ideal())
+    scenario = load_scenario("quick")
+    h = scenario.plant_time_step_s
+    a, b, c, d = (float(np.ravel(v)[0]) for v in lowpass_discrete(scenario.ad.accel_cutoff_hz, h))
+    # y = c x + d u, x+ = a x + b u  ->  H(z) = (d + (c b - a d) z^-1) / (1 - a z^-1), from rest.
+    num, den = [d, c * b - a * d], [1.0, -a]
+    zi = lfilter_zi(num, den)
+    filtered = np.column_stack([lfilter(num, den, u, zi=zi * u[0])[0] for u in logs.analog.T])
+    at = {int(round(t / h)): i for i, t in enumerate(logs.t_analog)}
+    rows = [(j, at[int(round(t / h))]) for j, t in enumerate(logs.t_accel) if int(round(t / h)) in at]
+    assert len(rows) > 0.9 * len(logs.t_accel)
+    j, i = np.array(rows).T
+    lsb = 2 * scenario.ad.accel_range_m_s2 / 2**scenario.ad.accel_bits
+    assert np.ptp(filtered[i], axis=0).max() > 5.0
+    assert np.abs(logs.accel[j] - filtered[i]).max() <= 0.5 * lsb * (1 + 1e-9)
 
 
 def test_ideal_triad_at_rest_reads_gravity_in_s():

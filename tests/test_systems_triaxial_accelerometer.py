@@ -16,7 +16,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
-from systems.triaxial_accelerometer import (add_triaxial_accelerometer, apply_sensor_errors,
+from systems.triaxial_accelerometer import (KINEMATICS, add_triaxial_accelerometer, apply_sensor_errors,
                                             misaligned_axes, vibration_basis)
 from systems.triaxial_accelerometer_params import (QA700_BIAS_MAX, QA700_TRIAD_MISALIGNMENT_MAX,
                                                    TriadParams, ideal, qa700, qa3000,
@@ -64,7 +64,7 @@ def test_axes_and_vibration_basis_are_orthonormal_where_they_should_be():
     np.testing.assert_allclose(B[:, 0], np.array([0.3, -1.0, 0.2]) / math.sqrt(1.13))
 
 
-def _rig(params, *, spin=None, gravity=True, X_WB=None, X_BS=None):
+def _rig(params, *, spin=None, gravity=True, X_WB=None, X_BS=None, kinematics="second-difference"):
     """A body welded (spin None) or on a z-axis pin spinning at ``spin`` rad/s."""
     builder = DiagramBuilder()
     plant = builder.AddSystem(MultibodyPlant(DT))
@@ -80,16 +80,18 @@ def _rig(params, *, spin=None, gravity=True, X_WB=None, X_BS=None):
         plant.AddJoint(RevoluteJoint("pin", plant.world_frame(), body.body_frame(),
                                      [0, 0, 1], damping=0.0))
     plant.Finalize()
-    triad = add_triaxial_accelerometer(builder, plant, body, X_BS, params=params)
+    triad = add_triaxial_accelerometer(builder, plant, body, X_BS, params=params, kinematics=kinematics)
     return builder, plant, triad
 
 
-def test_ideal_triad_at_rest_reads_minus_gravity_in_s():
+@pytest.mark.parametrize("kinematics", KINEMATICS)
+def test_ideal_triad_at_rest_reads_minus_gravity_in_s(kinematics):
     X_WB = RigidTransform(RotationMatrix(RollPitchYaw(0.3, -0.7, 1.1)), [0.2, 0.1, 0.5])
     X_BS = RigidTransform(RotationMatrix(RollPitchYaw(0.1, 0.2, -2.3)), [0.05, 0.0, 0.5])
-    builder, plant, triad = _rig(ideal(), X_WB=X_WB, X_BS=X_BS)
+    builder, plant, triad = _rig(ideal(), X_WB=X_WB, X_BS=X_BS, kinematics=kinematics)
     diagram = builder.Build()
     ctx = diagram.CreateDefaultContext()
+    triad.set_at_rest(ctx)
     tctx = triad.GetMyContextFromRoot(ctx)
     R_WS = X_WB.rotation().multiply(X_BS.rotation()).matrix()
     want = R_WS.T @ np.array([0.0, 0.0, G])
@@ -98,30 +100,42 @@ def test_ideal_triad_at_rest_reads_minus_gravity_in_s():
     assert triad.temperature_output.Eval(tctx)[0] == 25.0
 
 
-def test_spinning_triad_reads_centripetal_terms_at_the_percussion_points():
+@pytest.mark.parametrize("kinematics", KINEMATICS)
+def test_spinning_triad_reads_centripetal_terms_at_the_percussion_points(kinematics):
     w = 3.0  # rad/s about world z through the origin, no gravity
     d = 0.0182
     X_BS = RigidTransform(RotationMatrix(RollPitchYaw(0.4, -0.3, 0.8)), [0.5, 0.1, 0.2])
-    builder, plant, triad = _rig(ideal(percussion_offset=d), spin=w, gravity=False, X_BS=X_BS)
+    builder, plant, triad = _rig(ideal(percussion_offset=d), spin=w, gravity=False, X_BS=X_BS,
+                                 kinematics=kinematics)
     diagram = builder.Build()
     sim = Simulator(diagram)
     ctx = sim.get_mutable_context()
     plant.SetVelocities(plant.GetMyMutableContextFromRoot(ctx), [w])
+    triad.set_at_rest(ctx)  # wrong while spinning: gone after two steps
     sim.AdvanceTo(0.05)
-    q = plant.GetPositions(plant.GetMyContextFromRoot(ctx))[0]
+    # The reading describes the pose one plant step before the current one.
+    q = plant.GetPositions(plant.GetMyContextFromRoot(ctx))[0] - triad.latency_steps * w * DT
     Rz = RotationMatrix.MakeZRotation(q).matrix()
     R_WS = Rz @ X_BS.rotation().matrix()
     p_WS = Rz @ X_BS.translation()
     got = triad.ideal_specific_force_output.Eval(triad.GetMyContextFromRoot(ctx))
+    # Uniform rotation: the central second difference of Rz(w t) p is
+    # -(2 (1 - cos w h) / h^2) p_xy exactly, w^2 (1 - (w h)^2 / 12 + ...).
+    # Drake's Accelerometer evaluates w^2 itself (the velocity is constant).
+    if kinematics == "second-difference":
+        w2 = 2.0 * (1.0 - math.cos(w * DT)) / DT**2
+        assert w2 == pytest.approx(w**2 * (1 - (w * DT) ** 2 / 12), rel=1e-10)
+    else:
+        w2 = w**2
     for k in range(3):
         p = p_WS + R_WS @ (d * np.eye(3)[k])
-        a_W = -w**2 * np.array([p[0], p[1], 0.0])      # centripetal, toward the axis
+        a_W = -w2 * np.array([p[0], p[1], 0.0])      # centripetal, toward the axis
         assert got[k] == pytest.approx((R_WS.T @ a_W)[k], abs=1e-9)
     # d matters: at d = 0 the reading differs by w^2 d |e_k x z|^2 (paper eq. 9-10).
     z_S = R_WS.T @ np.array([0, 0, 1.0])
-    at_origin = R_WS.T @ (-w**2 * np.array([p_WS[0], p_WS[1], 0.0]))
+    at_origin = R_WS.T @ (-w2 * np.array([p_WS[0], p_WS[1], 0.0]))
     np.testing.assert_allclose(got - at_origin,
-                               -w**2 * d * (1 - z_S**2), atol=1e-9)
+                               -w2 * d * (1 - z_S**2), atol=1e-9)
 
 
 def _simulate_at_rest(params, seed, t_end=0.3, X_BS=None):
@@ -132,6 +146,7 @@ def _simulate_at_rest(params, seed, t_end=0.3, X_BS=None):
     sim = Simulator(diagram)
     ctx = sim.get_mutable_context()
     diagram.SetRandomContext(ctx, RandomGenerator(seed))
+    triad.set_at_rest(ctx)
     sim.AdvanceTo(t_end)
     L = log.FindLog(ctx)
     T = tlog.FindLog(ctx)
@@ -220,6 +235,7 @@ def test_on_the_arms_triad_body_at_rest():
     ctx = diagram.CreateDefaultContext()
     pctx = arm.plant.GetMyMutableContextFromRoot(ctx)
     arm.plant.SetPositions(pctx, sarcos.reference_configuration())
+    triad.set_at_rest(ctx)
     R_WS = arm.plant.CalcRelativeTransform(pctx, arm.plant.world_frame(),
                                            arm.sensor_frame).rotation().matrix()
     g = -arm.plant.gravity_field().gravity_vector()
@@ -233,6 +249,7 @@ def test_the_system_applies_the_same_error_model_as_the_function():
     builder, plant, triad = _rig(p, X_WB=X_WB, X_BS=RigidTransform())
     diagram = builder.Build()
     ctx = diagram.CreateDefaultContext()
+    triad.set_at_rest(ctx)
     tctx = triad.GetMyContextFromRoot(ctx)
     f = X_WB.rotation().matrix().T @ np.array([0.0, 0.0, G])   # every p_k at rest
     want = apply_sensor_errors(p, np.tile(f, (3, 1)), 31.0)
