@@ -62,7 +62,8 @@ class JointEstimate:
     point : ndarray, shape (3,)
         Point of the axis nearest the S0 origin, m in S0.
     point_cov : ndarray, shape (3, 3)
-        Its covariance, m^2 (from the centre fit, direction held fixed).
+        Its covariance, m^2: the centre fit's plus the direction's
+        uncertainty to first order (:func:`point_covariance`).
     point_std_m : float
         sqrt(trace(point_cov)), m.
     percussion_offset_m : float
@@ -121,6 +122,35 @@ MAX_ACCEL_DELAY_S = 0.01
 #: 0.1 ms there).
 DOUBLE_INTEGRATION_DELAY_SPAN_S = 0.0005
 DOUBLE_INTEGRATION_DELAY_STEP_S = 0.00005
+
+
+def point_covariance(cov_point, offset, direction, direction_cov):
+    """Covariance of a joint's point, the direction's uncertainty included.
+
+    A centre fit made with a direction z off by dz recovers the sensor's
+    offset r (m, in S0, perpendicular to z) projected on the plane
+    perpendicular to z; the point -r moves by (r . dz) z. To first order:
+    cov_point + (r^T Sigma_z r) z z^T.
+
+    Parameters
+    ----------
+    cov_point : ndarray, shape (3, 3)
+        From the centre fit with z held fixed, m^2.
+    offset : ndarray, shape (3,)
+        r, m in S0.
+    direction : ndarray, shape (3,)
+        Unit z in S0.
+    direction_cov : ndarray, shape (3, 3)
+        Sigma_z, rad^2.
+
+    Returns
+    -------
+    ndarray, shape (3, 3)
+        m^2.
+    """
+    r = np.asarray(offset, dtype=float)
+    z = np.asarray(direction, dtype=float)
+    return np.asarray(cov_point, dtype=float) + float(r @ np.asarray(direction_cov, dtype=float) @ r) * np.outer(z, z)
 
 
 def estimate_accel_delay(residual_of_delay, max_delay_s=MAX_ACCEL_DELAY_S, *, around_s=0.0, step_s=0.0005):
@@ -236,8 +266,9 @@ def identify_joint(campaign, joint, method="direct", *, axis="static-model", gra
         data = prepare_dynamic(campaign, dynamic, gravity, accel_delay_s=delay)
         centre = centre_encoder_velocity(data, z, percussion_offset_m=d, **opts)
     centre.delay_s = delay
+    point_cov = point_covariance(centre.cov_point, centre.offset, z, zcov)
     return JointEstimate(joint=joint, method=method, direction=z, direction_cov=zcov, direction_std_rad=zstd,
-                         point=centre.point, point_cov=centre.cov_point, point_std_m=centre.point_std_m,
+                         point=centre.point, point_cov=point_cov, point_std_m=float(np.sqrt(np.trace(point_cov))),
                          percussion_offset_m=centre.percussion_offset_m, static_model=model, gravity=gravity,
                          axis_fit=paper,
                          centre=centre, windows=windows, wall_time_s=time.perf_counter() - t0)

@@ -149,3 +149,31 @@ def test_double_integration_warns_without_rest_before_the_motion():
     assert fit.bias_change is None
     plain = fit_centre_double_integration(t, a, th, z, percussion_offset_m=D, rest_zeroing=False)
     np.testing.assert_allclose(fit.point, plain.point, rtol=0, atol=1e-15)
+
+
+def test_point_covariance_includes_the_direction_uncertainty():
+    # The direct fit made with directions drawn around the true one (1 mrad
+    # per tangent axis) on exact data: the points' sample covariance against
+    # the first-order formula.
+    from identification.axis_direction import tangent_basis
+    from identification.identify import point_covariance
+
+    z, p = LINES[1]
+    t = np.arange(1501) / 500.0
+    th, om, al = _motion("cosine", t)
+    a = triad_reading(th, om, al, z, p, np.zeros(3), D, np.zeros(3))
+    basis = tangent_basis(z)
+    sigma = 1e-3
+    cov_z = sigma**2 * basis @ basis.T
+    rng = np.random.default_rng(5)
+    points = []
+    for _ in range(400):
+        zz = z + basis @ (sigma * rng.standard_normal(2))
+        points.append(fit_centre_direct(a, om, al, zz / np.linalg.norm(zz), percussion_offset_m=D).point)
+    sample = np.cov(np.array(points).T)
+    r = -_nearest(z, p)
+    predicted = point_covariance(np.zeros((3, 3)), r, z, cov_z)
+    # 400 draws: the variance along z to ~10 % (sqrt(2 / 400) = 7 %, 1.4 sigma).
+    along = z @ sample @ z
+    assert along == pytest.approx(z @ predicted @ z, rel=0.1)
+    assert np.linalg.norm(sample - predicted) < 0.1 * np.linalg.norm(predicted)
