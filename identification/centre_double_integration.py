@@ -13,6 +13,15 @@ m/s^2 in S):
 4. trapezoid integration twice from rest, eq. (7-8);
 5. least-squares circle fit of the positions; the centre gives the axis.
 
+Refinement, not in the paper (``omega``, given by
+:func:`centre_double_integration` from the encoder): the percussion
+correction's omega. The paper's, |v| / radius from the integration (eq. 7),
+makes the correction a fixed-point iteration through the circle fit, and it
+fails when d is not small against the radius: on exact data for a sensor
+0.1 m from the axis (d / r = 0.18) it left 7-19 mm of error, or 1.6 m, by
+the length of the rest after the move. The smoothed encoder rate needs one
+pass and left 1 um there.
+
 Refinement, not in the paper (``rest_zeroing=True``, the default): the
 paper integrates from rest at one sample, so a bias change since the static
 test (b, constant in S) drifts by |b| T^2 / 2 and a vibration present at
@@ -129,7 +138,8 @@ def fit_circle(xy):
     centre : ndarray, shape (2,)
     radius : float
     cov_centre : ndarray, shape (2, 2)
-        From the geometric residuals (m^2).
+        From the geometric residuals (m^2), inflated by their correlation
+        (:func:`correlation_inflation`).
     residual_std : float
         m.
     """
@@ -153,8 +163,99 @@ def fit_circle(xy):
     res = dist - rad
     jac = np.column_stack([-d / dist[:, None], -np.ones_like(dist)])
     sigma2 = float(res @ res) / max(1, len(res) - 3)
-    cov = sigma2 * np.linalg.inv(jac.T @ jac)
+    cov = sigma2 * np.linalg.inv(jac.T @ jac) * correlation_inflation(res)
     return c, float(rad), cov[:2, :2], float(np.sqrt(sigma2))
+
+
+def white_noise_std(a):
+    """Per-axis standard deviation of the white noise in samples ``a`` (N, k):
+    1.4826 MAD(second differences) / sqrt(6). The second difference of a
+    white sequence has variance 6 sigma^2; a motion sampled well above its
+    bandwidth leaves it almost nothing, and the median ignores the few
+    samples where it does (a jump in acceleration)."""
+    d2 = np.diff(np.asarray(a, dtype=float), n=2, axis=0)
+    mad = np.median(np.abs(d2 - np.median(d2, axis=0)), axis=0)
+    return 1.4826 * mad / np.sqrt(6.0)
+
+
+def trapezoid_adjoint(t, y):
+    """T^T y for T the matrix of ``cumulative_trapezoid(., t, initial=0)``
+    along axis 0: (T f)_i = sum_{k=1..i} (t_k - t_(k-1)) (f_(k-1) + f_k) / 2,
+    so (T^T y)_n = dt_(n+1) / 2 sum_{i>n} y_i + dt_n / 2 sum_{i>=n} y_i
+    (dt_0 = dt_N = 0). ``y`` (N, ...); O(N)."""
+    y = np.asarray(y, dtype=float)
+    dt = np.diff(np.asarray(t, dtype=float))
+    tail = np.cumsum(y[::-1], axis=0)[::-1]  # sum_{i>=n} y_i
+    shape = (-1,) + (1,) * (y.ndim - 1)
+    out = np.zeros_like(y)
+    out[:-1] += (dt / 2.0).reshape(shape) * tail[1:]
+    out[1:] += (dt / 2.0).reshape(shape) * tail[1:]
+    return out
+
+
+def white_noise_covariance(sensitivity_fixed, t, th, z, sigma, *, cutoff_hz=CUTOFF_HZ, order=FILTER_ORDER,
+                           rest_weights=None):
+    """Covariance (2, 2) of a result y = sum_i H_i a_w,i that is linear in
+    the fixed-frame accelerations a_w,i = Rot(th_i) B^T (F a)_i (B =
+    ``tangent_basis(z)``; F the zero-phase :func:`lowpass`, followed, with
+    ``rest_weights`` w, by the removal of the w-weighted mean), when a
+    (N, 3) in S carries independent white noise of std ``sigma`` per axis.
+
+    dy/da_n = sum_i F_in H_i Rot(th_i) B^T, i.e. F^T applied to the
+    sensitivities; a forward-backward filter is its own transpose but for
+    its edges, which lie in the rest here.
+
+    Parameters
+    ----------
+    sensitivity_fixed : ndarray, shape (N, 2, 2)
+        H_i, (units of y) per (m/s^2).
+    t, th : ndarray, shape (N,)
+        s, rad.
+    z : ndarray, shape (3,)
+    sigma : ndarray, shape (3,)
+        m/s^2.
+    cutoff_hz, order : float, int
+        As in :func:`lowpass`.
+    rest_weights : ndarray, shape (N,), optional
+        w, zero outside the rest window, summing to 1.
+    """
+    q = np.einsum("nab,nbc,dc->nad", sensitivity_fixed, rot2(th), tangent_basis(z))  # (N, 2, 3)
+    n = len(q)
+    flat = q.reshape(n, 6)
+    s = lowpass(t, flat, cutoff_hz, order)
+    if rest_weights is not None:
+        s = s - np.outer(lowpass(t, np.asarray(rest_weights, dtype=float), cutoff_hz, order), flat.sum(axis=0))
+    s = s.reshape(n, 2, 3)
+    return np.einsum("nad,nbd,d->ab", s, s, np.asarray(sigma, dtype=float) ** 2)
+
+
+def circle_centre_sensitivity(xy, centre):
+    """G_i (N, 2, 2) with d centre = sum_i G_i d xy_i for the geometric
+    least-squares circle through ``xy`` (N, 2) at its solution ``centre``."""
+    d = xy - centre
+    dist = np.linalg.norm(d, axis=1)
+    u = d / dist[:, None]
+    jac = np.column_stack([-u, -np.ones_like(dist)])
+    m = np.linalg.solve(jac.T @ jac, jac.T)[:2]  # (2, N)
+    return -np.einsum("an,nb->nab", m, u)
+
+
+def correlation_inflation(residuals):
+    """N / N_eff for residuals in sample order, with lag-1 autocorrelation rho:
+    N_eff = N (1 - rho) / (1 + rho) (first-order autoregressive residuals),
+    at least 1 and at most N. Double integration leaves drift, not white
+    noise, in the circle's residuals: their samples are not independent."""
+    res = np.asarray(residuals, dtype=float)
+    n = len(res)
+    if n < 3:
+        return 1.0
+    centred = res - res.mean()
+    denom = float(centred @ centred)
+    if denom == 0.0:
+        return 1.0
+    rho = float(centred[1:] @ centred[:-1]) / denom
+    rho = min(max(rho, 0.0), 1.0 - 1.0 / n)
+    return float(min(n, (1.0 + rho) / (1.0 - rho)))
 
 
 def first_excursion_length(theta, fraction=0.01):
@@ -390,7 +491,7 @@ def double_integration_path(t, a_hat, theta, z, *, percussion_offset_m, cutoff_h
                             first_excursion=True, start=0, stop=None, onset_correction=False,
                             onset_threshold_rad=ONSET_THRESHOLD_RAD, onset_window_s=ONSET_WINDOW_S,
                             onset_skip_s=0.0, rest_zeroing=True, rest_window_s=REST_WINDOW_S,
-                            rest_guard_s=REST_GUARD_S) -> IntegratedPath:
+                            rest_guard_s=REST_GUARD_S, noise_covariance=True, omega=None) -> IntegratedPath:
     """The integration of paper method 1: zero-phase low-pass, the percussion
     correction d |e_k x z|^2 w^2 (eq. 9-10, iterated with w from the
     integrated speed and the circle radius), rotation into the fixed frame
@@ -434,7 +535,12 @@ def double_integration_path(t, a_hat, theta, z, *, percussion_offset_m, cutoff_h
         bias = weights @ af[at_rest]
         af = af - bias
     q = percussion_weights(z)
-    omega2 = np.zeros(len(tt))
+    if omega is not None:
+        # Refinement: the encoder's rate, no fixed-point iteration.
+        omega2 = np.asarray(omega, dtype=float)[start:stop] ** 2
+        iterations = 1
+    else:
+        omega2 = np.zeros(len(tt))
     centre = None
     done = 0
     for done in range(1, max(1, iterations) + 1):
@@ -448,9 +554,32 @@ def double_integration_path(t, a_hat, theta, z, *, percussion_offset_m, cutoff_h
             x -= weights @ x[at_rest]
         previous = centre
         centre, radius, cov_c, res_std = fit_circle(x)
-        omega2 = np.sum(v * v, axis=1) / radius ** 2
+        if omega is None:
+            omega2 = np.sum(v * v, axis=1) / radius ** 2
         if previous is not None and np.linalg.norm(centre - previous) < tolerance_m:
             break
+    if noise_covariance:
+        # White noise of the triad, propagated through the (linear) filter,
+        # re-zeroing, rotation and integrations and the circle fit's
+        # linearisation; the percussion term's dependence on the noise is of
+        # second order. The residual covariance covers the misfit the noise
+        # does not explain (drift from other errors); the larger is kept.
+        n = len(tt)
+        w_full = np.zeros(n)
+        if rest_zeroing:
+            w_full[at_rest] = weights
+        # x = P T P T a_w: integrate, re-zero, integrate, re-zero, with
+        # P = I - 1 w^T (the weighted rest mean subtracted from every row).
+        # Sensitivity to a_w: (P T P T)^T applied to the circle's G_i.
+        sens = circle_centre_sensitivity(x, centre)
+        for _ in range(2):
+            sens = sens - np.multiply.outer(w_full, sens.sum(axis=0))
+            sens = trapezoid_adjoint(tt, sens)
+        sigma = white_noise_std(a_in[start:stop])
+        cov_noise = white_noise_covariance(sens, tt, th, z, sigma, cutoff_hz=cutoff_hz, order=order,
+                                           rest_weights=w_full if rest_zeroing else None)
+        if np.trace(cov_noise) > np.trace(cov_c):
+            cov_c = cov_noise
     return IntegratedPath(tt, th, v, x, centre, cov_c, float(radius), float(res_std), done, bias,
                           (rest[0], rest[1]))
 
@@ -460,7 +589,7 @@ def fit_centre_double_integration(t, a_hat, theta, z, *, percussion_offset_m, cu
                                   first_excursion=True, start=0, stop=None, onset_correction=False,
                                   onset_threshold_rad=ONSET_THRESHOLD_RAD, onset_window_s=ONSET_WINDOW_S,
                                   onset_skip_s=0.0, rest_zeroing=True, rest_window_s=REST_WINDOW_S,
-                                  rest_guard_s=REST_GUARD_S):
+                                  rest_guard_s=REST_GUARD_S, noise_covariance=True, omega=None):
     """Paper method 1: double integration and circle fit.
 
     Parameters
@@ -499,6 +628,16 @@ def fit_centre_double_integration(t, a_hat, theta, z, *, percussion_offset_m, cu
         rest at ``start`` exactly as the paper.
     rest_window_s, rest_guard_s : float
         :func:`rest_window` options, s.
+    omega : ndarray, shape (N,), optional
+        Encoder rate, rad/s. Given: the percussion correction uses it, in
+        one pass (refinement, module docstring). ``None``: the paper's
+        omega = |v| / radius from the integration, iterated.
+    noise_covariance : bool
+        Propagate the triad's white noise (std from :func:`white_noise_std`
+        of ``a_hat``) to the centre; the point's covariance is the larger
+        (in trace) of that and the circle fit's residual covariance
+        (inflated by :func:`correlation_inflation`). ``False``: the residual
+        covariance only (cheaper, e.g. inside a lag search).
     onset_correction : bool
         Refinement, not in the paper (module docstring): locate the move's
         start from the encoder (:func:`motion_onset`) and make the trapezoid
@@ -521,7 +660,8 @@ def fit_centre_double_integration(t, a_hat, theta, z, *, percussion_offset_m, cu
                                    start=start, stop=stop, onset_correction=onset_correction,
                                    onset_threshold_rad=onset_threshold_rad, onset_window_s=onset_window_s,
                                    onset_skip_s=onset_skip_s, rest_zeroing=rest_zeroing,
-                                   rest_window_s=rest_window_s, rest_guard_s=rest_guard_s)
+                                   rest_window_s=rest_window_s, rest_guard_s=rest_guard_s,
+                                   noise_covariance=noise_covariance, omega=omega)
     tt, th, centre, cov_c, res_std, done = path.t, path.theta, path.centre, path.cov_centre, \
         path.residual_std, path.iterations
     basis = tangent_basis(z)
@@ -550,13 +690,16 @@ def centre_double_integration(data, z, *, percussion_offset_m, **options):
     **options
         ``cutoff_hz``, ``order``, ``iterations``, ``tolerance_m``,
         ``first_excursion``, ``rest_zeroing``, ``rest_window_s``,
-        ``rest_guard_s``, ``onset_correction``, ``onset_threshold_rad``,
-        ``onset_window_s``, ``onset_skip_s`` (default here
+        ``rest_guard_s``, ``noise_covariance``, ``onset_correction``,
+        ``onset_threshold_rad``, ``onset_window_s``, ``omega`` (default
+        here ``data.omega``, the smoothed encoder rate; ``None`` for the
+        paper's iterated |v| / radius), ``onset_skip_s`` (default here
         ``SMOOTHING_WINDOW_S`` of :mod:`identification.joint_motion`, 0.1 s:
         ``data.theta`` is the smoothed encoder angle, see
         :func:`motion_onset`).
     """
     options.setdefault("onset_skip_s", SMOOTHING_WINDOW_S)
+    options.setdefault("omega", data.omega)
     return fit_centre_double_integration(data.t, data.a_hat, data.theta, z,
                                          percussion_offset_m=percussion_offset_m,
                                          start=data.start, stop=data.stop, **options)

@@ -24,8 +24,9 @@ from scipy.integrate import cumulative_trapezoid
 
 from identification.axis_direction import tangent_basis
 from identification.centre_direct import CentreFit, percussion_weights
-from identification.centre_double_integration import (CUTOFF_HZ, FILTER_ORDER, fixed_frame_acceleration,
-                                                      lowpass, rot2)
+from identification.centre_double_integration import (CUTOFF_HZ, FILTER_ORDER, correlation_inflation,
+                                                      fixed_frame_acceleration, lowpass, rot2, trapezoid_adjoint,
+                                                      white_noise_covariance, white_noise_std)
 
 #: Samples with |omega| below this fraction of the peak are not used
 #: (assumption; the paper keeps the samples "where v is different from zero").
@@ -61,7 +62,11 @@ def fit_centre_encoder_velocity(t, a_hat, theta, omega, z, *, percussion_offset_
     Returns
     -------
     CentreFit
-        ``residual_std`` in m/s.
+        ``residual_std`` in m/s. ``cov_point``: the larger (in trace) of
+        the triad's white noise (std from
+        :func:`~identification.centre_double_integration.white_noise_std`)
+        propagated to the point and the fit's residual covariance inflated
+        for the residuals' correlation.
     """
     z = np.asarray(z, dtype=float) / np.linalg.norm(z)
     stop = len(t) if stop is None else stop
@@ -78,9 +83,22 @@ def fit_centre_encoder_velocity(t, a_hat, theta, omega, z, *, percussion_offset_
     rho0 = -np.einsum("n,nij,nj->i", w, rt, jv) / np.sum(w * w)
     res = w[:, None] * np.einsum("nij,j->ni", rot2(th[use]), rho0) + jv
     sigma2 = float(np.sum(res * res)) / max(1, 2 * len(w) - 2)
+    # Residual covariance, inflated for the residuals' correlation (v is an
+    # integral: its errors are not independent from sample to sample) ...
+    inflation = 0.5 * (correlation_inflation(res[:, 0]) + correlation_inflation(res[:, 1]))
+    cov_rho = sigma2 / float(np.sum(w * w)) * inflation * np.eye(2)
+    # ... or the triad's white noise propagated (rho0 is linear in v = T a_w,
+    # a_w linear in the filtered a_hat), whichever is larger.
+    sens_v = np.zeros((len(tt), 2, 2))
+    sens_v[use] = -(w / np.sum(w * w))[:, None, None] * (rt @ jmat)
+    cov_noise = white_noise_covariance(trapezoid_adjoint(tt, sens_v), tt, th, z,
+                                       white_noise_std(np.asarray(a_hat, dtype=float)[start:stop]),
+                                       cutoff_hz=cutoff_hz, order=order)
+    if np.trace(cov_noise) > np.trace(cov_rho):
+        cov_rho = cov_noise
     basis = tangent_basis(z)
     r = basis @ rho0
-    cov_r = sigma2 / float(np.sum(w * w)) * (basis @ basis.T)
+    cov_r = basis @ cov_rho @ basis.T
     return CentreFit(point=-r, cov_point=cov_r, point_std_m=float(np.sqrt(np.trace(cov_r))), offset=r,
                      percussion_offset_m=float(percussion_offset_m), percussion_offset_std_m=None,
                      bias_change=None, residual_std=float(np.sqrt(sigma2)), n_samples=int(use.sum()),

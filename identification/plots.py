@@ -591,7 +591,7 @@ def reconstructed_trajectory(campaign, estimate, *, cutoff_hz=CUTOFF_HZ, order=F
                                    percussion_offset_m=float(estimate.percussion_offset_m),
                                    cutoff_hz=cutoff_hz, order=order, iterations=iterations,
                                    tolerance_m=tolerance_m, first_excursion=first_excursion,
-                                   start=data.start, stop=data.stop)
+                                   start=data.start, stop=data.stop, omega=data.omega, noise_covariance=False)
     tt, th, x, centre, radius, done = path.t, path.theta, path.position, path.centre, path.radius, \
         path.iterations
     # Axis in the joint frame: A = Rot(-theta0) c; origin at theta0: A - c.

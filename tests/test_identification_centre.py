@@ -177,3 +177,61 @@ def test_point_covariance_includes_the_direction_uncertainty():
     along = z @ sample @ z
     assert along == pytest.approx(z @ predicted @ z, rel=0.1)
     assert np.linalg.norm(sample - predicted) < 0.1 * np.linalg.norm(predicted)
+
+
+@pytest.mark.parametrize("method", ["double-integration", "encoder-velocity"])
+@pytest.mark.parametrize("line", [0, 2])  # sensor 0.1 m and 1.2 m from the axis
+def test_paper_methods_predicted_std_matches_scatter_over_200_trials(method, line):
+    # QA700 white noise (0.8 mm/s^2 behind the 250 Hz filter, Table 1),
+    # quintic move after 1 s of rest. The methods estimate the noise level
+    # from the data themselves (second differences).
+    z, p = LINES[line]
+    h = 1.0 / 500.0
+    t = np.arange(int(3.5 / h) + 1) * h
+    th, om, al = quintic_move(t, 1.0, 2.0, 0.0, np.deg2rad(150.0))
+    exact = triad_reading(th, om, al, z, p, np.zeros(3), D, np.zeros(3))
+    truth = _nearest(z, p)
+    rng = np.random.default_rng(11 + line)
+    err2, var = [], []
+    for _ in range(200):
+        a = exact + 0.8e-3 * rng.standard_normal(exact.shape)
+        if method == "double-integration":
+            fit = fit_centre_double_integration(t, a, th, z, percussion_offset_m=D, omega=om)
+        else:
+            fit = fit_centre_encoder_velocity(t, a, th, om, z, percussion_offset_m=D)
+        err2.append(np.sum((fit.point - truth) ** 2))
+        var.append(fit.point_std_m ** 2)
+    ratio = np.sqrt(np.mean(err2) / np.mean(var))
+    assert 0.7 <= ratio <= 1.4, ratio
+
+
+@pytest.mark.parametrize("z, p", LINES)
+def test_double_integration_with_the_encoder_rate_noise_free(z, p):
+    # Rest-to-rest (quintic) motion: by Euler-Maclaurin the cumulative
+    # trapezoid's error is -h^2 / 12 (f'(t) - f'(0)) + O(h^4), so the
+    # velocity is off by at most h^2 / 6 max|a'| and the position, through
+    # both integrations, by about h^2 / 3 max|a|; the circle fit through
+    # such points (factor 4, as above) bounds the centre's error.
+    h = 1.0 / 500.0
+    t = np.arange(int(3.5 / h) + 1) * h
+    th, om, al = quintic_move(t, 1.0, 2.0, 0.0, np.deg2rad(150.0))
+    a = triad_reading(th, om, al, z, p, np.zeros(3), D, np.zeros(3))
+    truth = _nearest(z, p)
+    radius = np.linalg.norm(truth)
+    a_max = radius * np.max(np.hypot(al, om**2))
+    fit = fit_centre_double_integration(t, a, th, z, percussion_offset_m=D, omega=om)
+    assert fit.iterations == 1
+    assert np.linalg.norm(fit.point - truth) <= 4 * h * h / 3 * a_max
+
+
+def test_paper_percussion_iteration_fails_close_to_the_axis():
+    # Sensor 0.1 m from the axis, d / r = 0.18: omega = |v| / radius from
+    # the integration (the paper's eq. 7) feeds the circle fit back into the
+    # correction, and the iteration settles far from the line.
+    z, p = LINES[0]
+    h = 1.0 / 500.0
+    t = np.arange(int(3.5 / h) + 1) * h
+    th, om, al = quintic_move(t, 1.0, 2.0, 0.0, np.deg2rad(150.0))
+    a = triad_reading(th, om, al, z, p, np.zeros(3), D, np.zeros(3))
+    paper = fit_centre_double_integration(t, a, th, z, percussion_offset_m=D)
+    assert np.linalg.norm(paper.point - _nearest(z, p)) > 1e-3
