@@ -14,7 +14,7 @@ accelerometer k keeps its m_k component:
   velocity-product (centripetal) term is half a step late. Exact at rest.
 
 Both describe the arm one plant step before the reading is sampled. On the
-rig, a test step costs 46 us with ``drake-accelerometer`` and 85-90 us with
+rig, a test step costs 46 us with ``drake-accelerometer`` and 75-90 us with
 ``second-difference`` (one Python update a step); the campaign runner uses
 the second only in dynamic tests.  The error model (`apply_sensor_errors`, parameters in
 `systems.triaxial_accelerometer_params`) acts on those ideal readings, before
