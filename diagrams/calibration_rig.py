@@ -18,9 +18,10 @@ Timing: encoder samples are stamped with their sampling instant, triad
 samples with the instant of the arm's motion they describe before the
 conditioning filter (the triad's specific force is a second difference of
 poses, one plant step old: ``systems.percussion_point_kinematics``). The
-triad then lags the encoders by its 250 Hz filter's group delay, 0.64 ms,
-plus the filter's discretisation at the plant step. A real rig has a lag of
-its own; the identification estimates it.
+triad then lags the encoders by its conditioning filter only: 0.5 ms for
+the 250 Hz filter discretised at the 1 ms plant step (a two-sample average;
+the analog filter's delay would be 0.64 ms), checked by tests/test_rig.py.
+A real rig has a lag of its own; the identification estimates it.
 """
 
 from dataclasses import dataclass

@@ -116,10 +116,9 @@ MAX_ACCEL_DELAY_S = 0.01
 
 
 #: Double integration's own lag search: within this of the direct fit's lag,
-#: on a grid of DOUBLE_INTEGRATION_DELAY_STEP_S (assumptions: the direct
-#: fit's lag was within 0.1 ms of the double integration's best on the
-#: default campaign; the integration's residual is V-shaped, about 5 um per
-#: 0.1 ms there).
+#: on a grid of DOUBLE_INTEGRATION_DELAY_STEP_S (assumptions: on the default
+#: campaign the lag of least circle residual was within 0.3 ms of the direct
+#: fit's, and the residual V-shaped about it, ~0.6 mm rms per 0.1 ms).
 DOUBLE_INTEGRATION_DELAY_SPAN_S = 0.0005
 DOUBLE_INTEGRATION_DELAY_STEP_S = 0.00005
 
@@ -206,8 +205,8 @@ def identify_joint(campaign, joint, method="direct", *, axis="static-model", gra
         ``double-integration`` then takes the lag within
         ``DOUBLE_INTEGRATION_DELAY_SPAN_S`` of it that minimises its own
         circle-fit residual (not in the paper: method 1 drifts by about
-        10 mm per ms of lag left, and the direct fit's lag was up to 0.1 ms
-        off its best). The paper ran its methods without a lag (0.0 here);
+        10 mm per ms of lag left, and its best lag was up to 0.3 ms off the
+        direct fit's). The paper ran its methods without a lag (0.0 here);
         a real triad lags by at least its conditioning filter's group delay.
     window_options : dict, optional
         Forwarded to :func:`identification.still_windows.find_still_windows`.
@@ -253,12 +252,13 @@ def identify_joint(campaign, joint, method="direct", *, axis="static-model", gra
     if method == "direct":
         centre = direct_fit(delay, **opts)
     elif method == "double-integration":
-        def integration_fit(tau):
+        def integration_fit(tau, **options):
             data = prepare_dynamic(campaign, dynamic, gravity, accel_delay_s=tau)
-            return centre_double_integration(data, z, percussion_offset_m=d, **opts)
+            return centre_double_integration(data, z, percussion_offset_m=d, **{**opts, **options})
 
         if accel_delay_s is None:
-            delay = estimate_accel_delay(lambda tau: integration_fit(tau).residual_std,
+            # The residual alone decides the lag: no covariance in the scan.
+            delay = estimate_accel_delay(lambda tau: integration_fit(tau, noise_covariance=False).residual_std,
                                          DOUBLE_INTEGRATION_DELAY_SPAN_S, around_s=delay,
                                          step_s=DOUBLE_INTEGRATION_DELAY_STEP_S)
         centre = integration_fit(delay)
