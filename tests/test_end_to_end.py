@@ -16,6 +16,8 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
 from identification.calibrate import calibrate, write_calibration_folder
+from identification.campaign import read_campaign
+from identification.identify import identify_campaign
 from identification.calibration_io import read_calibration
 
 G = 9.80665
@@ -41,6 +43,15 @@ def test_centres_within_noise_and_the_papers_simulated_maximum(quick_result):
     for est, err in zip(quick_result.estimates, quick_result.errors):
         bound = 3.0 * est.point_std_m + PAPER_COR_MAX_M
         assert err.point_error_m < bound, (est.joint, err.point_error_m, bound)
+
+
+@pytest.mark.parametrize("method", ["double-integration", "encoder-velocity"])
+def test_paper_methods_within_noise_and_the_papers_simulated_maximum(quick_campaign, method):
+    cam = read_campaign(quick_campaign)
+    for est in identify_campaign(cam, method):
+        err = np.linalg.norm(est.point - cam.truth.joint(est.joint).axis_point)
+        bound = 3.0 * est.point_std_m + PAPER_COR_MAX_M
+        assert err < bound, (est.joint, err, bound)
 
 
 def test_calibrated_model_beats_the_nominal_one(quick_result):
