@@ -168,7 +168,8 @@ def fit_circle(xy):
 
 
 def white_noise_std(a):
-    """Per-axis standard deviation of the white noise in samples ``a`` (N, k):
+    """Per-axis standard deviation (k,) of the white noise in samples ``a``
+    (N, k), in the units of ``a`` (m/s^2 for the triad's readings in S):
     1.4826 MAD(second differences) / sqrt(6). The second difference of a
     white sequence has variance 6 sigma^2; a motion sampled well above its
     bandwidth leaves it almost nothing, and the median ignores the few
@@ -180,7 +181,7 @@ def white_noise_std(a):
 
 def trapezoid_adjoint(t, y):
     """T^T y for T the matrix of ``cumulative_trapezoid(., t, initial=0)``
-    along axis 0: (T f)_i = sum_{k=1..i} (t_k - t_(k-1)) (f_(k-1) + f_k) / 2,
+    along axis 0 (t in s; the result has the units of y times s): (T f)_i = sum_{k=1..i} (t_k - t_(k-1)) (f_(k-1) + f_k) / 2,
     so (T^T y)_n = dt_(n+1) / 2 sum_{i>n} y_i + dt_n / 2 sum_{i>=n} y_i
     (dt_0 = dt_N = 0). ``y`` (N, ...); O(N)."""
     y = np.asarray(y, dtype=float)
@@ -230,8 +231,9 @@ def white_noise_covariance(sensitivity_fixed, t, th, z, sigma, *, cutoff_hz=CUTO
 
 
 def circle_centre_sensitivity(xy, centre):
-    """G_i (N, 2, 2) with d centre = sum_i G_i d xy_i for the geometric
-    least-squares circle through ``xy`` (N, 2) at its solution ``centre``."""
+    """G_i (N, 2, 2), dimensionless, with d centre = sum_i G_i d xy_i for the
+    geometric least-squares circle through ``xy`` (N, 2, m, in the plane
+    perpendicular to z) at its solution ``centre`` (2, m)."""
     d = xy - centre
     dist = np.linalg.norm(d, axis=1)
     u = d / dist[:, None]
