@@ -29,7 +29,9 @@ PAPER_ENDPOINT_ERROR_MM = 15.0  # Canepa et al., Section 6
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("campaign", nargs="?", help="campaign folder with truth.yaml (default: simulate)")
+    parser.add_argument(
+        "campaign", nargs="?", help="campaign folder with truth.yaml (default: simulate)"
+    )
     parser.add_argument("--scenario", default="default")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--correct-triad", action="store_true")
@@ -56,11 +58,17 @@ def main() -> int:
         nominal = v
         rows.append((method, v.position, v.orientation, wall))
     print(f"campaign {folder}: end-point pose error over {len(nominal.counts)} configurations")
-    print(f"{'model':<20} {'pos rms':>8} {'median':>8} {'max':>8} [mm]  {'ori rms':>8} {'median':>8} {'max':>8} [mrad]  time [s]")
+    print(
+        f"{'model':<20} {'pos rms':>8} {'median':>8} {'max':>8} [mm]  {'ori rms':>8} {'median':>8} {'max':>8} [mrad]  time [s]"
+    )
     for method, p, o, wall in rows:
-        print(f"{method:<20} {p.rms:8.3f} {p.median:8.3f} {p.max:8.3f}       {o.rms:8.3f} {o.median:8.3f} {o.max:8.3f}  {wall:8.1f}")
+        print(
+            f"{method:<20} {p.rms:8.3f} {p.median:8.3f} {p.max:8.3f}       {o.rms:8.3f} {o.median:8.3f} {o.max:8.3f}  {wall:8.1f}"
+        )
     p, o = nominal.nominal_position, nominal.nominal_orientation
-    print(f"{'nominal (uncalib.)':<20} {p.rms:8.3f} {p.median:8.3f} {p.max:8.3f}       {o.rms:8.3f} {o.median:8.3f} {o.max:8.3f}")
+    print(
+        f"{'nominal (uncalib.)':<20} {p.rms:8.3f} {p.median:8.3f} {p.max:8.3f}       {o.rms:8.3f} {o.median:8.3f} {o.max:8.3f}"
+    )
     print(f"{'paper (estimate)':<20} {PAPER_ENDPOINT_ERROR_MM:8.1f}")
     if tmp:
         shutil.rmtree(tmp)

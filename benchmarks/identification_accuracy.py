@@ -50,20 +50,32 @@ def write_synthetic(folder, seed=0, steps=60):
                 break
         lines.append((z, rng.uniform(-0.8, 0.8, 3)))
     proto = SyntheticProtocol(n_steps=steps)
-    robot, sensor, tests, truth = synthetic_campaign(lines, f0=f0, protocol=proto, noise_std_m_s2=0.8e-3,
-                                                     seed=seed)
+    robot, sensor, tests, truth = synthetic_campaign(
+        lines, f0=f0, protocol=proto, noise_std_m_s2=0.8e-3, seed=seed
+    )
     write_campaign(folder, robot, sensor, tests, truth)
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("campaign", help="campaign folder (format triadcal-campaign/1) with truth.yaml")
-    ap.add_argument("--synthetic", action="store_true", help="first write a closed-form campaign there")
-    ap.add_argument("--correct-triad", action="store_true",
-                    help="self-calibrate the triad's symmetric gain and bias first")
-    ap.add_argument("--steps", type=int, default=60, help="static steps of 1 deg in the synthetic campaign")
-    ap.add_argument("--max-other-joint-motion-counts", type=int, default=None,
-                    help="tolerate this much motion (counts) of the joints not under test")
+    ap.add_argument(
+        "--synthetic", action="store_true", help="first write a closed-form campaign there"
+    )
+    ap.add_argument(
+        "--correct-triad",
+        action="store_true",
+        help="self-calibrate the triad's symmetric gain and bias first",
+    )
+    ap.add_argument(
+        "--steps", type=int, default=60, help="static steps of 1 deg in the synthetic campaign"
+    )
+    ap.add_argument(
+        "--max-other-joint-motion-counts",
+        type=int,
+        default=None,
+        help="tolerate this much motion (counts) of the joints not under test",
+    )
     args = ap.parse_args(argv)
     if args.synthetic:
         write_synthetic(args.campaign, steps=args.steps)
@@ -79,13 +91,17 @@ def main(argv=None):
         correction = triad_correction_from_campaign(cam)
         cam = corrected_campaign(cam, correction)
         cam.truth = truth
-        print(f"triad self-calibration: {correction.n_windows} windows, residual "
-              f"{1e3 * correction.residual_std:.3f} mm/s^2, {time.perf_counter() - t0:.2f} s")
+        print(
+            f"triad self-calibration: {correction.n_windows} windows, residual "
+            f"{1e3 * correction.residual_std:.3f} mm/s^2, {time.perf_counter() - t0:.2f} s"
+        )
     if cam.truth is None:
         ap.error(f"{args.campaign}: no truth.yaml, nothing to compare against")
     print(f"campaign {args.campaign}: {len(cam.tests)} tests, read in {t_read:.2f} s")
-    print(f"{'joint':>5} {'method':>22} {'axis mrad':>10} {'std mrad':>9} {'point mm':>9} {'std mm':>8} "
-          f"{'lag ms':>7} {'time s':>7}")
+    print(
+        f"{'joint':>5} {'method':>22} {'axis mrad':>10} {'std mrad':>9} {'point mm':>9} {'std mm':>8} "
+        f"{'lag ms':>7} {'time s':>7}"
+    )
     runs = [(m, None) for m in METHODS] + [(m, 0.0) for m in METHODS if m != "direct"]
     for method, delay in runs:
         t0 = time.perf_counter()
@@ -94,9 +110,11 @@ def main(argv=None):
         label = method + ("-nolag" if delay == 0.0 else "")
         for e in estimates:
             tj = cam.truth.joint(e.joint)
-            print(f"{e.joint:>5} {label:>22} {1e3 * _angle(e.direction, tj.axis_direction):>10.4f} "
-                  f"{1e3 * e.direction_std_rad:>9.4f} {1e3 * np.linalg.norm(e.point - tj.axis_point):>9.4f} "
-                  f"{1e3 * e.point_std_m:>8.4f} {1e3 * e.centre.delay_s:>7.2f} {e.wall_time_s:>7.3f}")
+            print(
+                f"{e.joint:>5} {label:>22} {1e3 * _angle(e.direction, tj.axis_direction):>10.4f} "
+                f"{1e3 * e.direction_std_rad:>9.4f} {1e3 * np.linalg.norm(e.point - tj.axis_point):>9.4f} "
+                f"{1e3 * e.point_std_m:>8.4f} {1e3 * e.centre.delay_s:>7.2f} {e.wall_time_s:>7.3f}"
+            )
         print(f"{'all':>5} {label:>22} {'':>10} {'':>9} {'':>9} {'':>8} {'':>7} {wall:>7.3f}")
 
 

@@ -27,7 +27,9 @@ def main() -> int:
     parser.add_argument("--jobs", type=int, default=os.cpu_count())
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--joints", default="", help="e.g. 1,2 (default all)")
-    parser.add_argument("--out", help="keep the campaign here (default: a temporary folder, deleted)")
+    parser.add_argument(
+        "--out", help="keep the campaign here (default: a temporary folder, deleted)"
+    )
     args = parser.parse_args()
     scenario = with_overrides(load_scenario(args.scenario), seed=args.seed)
     joints = [int(j) for j in args.joints.split(",")] if args.joints else None
@@ -39,13 +41,17 @@ def main() -> int:
     start = time.perf_counter()
     summary = run_campaign(scenario, out, joints=joints, jobs=args.jobs, force=True)
     wall = time.perf_counter() - start
-    print(f"scenario {args.scenario}, {len(summary.tests)} tests, {summary.jobs} processes, {os.cpu_count()} cores")
+    print(
+        f"scenario {args.scenario}, {len(summary.tests)} tests, {summary.jobs} processes, {os.cpu_count()} cores"
+    )
     print(f"{'test':<16} {'simulated s':>12} {'wall s':>8} {'x real time':>12}")
     for name, sim_s, wall_s in summary.tests:
         print(f"{name:<16} {sim_s:12.1f} {wall_s:8.1f} {sim_s / wall_s:12.1f}")
     per_core = summary.simulated_s / (wall * summary.jobs)
-    print(f"total: {summary.simulated_s:.0f} simulated s in {wall:.1f} s wall "
-          f"(real-time factor {summary.simulated_s / wall:.1f} overall, {per_core:.1f} per core)")
+    print(
+        f"total: {summary.simulated_s:.0f} simulated s in {wall:.1f} s wall "
+        f"(real-time factor {summary.simulated_s / wall:.1f} overall, {per_core:.1f} per core)"
+    )
     if tmp:
         shutil.rmtree(tmp)
     return 0

@@ -42,7 +42,6 @@ from systems.joint_sensor_quantizer import JointSensorParams, JointSensorQuantiz
 from systems.triaxial_accelerometer import add_triaxial_accelerometer
 
 
-
 @dataclass
 class RigLogs:
     """What one simulated test produced.
@@ -79,8 +78,13 @@ def feedforward_torque(plant, trajectory: PiecewisePolynomial, servo_params, dur
     times = np.sort(np.concatenate([a + eps, 0.5 * (a + b), b - eps]))
     times[0], times[-1] = breaks[0], breaks[-1]
     d1, d2 = trajectory.derivative(1), trajectory.derivative(2)
-    damping = np.array([plant.get_joint(j).default_damping() for j in plant.GetJointIndices()
-                        if plant.get_joint(j).num_velocities() == 1])
+    damping = np.array(
+        [
+            plant.get_joint(j).default_damping()
+            for j in plant.GetJointIndices()
+            if plant.get_joint(j).num_velocities() == 1
+        ]
+    )
     a = servo_params.arrays()
     rate_gain = a["displacement"] ** 2 / (a["flow_pressure_coefficient"] + a["leakage_coefficient"])
     torques = np.empty((plant.num_velocities(), times.size))
@@ -88,8 +92,13 @@ def feedforward_torque(plant, trajectory: PiecewisePolynomial, servo_params, dur
         q, v, vd = trajectory.value(t).ravel(), d1.value(t).ravel(), d2.value(t).ravel()
         plant.SetPositions(context, q)
         plant.SetVelocities(context, v)
-        torques[:, k] = (plant.CalcMassMatrix(context) @ vd + plant.CalcBiasTerm(context)
-                         - plant.CalcGravityGeneralizedForces(context) + damping * v + rate_gain * v)
+        torques[:, k] = (
+            plant.CalcMassMatrix(context) @ vd
+            + plant.CalcBiasTerm(context)
+            - plant.CalcGravityGeneralizedForces(context)
+            + damping * v
+            + rate_gain * v
+        )
     return PiecewisePolynomial.FirstOrderHold(times, torques)
 
 
@@ -112,10 +121,22 @@ class CalibrationRig:
     time_step: float
 
 
-def make_calibration_rig(*, true_model, servo_params, triad_params, ad_config, joint_sensor_config,
-                         q_start, joint_index: int, motion: JointMotion, time_step: float,
-                         log_analog: bool = False, log_state: bool = False,
-                         meshcat=None, triad_kinematics: str = "second-difference") -> CalibrationRig:
+def make_calibration_rig(
+    *,
+    true_model,
+    servo_params,
+    triad_params,
+    ad_config,
+    joint_sensor_config,
+    q_start,
+    joint_index: int,
+    motion: JointMotion,
+    time_step: float,
+    log_analog: bool = False,
+    log_state: bool = False,
+    meshcat=None,
+    triad_kinematics: str = "second-difference",
+) -> CalibrationRig:
     """Build the rig for one test of joint ``joint_index`` (0-based).
 
     true_model: DHModel of the simulated arm. q_start: (n,) rad, where every
@@ -137,55 +158,99 @@ def make_calibration_rig(*, true_model, servo_params, triad_params, ad_config, j
     # pose: a 1 % error that biased the wrist joints' centres by 3 mm; a
     # continuous servo integrated with it by RK2 at 1 ms went unstable on
     # the coupled arm.)
-    arm = build_arm_plant(builder, true_model, time_step=time_step, with_scene_graph=meshcat is not None,
-                          discrete_contact_approximation="kTamsi")
+    arm = build_arm_plant(
+        builder,
+        true_model,
+        time_step=time_step,
+        with_scene_graph=meshcat is not None,
+        discrete_contact_approximation="kTamsi",
+    )
     plant = arm.plant
     n = plant.num_positions()
     trajectory = arm_trajectory(q_start, joint_index, motion)
-    command = builder.AddNamedSystem("command", TrajectorySource(trajectory, output_derivative_order=1))
+    command = builder.AddNamedSystem(
+        "command", TrajectorySource(trajectory, output_derivative_order=1)
+    )
     ff_trajectory = feedforward_torque(plant, trajectory, servo_params, motion.duration_s)
     feedforward = builder.AddNamedSystem("feedforward", TrajectorySource(ff_trajectory))
     servo = builder.AddNamedSystem(
-        "servo", HydraulicServo(params=servo_params, time_step=time_step, with_feedforward=True))
+        "servo", HydraulicServo(params=servo_params, time_step=time_step, with_feedforward=True)
+    )
     builder.Connect(command.get_output_port(), servo.desired_state_input)
     builder.Connect(plant.get_state_output_port(), servo.measured_state_input)
     builder.Connect(feedforward.get_output_port(), servo.feedforward_torque_input)
     builder.Connect(servo.torque_output, plant.get_actuation_input_port())
 
-    triad = add_triaxial_accelerometer(builder, plant, arm.triad_body, RigidTransform(),
-                                       params=triad_params, time_step=time_step, name="triad",
-                                       kinematics=triad_kinematics)
+    triad = add_triaxial_accelerometer(
+        builder,
+        plant,
+        arm.triad_body,
+        RigidTransform(),
+        params=triad_params,
+        time_step=time_step,
+        name="triad",
+        kinematics=triad_kinematics,
+    )
     ad_params = triad_ad_params(
-        accel_range=ad_config.accel_range_m_s2, accel_bits=ad_config.accel_bits,
-        sample_period=1.0 / ad_config.sample_rate_hz, filter_period=time_step,
-        accel_cutoff_hz=ad_config.accel_cutoff_hz, temperature_cutoff_hz=ad_config.temperature_cutoff_hz)
+        accel_range=ad_config.accel_range_m_s2,
+        accel_bits=ad_config.accel_bits,
+        sample_period=1.0 / ad_config.sample_rate_hz,
+        filter_period=time_step,
+        accel_cutoff_hz=ad_config.accel_cutoff_hz,
+        temperature_cutoff_hz=ad_config.temperature_cutoff_hz,
+    )
     ad = builder.AddNamedSystem("ad", ADSampler(params=ad_params))
     analog = builder.AddNamedSystem("analog_mux", Multiplexer([3, 1]))
     builder.Connect(triad.specific_force_output, analog.get_input_port(0))
     builder.Connect(triad.temperature_output, analog.get_input_port(1))
     builder.Connect(analog.get_output_port(), ad.analog_input)
 
-    sensors = builder.AddNamedSystem("joint_sensors", JointSensorQuantizer(
-        params=JointSensorParams.uniform(
-            n, counts_per_revolution=joint_sensor_config.counts_per_revolution,
-            sample_period=1.0 / joint_sensor_config.sample_rate_hz)))
+    sensors = builder.AddNamedSystem(
+        "joint_sensors",
+        JointSensorQuantizer(
+            params=JointSensorParams.uniform(
+                n,
+                counts_per_revolution=joint_sensor_config.counts_per_revolution,
+                sample_period=1.0 / joint_sensor_config.sample_rate_hz,
+            )
+        ),
+    )
     builder.Connect(plant.get_state_output_port(), sensors.joint_state_input)
 
     accel_period = 1.0 / ad_config.sample_rate_hz
     joints_period = 1.0 / joint_sensor_config.sample_rate_hz
     accel_log = LogVectorOutput(ad.sampled_output, builder, publish_period=accel_period)
     joints_log = LogVectorOutput(sensors.counts_output, builder, publish_period=joints_period)
-    state_log = (LogVectorOutput(plant.get_state_output_port(), builder, publish_period=joints_period)
-                 if log_state else None)
-    analog_log = (LogVectorOutput(triad.specific_force_output, builder, publish_period=time_step)
-                  if log_analog else None)
+    state_log = (
+        LogVectorOutput(plant.get_state_output_port(), builder, publish_period=joints_period)
+        if log_state
+        else None
+    )
+    analog_log = (
+        LogVectorOutput(triad.specific_force_output, builder, publish_period=time_step)
+        if log_analog
+        else None
+    )
     if meshcat is not None:
         from pydrake.geometry import MeshcatVisualizer
 
         MeshcatVisualizer.AddToBuilder(builder, arm.scene_graph, meshcat)
     diagram = builder.Build()
-    return CalibrationRig(diagram, arm, servo, triad, ad, sensors, accel_log, joints_log, state_log,
-                          analog_log, ff_trajectory, motion.duration_s, time_step)
+    return CalibrationRig(
+        diagram,
+        arm,
+        servo,
+        triad,
+        ad,
+        sensors,
+        accel_log,
+        joints_log,
+        state_log,
+        analog_log,
+        ff_trajectory,
+        motion.duration_s,
+        time_step,
+    )
 
 
 def simulate_rig(rig: CalibrationRig, *, q_start, seed: int) -> RigLogs:
@@ -198,7 +263,9 @@ def simulate_rig(rig: CalibrationRig, *, q_start, seed: int) -> RigLogs:
     plant = rig.arm.plant
     plant.SetPositions(plant.GetMyMutableContextFromRoot(context), q_start)
     rig.servo.set_holding_torque(context, rig.feedforward.value(0.0).ravel())
-    counts0 = np.floor(np.asarray(q_start) * rig.joint_sensors.params.counts_per_revolution[0] / (2 * np.pi))
+    counts0 = np.floor(
+        np.asarray(q_start) * rig.joint_sensors.params.counts_per_revolution[0] / (2 * np.pi)
+    )
     rig.joint_sensors.set_counts(context, counts0)
     # Start the triad's position history and the analog filters at rest.
     rig.triad.set_at_rest(context)

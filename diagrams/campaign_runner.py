@@ -68,8 +68,14 @@ def scenario_true_model(scenario: Scenario):
     if r.true_model_file:
         model = load_model(r.true_model_file)
     else:
-        errors = DHErrors(r.a_std_m, r.d_std_m, r.alpha_std_rad, r.theta_offset_std_rad,
-                          r.tool_position_std_m, r.tool_rotation_std_rad)
+        errors = DHErrors(
+            r.a_std_m,
+            r.d_std_m,
+            r.alpha_std_rad,
+            r.theta_offset_std_rad,
+            r.tool_position_std_m,
+            r.tool_rotation_std_rad,
+        )
         model = true_robot(r.true_robot_seed, errors)
     cpr = scenario.joint_sensors.counts_per_revolution
     joints = tuple(dataclasses.replace(j, counts_per_revolution=cpr) for j in model.joints)
@@ -84,7 +90,9 @@ def start_configuration(model, counts) -> np.ndarray:
 
 def test_seed(seed: int, joint: int, kind: str) -> int:
     """Noise seed (uint32) of one test, from the run's seed and the test only."""
-    return int(np.random.SeedSequence([int(seed), int(joint), KINDS.index(kind)]).generate_state(1)[0])
+    return int(
+        np.random.SeedSequence([int(seed), int(joint), KINDS.index(kind)]).generate_state(1)[0]
+    )
 
 
 def plan_tests(scenario: Scenario, model, q_start, joints=None) -> list:
@@ -96,10 +104,24 @@ def plan_tests(scenario: Scenario, model, q_start, joints=None) -> list:
     specs = []
     for j in joints:
         rng = model.joints[j - 1].range
-        specs.append(TestSpec(f"joint{j}_static", j, "static",
-                              static_motion(q_start[j - 1], rng, scenario.static), test_seed(scenario.seed, j, "static")))
-        specs.append(TestSpec(f"joint{j}_dynamic", j, "dynamic",
-                              dynamic_motion(q_start[j - 1], rng, scenario.dynamic), test_seed(scenario.seed, j, "dynamic")))
+        specs.append(
+            TestSpec(
+                f"joint{j}_static",
+                j,
+                "static",
+                static_motion(q_start[j - 1], rng, scenario.static),
+                test_seed(scenario.seed, j, "static"),
+            )
+        )
+        specs.append(
+            TestSpec(
+                f"joint{j}_dynamic",
+                j,
+                "dynamic",
+                dynamic_motion(q_start[j - 1], rng, scenario.dynamic),
+                test_seed(scenario.seed, j, "dynamic"),
+            )
+        )
     return specs
 
 
@@ -144,15 +166,30 @@ def _run_test(args):
         # see only the white noise (Section 4: ~0.5 mm/s^2 when still).
         triad = with_paper_vibration(triad, _tangential_direction(model, q_start, spec.joint))
     rig = make_calibration_rig(
-        true_model=model, servo_params=servo_params, triad_params=triad, ad_config=scenario.ad,
-        joint_sensor_config=scenario.joint_sensors, q_start=q_start, joint_index=spec.joint - 1,
-        motion=spec.motion, time_step=scenario.plant_time_step_s, meshcat=meshcat,
-        triad_kinematics=TRIAD_KINEMATICS[spec.kind])
+        true_model=model,
+        servo_params=servo_params,
+        triad_params=triad,
+        ad_config=scenario.ad,
+        joint_sensor_config=scenario.joint_sensors,
+        q_start=q_start,
+        joint_index=spec.joint - 1,
+        motion=spec.motion,
+        time_step=scenario.plant_time_step_s,
+        meshcat=meshcat,
+        triad_kinematics=TRIAD_KINEMATICS[spec.kind],
+    )
     t0 = time.perf_counter()
     logs = simulate_rig(rig, q_start=q_start, seed=spec.seed)
     wall = time.perf_counter() - t0
-    write_test_files(folder, spec.name, t_accel=logs.t_accel, accel=logs.accel, temperature=logs.temperature,
-                     t_joints=logs.t_joints, counts=logs.counts)
+    write_test_files(
+        folder,
+        spec.name,
+        t_accel=logs.t_accel,
+        accel=logs.accel,
+        temperature=logs.temperature,
+        t_joints=logs.t_joints,
+        counts=logs.counts,
+    )
     return spec.name, spec.motion.duration_s, wall
 
 
@@ -173,8 +210,10 @@ class _Progress:
             width = 30
             filled = int(width * self.done / self.total)
             elapsed = time.perf_counter() - self.start
-            sys.stderr.write(f"\r  simulating [{'#' * filled}{'.' * (width - filled)}] "
-                             f"{self.done}/{self.total} tests, {elapsed:5.0f} s  {label:<16}")
+            sys.stderr.write(
+                f"\r  simulating [{'#' * filled}{'.' * (width - filled)}] "
+                f"{self.done}/{self.total} tests, {elapsed:5.0f} s  {label:<16}"
+            )
             if self.done == self.total:
                 sys.stderr.write("\n")
             sys.stderr.flush()
@@ -191,8 +230,16 @@ class CampaignSummary:
     jobs: int
 
 
-def run_campaign(scenario: Scenario, out_dir: str, *, joints=None, jobs=None, force: bool = False,
-                 progress: bool = True, meshcat=None) -> CampaignSummary:
+def run_campaign(
+    scenario: Scenario,
+    out_dir: str,
+    *,
+    joints=None,
+    jobs=None,
+    force: bool = False,
+    progress: bool = True,
+    meshcat=None,
+) -> CampaignSummary:
     """Simulate ``scenario`` and write the campaign folder ``out_dir``.
 
     jobs: parallel processes (default: all cores). force: replace a
@@ -215,8 +262,10 @@ def run_campaign(scenario: Scenario, out_dir: str, *, joints=None, jobs=None, fo
     try:
         # Longest tests first, for a balanced load.
         order = sorted(specs, key=lambda s: -s.motion.duration_s)
-        work = [(scenario, spec.name, joints, servo_params, tmp) + ((meshcat,) if meshcat else ())
-                for spec in order]
+        work = [
+            (scenario, spec.name, joints, servo_params, tmp) + ((meshcat,) if meshcat else ())
+            for spec in order
+        ]
         bar = _Progress(len(specs), progress)
         results = {}
         if jobs == 1:
@@ -232,18 +281,36 @@ def run_campaign(scenario: Scenario, out_dir: str, *, joints=None, jobs=None, fo
                     name, sim_s, wall = future.result()
                     results[name] = (sim_s, wall)
                     bar.step(name)
-        write_yaml(os.path.join(tmp, "truth.yaml"), truth_dict(model, q_start, triad.percussion_offset))
+        write_yaml(
+            os.path.join(tmp, "truth.yaml"), truth_dict(model, q_start, triad.percussion_offset)
+        )
         # campaign.yaml last: a folder without it is no campaign.
-        write_yaml(os.path.join(tmp, "campaign.yaml"), campaign_dict(
-            robot_name=model.name, counts_per_revolution=model.counts_per_revolution, reference_counts=ref,
-            sensor_name=triad.name, percussion_offset_m=PERCUSSION_OFFSET,
-            percussion_offset_std_m=PERCUSSION_OFFSET_STD, local_gravity_m_s2=STANDARD_GRAVITY_M_S2,
-            tests=[(s.name, s.joint, s.kind) for s in specs],
-            extra={"simulation": {"scenario": scenario.name, "seed": int(scenario.seed),
-                                  "true_robot": model.name, "triad_preset": scenario.triad.preset}}))
+        write_yaml(
+            os.path.join(tmp, "campaign.yaml"),
+            campaign_dict(
+                robot_name=model.name,
+                counts_per_revolution=model.counts_per_revolution,
+                reference_counts=ref,
+                sensor_name=triad.name,
+                percussion_offset_m=PERCUSSION_OFFSET,
+                percussion_offset_std_m=PERCUSSION_OFFSET_STD,
+                local_gravity_m_s2=STANDARD_GRAVITY_M_S2,
+                tests=[(s.name, s.joint, s.kind) for s in specs],
+                extra={
+                    "simulation": {
+                        "scenario": scenario.name,
+                        "seed": int(scenario.seed),
+                        "true_robot": model.name,
+                        "triad_preset": scenario.triad.preset,
+                    }
+                },
+            ),
+        )
         install_folder(tmp, out_dir)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     tests = [(s.name, *results[s.name]) for s in specs]
-    return CampaignSummary(out_dir, tests, sum(t[1] for t in tests), time.perf_counter() - start, jobs)
+    return CampaignSummary(
+        out_dir, tests, sum(t[1] for t in tests), time.perf_counter() - start, jobs
+    )

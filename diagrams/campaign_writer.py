@@ -44,18 +44,31 @@ def joints_csv_text(t, counts) -> str:
     n = counts.shape[1]
     header = "t," + ",".join(f"q{i}" for i in range(1, n + 1)) + "\n"
     fmt = "%.3f" + ",%d" * n + "\n"
-    return header + "".join([fmt % (a, *r) for a, r in zip(np.asarray(t, float).tolist(), counts.tolist())])
+    return header + "".join(
+        [fmt % (a, *r) for a, r in zip(np.asarray(t, float).tolist(), counts.tolist())]
+    )
 
 
 def write_test_files(folder, name, *, t_accel, accel, temperature, t_joints, counts) -> None:
     """Write ``<name>.accel.csv`` and ``<name>.joints.csv`` into ``folder``."""
-    write_text_atomic(os.path.join(folder, f"{name}.accel.csv"), accel_csv_text(t_accel, accel, temperature))
+    write_text_atomic(
+        os.path.join(folder, f"{name}.accel.csv"), accel_csv_text(t_accel, accel, temperature)
+    )
     write_text_atomic(os.path.join(folder, f"{name}.joints.csv"), joints_csv_text(t_joints, counts))
 
 
-def campaign_dict(*, robot_name, counts_per_revolution, reference_counts, sensor_name,
-                  percussion_offset_m, percussion_offset_std_m, local_gravity_m_s2, tests,
-                  extra=None) -> dict:
+def campaign_dict(
+    *,
+    robot_name,
+    counts_per_revolution,
+    reference_counts,
+    sensor_name,
+    percussion_offset_m,
+    percussion_offset_std_m,
+    local_gravity_m_s2,
+    tests,
+    extra=None,
+) -> dict:
     """campaign.yaml content; ``tests`` is a list of (name, joint, kind)."""
     data = {
         "format": CAMPAIGN_FORMAT,

@@ -6,7 +6,6 @@ paper's protocol on the Sarcos-like true robot with a QA700 triad) and
 ``quick`` (the same rig, short tests, for tests and smoke runs).
 """
 
-
 import dataclasses
 import os
 from dataclasses import dataclass, field
@@ -122,7 +121,9 @@ def load_scenario(name_or_file: str) -> Scenario:
 def check_scenario(scenario: Scenario, source: str = "scenario") -> None:
     """Raise ``ScenarioError`` for values that cannot be simulated."""
     if scenario.triad.preset not in ("ideal", "qa700", "qa3000"):
-        raise ScenarioError(f"{source}: triad.preset {scenario.triad.preset!r} is not ideal, qa700 or qa3000")
+        raise ScenarioError(
+            f"{source}: triad.preset {scenario.triad.preset!r} is not ideal, qa700 or qa3000"
+        )
     positive = {
         "plant_time_step_s": scenario.plant_time_step_s,
         "ad.sample_rate_hz": scenario.ad.sample_rate_hz,
@@ -136,8 +137,10 @@ def check_scenario(scenario: Scenario, source: str = "scenario") -> None:
     for key, value in positive.items():
         if not value > 0:
             raise ScenarioError(f"{source}: {key} must be positive, got {value!r}")
-    for key, rate in (("ad.sample_rate_hz", scenario.ad.sample_rate_hz),
-                      ("joint_sensors.sample_rate_hz", scenario.joint_sensors.sample_rate_hz)):
+    for key, rate in (
+        ("ad.sample_rate_hz", scenario.ad.sample_rate_hz),
+        ("joint_sensors.sample_rate_hz", scenario.joint_sensors.sample_rate_hz),
+    ):
         ratio = 1.0 / (rate * scenario.plant_time_step_s)
         if abs(ratio - round(ratio)) > 1e-9:
             raise ScenarioError(f"{source}: {key} must divide the plant rate 1/plant_time_step_s")

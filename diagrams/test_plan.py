@@ -13,7 +13,6 @@ most ``max_span_deg`` and never closer than ``range_margin_deg`` to a limit.
 Angles in rad, times in s.
 """
 
-
 from dataclasses import dataclass
 
 import numpy as np

@@ -220,7 +220,9 @@ def fit_axis_unit_norm(s, theta=None):
     s = np.asarray(s, dtype=float)
     n = s.shape[0]
     if n < 4:
-        raise ValueError(f"need at least 4 still windows to fit an axis with its covariance, got {n}")
+        raise ValueError(
+            f"need at least 4 still windows to fit an axis with its covariance, got {n}"
+        )
     z0, _ = eigen_axis(s)
     if theta is not None:
         z0 = orient_axis(z0, s, np.asarray(theta, dtype=float))
@@ -232,7 +234,9 @@ def fit_axis_unit_norm(s, theta=None):
     mean = s.mean(axis=0)
     sc = s - mean
     scale = 1.0 / np.sqrt(max(float(np.sum(sc * sc)), np.finfo(float).tiny))
-    prog.Add2NormSquaredCost(scale * np.hstack([sc, -np.ones((n, 1))]), np.zeros(n), np.concatenate([z, c]))
+    prog.Add2NormSquaredCost(
+        scale * np.hstack([sc, -np.ones((n, 1))]), np.zeros(n), np.concatenate([z, c])
+    )
     prog.AddConstraint(sum(z[k] * z[k] for k in range(3)) == 1.0)
     prog.SetInitialGuess(z, z0)
     prog.SetInitialGuess(c, [0.0])  # the centred c' is 0 at the eigen-solution
@@ -242,7 +246,9 @@ def fit_axis_unit_norm(s, theta=None):
     # SNOPT info 3/41: the start (the eigen-solution) could not be improved;
     # accepted because the eigen cross-check below bounds the answer.
     if not result.is_success() and info not in (3, 41):
-        raise RuntimeError(f"unit-norm axis fit failed: {result.get_solution_result()} (SNOPT info {info})")
+        raise RuntimeError(
+            f"unit-norm axis fit failed: {result.get_solution_result()} (SNOPT info {info})"
+        )
     zs = result.GetSolution(z)
     zs = zs / np.linalg.norm(zs)
     if zs @ z0 < 0:
@@ -250,7 +256,9 @@ def fit_axis_unit_norm(s, theta=None):
     cs = float(result.GetSolution(c)[0]) + float(zs @ mean)
     dis = _angle(zs, z0)
     if dis > AGREEMENT_TOL_RAD:
-        warnings.warn(f"unit-norm program and eigen-solution disagree by {dis:.3g} rad", stacklevel=2)
+        warnings.warn(
+            f"unit-norm program and eigen-solution disagree by {dis:.3g} rad", stacklevel=2
+        )
     # Covariance: residual e_i = z.s_i - c; parameters (tangent delta (2), c).
     b = tangent_basis(zs)
     res = s @ zs - cs
@@ -259,9 +267,17 @@ def fit_axis_unit_norm(s, theta=None):
     jac = np.hstack([s @ b, -np.ones((n, 1))])
     cov = sigma2 * np.linalg.inv(jac.T @ jac)
     ct = cov[:2, :2]
-    return AxisFit(direction=zs, offset=cs, cov_tangent=ct, tangent=b, std_rad=float(np.sqrt(np.trace(ct))),
-                   residual_std=float(np.sqrt(sigma2)), eigen_direction=z0, eigen_disagreement_rad=dis,
-                   solver=result.get_solver_id().name())
+    return AxisFit(
+        direction=zs,
+        offset=cs,
+        cov_tangent=ct,
+        tangent=b,
+        std_rad=float(np.sqrt(np.trace(ct))),
+        residual_std=float(np.sqrt(sigma2)),
+        eigen_direction=z0,
+        eigen_disagreement_rad=dis,
+        solver=result.get_solver_id().name(),
+    )
 
 
 @dataclass
@@ -325,7 +341,9 @@ class StaticModel:
 def _static_residual(params, z0, b0, s, theta):
     """Residuals (3N,) of the static model in a minimal parameterisation."""
     dz, c, a = params[:2], params[2:5], params[5:7]
-    rot = rotation_about(_unit(b0 @ dz), np.linalg.norm(dz)) if np.linalg.norm(dz) > 0 else np.eye(3)
+    rot = (
+        rotation_about(_unit(b0 @ dz), np.linalg.norm(dz)) if np.linalg.norm(dz) > 0 else np.eye(3)
+    )
     z = rot @ z0
     u = rot @ (b0 @ a)
     zu = np.cross(z, u)
@@ -341,8 +359,10 @@ def _static_jacobian(p0, z0, b0, s, theta):
         h = 1e-6 * max(1.0, abs(p0[k]))
         dp = np.zeros(7)
         dp[k] = h
-        jac[:, k] = (_static_residual(p0 + dp, z0, b0, s, theta)
-                     - _static_residual(p0 - dp, z0, b0, s, theta)) / (2 * h)
+        jac[:, k] = (
+            _static_residual(p0 + dp, z0, b0, s, theta)
+            - _static_residual(p0 - dp, z0, b0, s, theta)
+        ) / (2 * h)
     return jac
 
 
@@ -401,9 +421,17 @@ def fit_static_model(s, theta, z_init=None):
     def dot(a, b):
         return sum(a[k] * b[k] for k in range(3))
 
-    cost = (ss + n * dot(c, c) + scc * dot(u, u) + sss * dot(w, w)
-            - 2 * dot(c, sum_s) - 2 * dot(u, sum_cs) + 2 * dot(w, sum_ss)
-            + 2 * sc * dot(c, u) - 2 * sn * dot(c, w))
+    cost = (
+        ss
+        + n * dot(c, c)
+        + scc * dot(u, u)
+        + sss * dot(w, w)
+        - 2 * dot(c, sum_s)
+        - 2 * dot(u, sum_cs)
+        + 2 * dot(w, sum_ss)
+        + 2 * sc * dot(c, u)
+        - 2 * sn * dot(c, w)
+    )
     # Cost divided by the centred scatter: O(1) data, tiny optimum.
     prog.AddCost(cost / max(ss, np.finfo(float).tiny))
     prog.AddConstraint(dot(z, z) == 1.0)
@@ -418,7 +446,9 @@ def fit_static_model(s, theta, z_init=None):
     # at the optimum to rounding; the Gauss-Newton polish below then checks
     # first-order optimality itself.
     if not result.is_success() and info not in (3, 41):
-        raise RuntimeError(f"static model fit failed: {result.get_solution_result()} (SNOPT info {info})")
+        raise RuntimeError(
+            f"static model fit failed: {result.get_solution_result()} (SNOPT info {info})"
+        )
     zs = _unit(result.GetSolution(z))
     cs = result.GetSolution(c) + mean
     us = result.GetSolution(u)
@@ -448,11 +478,21 @@ def fit_static_model(s, theta, z_init=None):
         rot = rotation_about(_unit(dz), np.linalg.norm(dz)) if np.linalg.norm(dz) > 0 else np.eye(3)
         zs, cs, us = rot @ zs, p1[2:5], rot @ (b0 @ p1[5:7])
     else:
-        raise RuntimeError(f"static model fit did not converge: last Gauss-Newton step turns z by "
-                           f"{turn:.3g} rad (SNOPT info {info})")
-    return StaticModel(direction=zs, c=cs, u=us, cov_tangent=ct, tangent=b0,
-                       std_rad=float(np.sqrt(np.trace(ct))), cov_params=cov,
-                       residual_std=float(np.sqrt(sigma2)), solver=result.get_solver_id().name())
+        raise RuntimeError(
+            f"static model fit did not converge: last Gauss-Newton step turns z by "
+            f"{turn:.3g} rad (SNOPT info {info})"
+        )
+    return StaticModel(
+        direction=zs,
+        c=cs,
+        u=us,
+        cov_tangent=ct,
+        tangent=b0,
+        std_rad=float(np.sqrt(np.trace(ct))),
+        cov_params=cov,
+        residual_std=float(np.sqrt(sigma2)),
+        solver=result.get_solver_id().name(),
+    )
 
 
 @dataclass
@@ -502,7 +542,9 @@ def fit_gravity_predictor(s, theta):
     s = np.asarray(s, dtype=float)
     theta = np.asarray(theta, dtype=float)
     if s.shape[0] < 4:
-        raise ValueError(f"need at least 4 still windows for the gravity predictor, got {s.shape[0]}")
+        raise ValueError(
+            f"need at least 4 still windows for the gravity predictor, got {s.shape[0]}"
+        )
     x = np.column_stack([np.ones_like(theta), np.cos(theta), np.sin(theta)])
     coef, *_ = np.linalg.lstsq(x, s, rcond=None)
     res = s - x @ coef

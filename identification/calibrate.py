@@ -73,15 +73,30 @@ def default_nominal(campaign) -> DHModel | None:
 
 
 def _truth_model(campaign, nominal) -> DHModel:
-    lines = [Line(j.axis_direction, j.axis_point) for j in sorted(campaign.truth.joints, key=lambda j: j.joint)]
-    return lines_to_dh(lines, campaign.robot.reference_counts, campaign.robot.counts_per_revolution,
-                       ranges=None if nominal is None else nominal.ranges, sign_hint=nominal,
-                       name="truth").model
+    lines = [
+        Line(j.axis_direction, j.axis_point)
+        for j in sorted(campaign.truth.joints, key=lambda j: j.joint)
+    ]
+    return lines_to_dh(
+        lines,
+        campaign.robot.reference_counts,
+        campaign.robot.counts_per_revolution,
+        ranges=None if nominal is None else nominal.ranges,
+        sign_hint=nominal,
+        name="truth",
+    ).model
 
 
-def calibrate(campaign_folder, *, method="direct", nominal: DHModel | str | None = None,
-              correct_triad=False, validation_count=VALIDATION_CONFIGURATIONS, seed=0,
-              read_options=None) -> CalibrationResult:
+def calibrate(
+    campaign_folder,
+    *,
+    method="direct",
+    nominal: DHModel | str | None = None,
+    correct_triad=False,
+    validation_count=VALIDATION_CONFIGURATIONS,
+    seed=0,
+    read_options=None,
+) -> CalibrationResult:
     """Read and identify ``campaign_folder``.
 
     method: centre-of-rotation method ("direct", "double-integration",
@@ -100,7 +115,9 @@ def calibrate(campaign_folder, *, method="direct", nominal: DHModel | str | None
     if nominal is None:
         nominal = default_nominal(campaign)
     if nominal is not None and nominal.n != campaign.robot.joints:
-        raise ValueError(f"the nominal model has {nominal.n} joints, the campaign {campaign.robot.joints}")
+        raise ValueError(
+            f"the nominal model has {nominal.n} joints, the campaign {campaign.robot.joints}"
+        )
     t1 = time.perf_counter()
     notes = [str(w.message) for w in caught]
     if correct_triad:
@@ -113,31 +130,62 @@ def calibrate(campaign_folder, *, method="direct", nominal: DHModel | str | None
     dh = None
     n = campaign.robot.joints
     if [e.joint for e in estimates] == list(range(1, n + 1)):
-        covariances = [isotropic_line_covariance(e.as_line(), e.direction_std_rad, e.point_std_m) for e in estimates]
-        dh = lines_to_dh([e.as_line() for e in estimates], campaign.robot.reference_counts,
-                         campaign.robot.counts_per_revolution,
-                         ranges=None if nominal is None else nominal.ranges, sign_hint=nominal,
-                         line_covariances=covariances, name=f"{campaign.robot.name}-calibrated")
+        covariances = [
+            isotropic_line_covariance(e.as_line(), e.direction_std_rad, e.point_std_m)
+            for e in estimates
+        ]
+        dh = lines_to_dh(
+            [e.as_line() for e in estimates],
+            campaign.robot.reference_counts,
+            campaign.robot.counts_per_revolution,
+            ranges=None if nominal is None else nominal.ranges,
+            sign_hint=nominal,
+            line_covariances=covariances,
+            name=f"{campaign.robot.name}-calibrated",
+        )
     else:
-        notes.append(f"only joints {[e.joint for e in estimates]} of 1..{n} were tested: "
-                     f"no DH model, URDF or validation without every joint's line")
+        notes.append(
+            f"only joints {[e.joint for e in estimates]} of 1..{n} were tested: "
+            f"no DH model, URDF or validation without every joint's line"
+        )
 
     errors, validation = [], None
     if campaign.truth is not None:
         for e in estimates:
             tj = campaign.truth.joint(e.joint)
             truth_line = Line(tj.axis_direction, tj.axis_point)
-            errors.append(JointError(e.joint, angle_between(e.direction, truth_line.direction),
-                                     float(np.linalg.norm(e.as_line().point - truth_line.point))))
+            errors.append(
+                JointError(
+                    e.joint,
+                    angle_between(e.direction, truth_line.direction),
+                    float(np.linalg.norm(e.as_line().point - truth_line.point)),
+                )
+            )
         if dh is not None and len(campaign.truth.joints) == n:
-            validation = validate(dh.model, _truth_model(campaign, nominal), campaign.robot.reference_counts,
-                                  nominal=nominal, count=validation_count, seed=seed)
-    return CalibrationResult(campaign, method, estimates, dh, nominal, errors, validation, notes,
-                             {"read_s": t_read, "identify_s": t_identify,
-                              "total_s": time.perf_counter() - t0})
+            validation = validate(
+                dh.model,
+                _truth_model(campaign, nominal),
+                campaign.robot.reference_counts,
+                nominal=nominal,
+                count=validation_count,
+                seed=seed,
+            )
+    return CalibrationResult(
+        campaign,
+        method,
+        estimates,
+        dh,
+        nominal,
+        errors,
+        validation,
+        notes,
+        {"read_s": t_read, "identify_s": t_identify, "total_s": time.perf_counter() - t0},
+    )
 
 
-def write_calibration_folder(result: CalibrationResult, out_dir, *, force=False, plots=True) -> list:
+def write_calibration_folder(
+    result: CalibrationResult, out_dir, *, force=False, plots=True
+) -> list:
     """Write calibration.json, calibrated.urdf, report.md and the figures
     into ``out_dir`` (refused if it is not empty, unless ``force``); returns
     the file names written."""
@@ -149,17 +197,23 @@ def write_calibration_folder(result: CalibrationResult, out_dir, *, force=False,
         if plots:
             from identification.plots import write_all_plots
 
-            figures = [os.path.basename(p) for p in
-                       write_all_plots(result.campaign, result.estimates, tmp, validation=result.validation)]
+            figures = [
+                os.path.basename(p)
+                for p in write_all_plots(
+                    result.campaign, result.estimates, tmp, validation=result.validation
+                )
+            ]
         if result.dh is not None:
             est = result.estimates
             write_calibration(
                 os.path.join(tmp, "calibration.json"),
-                axis_directions=[e.direction for e in est], axis_points=[e.point for e in est],
+                axis_directions=[e.direction for e in est],
+                axis_points=[e.point for e in est],
                 axis_direction_std_rad=[e.direction_std_rad for e in est],
                 axis_point_std_m=[e.point_std_m for e in est],
                 percussion_offset_m=float(np.mean([e.percussion_offset_m for e in est])),
-                model=result.dh.model)
+                model=result.dh.model,
+            )
             save_urdf(result.dh.model, os.path.join(tmp, "calibrated.urdf"))
             written += ["calibration.json", "calibrated.urdf"]
         from kinematics.atomic_io import write_text_atomic

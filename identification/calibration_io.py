@@ -99,9 +99,15 @@ class Calibration:
         no encoder resolutions or ranges: give ``counts_per_revolution`` (n,)
         and optionally ``ranges`` (n, 2) rad (default (-pi, pi))."""
         cpr = np.asarray(counts_per_revolution)
-        ranges = np.tile([-np.pi, np.pi], (self.n, 1)) if ranges is None else np.asarray(ranges, dtype=float)
+        ranges = (
+            np.tile([-np.pi, np.pi], (self.n, 1))
+            if ranges is None
+            else np.asarray(ranges, dtype=float)
+        )
         if cpr.shape != (self.n,) or ranges.shape != (self.n, 2):
-            raise ValueError(f"need {self.n} counts_per_revolution and ranges of shape ({self.n}, 2)")
+            raise ValueError(
+                f"need {self.n} counts_per_revolution and ranges of shape ({self.n}, 2)"
+            )
         joints = tuple(
             DHJoint(float(a), float(alpha), float(d), float(offset), (float(lo), float(hi)), int(c))
             for (a, alpha, d, offset), (lo, hi), c in zip(self.dh_parameters, ranges, cpr)
@@ -117,7 +123,9 @@ def _keys(value, expected, where: str) -> dict:
         raise CalibrationFormatError(f"{where}: expected a mapping with keys {list(expected)}")
     for key in value:
         if key not in expected:
-            raise CalibrationFormatError(f"{where}: unknown key {key!r} (expected {list(expected)})")
+            raise CalibrationFormatError(
+                f"{where}: unknown key {key!r} (expected {list(expected)})"
+            )
     for key in expected:
         if key not in value:
             raise CalibrationFormatError(f"{where}: missing key {key!r}")
@@ -170,9 +178,13 @@ def calibration_from_dict(data, source: str = "calibration") -> Calibration:
     :class:`CalibrationFormatError` naming ``source`` and the bad key."""
     _keys(data, TOP_KEYS, source)
     if data["format"] != FORMAT:
-        raise CalibrationFormatError(f"{source}: key 'format' is {data['format']!r}, expected {FORMAT!r}")
+        raise CalibrationFormatError(
+            f"{source}: key 'format' is {data['format']!r}, expected {FORMAT!r}"
+        )
     if data["frame"] != FRAME:
-        raise CalibrationFormatError(f"{source}: key 'frame' is {data['frame']!r}, expected {FRAME!r}")
+        raise CalibrationFormatError(
+            f"{source}: key 'frame' is {data['frame']!r}, expected {FRAME!r}"
+        )
     joints = data["joints"]
     if not isinstance(joints, list) or not joints:
         raise CalibrationFormatError(f"{source}: key 'joints' must be a non-empty list")
@@ -188,7 +200,9 @@ def calibration_from_dict(data, source: str = "calibration") -> Calibration:
             )
         directions.append(u)
         points.append(_vector(entry["axis_point"], 3, f"{where}.axis_point"))
-        direction_std.append(_std(entry["axis_direction_std_rad"], f"{where}.axis_direction_std_rad"))
+        direction_std.append(
+            _std(entry["axis_direction_std_rad"], f"{where}.axis_direction_std_rad")
+        )
         point_std.append(_std(entry["axis_point_std_m"], f"{where}.axis_point_std_m"))
     offset = _number(data["percussion_offset_m"], f"{source}: percussion_offset_m")
     dh = _keys(data["dh"], DH_KEYS, f"{source}: dh")
@@ -198,7 +212,9 @@ def calibration_from_dict(data, source: str = "calibration") -> Calibration:
         )
     dh_joints = dh["joints"]
     if not isinstance(dh_joints, list) or len(dh_joints) != len(joints):
-        raise CalibrationFormatError(f"{source}: dh.joints must be a list of {len(joints)} entries, one per joint")
+        raise CalibrationFormatError(
+            f"{source}: dh.joints must be a list of {len(joints)} entries, one per joint"
+        )
     params = []
     for i, entry in enumerate(dh_joints, start=1):
         where = f"{source}: dh.joints[{i - 1}]"
@@ -265,7 +281,9 @@ def calibration_to_dict(
         ("axis_point_std_m", point_std, (n,)),
     ):
         if value.shape != shape:
-            raise CalibrationFormatError(f"{key}: expected shape {shape} for a {n}-joint model, got {value.shape}")
+            raise CalibrationFormatError(
+                f"{key}: expected shape {shape} for a {n}-joint model, got {value.shape}"
+            )
     joints = []
     for i in range(n):
         u, p = directions[i], points[i]

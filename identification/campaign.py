@@ -281,7 +281,8 @@ def _read_text(path):
             return f.read()
     except FileNotFoundError:
         raise CampaignFormatError(
-            f"{os.path.basename(path)}: file not found in {os.path.dirname(path) or '.'}") from None
+            f"{os.path.basename(path)}: file not found in {os.path.dirname(path) or '.'}"
+        ) from None
 
 
 def _load_yaml(path):
@@ -324,7 +325,9 @@ def _key_error(fname, node, key, msg):
 
 def _int_list(value, n, fname, node, key, dotted):
     if not isinstance(value, list) or len(value) != n:
-        raise _key_error(fname, node, key, f"'{dotted}' must be a list of {n} integers (robot.joints = {n})")
+        raise _key_error(
+            fname, node, key, f"'{dotted}' must be a list of {n} integers (robot.joints = {n})"
+        )
     out = []
     for v in value:
         if isinstance(v, bool) or not isinstance(v, (int, float)) or float(v) != int(v):
@@ -408,12 +411,14 @@ def read_csv_table(path, required, optional=()):
                 f"(expected {', '.join(list(required) + list(optional))})"
             )
         if header.index(h) != j:
-            raise CampaignFormatError(f"{fname}: line 1, column {j + 1}: column '{h}' appears twice")
+            raise CampaignFormatError(
+                f"{fname}: line 1, column {j + 1}: column '{h}' appears twice"
+            )
     for r in required:
         if r not in header:
             raise CampaignFormatError(f"{fname}: line 1: missing required column '{r}'")
     ncol = len(header)
-    body = "" if nl < 0 else text[nl + 1:]
+    body = "" if nl < 0 else text[nl + 1 :]
     body = body.rstrip()
     if body == "":
         raise CampaignFormatError(f"{fname}: no data rows after the header")
@@ -518,11 +523,18 @@ def _running_median(values, t, window_s):
     return median_filter(values, size=size, mode="nearest")
 
 
-def read_test(folder, name, joint, kind, robot, *,
-              max_other_joint_motion_counts=MAX_OTHER_JOINT_MOTION_COUNTS,
-              min_test_joint_motion_counts=MIN_TEST_JOINT_MOTION_COUNTS,
-              min_static_change_m_s2=MIN_STATIC_CHANGE_M_S2,
-              saturation_run_length=SATURATION_RUN_LENGTH):
+def read_test(
+    folder,
+    name,
+    joint,
+    kind,
+    robot,
+    *,
+    max_other_joint_motion_counts=MAX_OTHER_JOINT_MOTION_COUNTS,
+    min_test_joint_motion_counts=MIN_TEST_JOINT_MOTION_COUNTS,
+    min_static_change_m_s2=MIN_STATIC_CHANGE_M_S2,
+    saturation_run_length=SATURATION_RUN_LENGTH,
+):
     """Read and check one test's two CSV files.
 
     Parameters
@@ -580,12 +592,17 @@ def read_test(folder, name, joint, kind, robot, *,
                     f"counts, expected more than {min_test_joint_motion_counts})"
                 )
         else:
-            lasting = np.abs(_running_median(counts[:, i], jt["t"], HELD_JOINT_MEDIAN_S) - counts[0, i])
+            lasting = np.abs(
+                _running_median(counts[:, i], jt["t"], HELD_JOINT_MEDIAN_S) - counts[0, i]
+            )
             worst = None
             if lasting.max() > max_other_joint_motion_counts:
                 worst = int(np.argmax(lasting > max_other_joint_motion_counts)), "lasting "
             elif dev.max() > HELD_JOINT_RAW_FACTOR * max_other_joint_motion_counts:
-                worst = int(np.argmax(dev > HELD_JOINT_RAW_FACTOR * max_other_joint_motion_counts)), ""
+                worst = (
+                    int(np.argmax(dev > HELD_JOINT_RAW_FACTOR * max_other_joint_motion_counts)),
+                    "",
+                )
             if worst is not None:
                 row, what = worst
                 raise CampaignFormatError(
@@ -626,7 +643,9 @@ def _read_truth(folder):
     fname = "truth.yaml"
     fmt = _require(doc, "format", fname, "", node)
     if fmt != TRUTH_FORMAT:
-        raise _key_error(fname, node, "format", f"unknown format {fmt!r}, expected '{TRUTH_FORMAT}'")
+        raise _key_error(
+            fname, node, "format", f"unknown format {fmt!r}, expected '{TRUTH_FORMAT}'"
+        )
     jl = _require(doc, "joints", fname, "", node)
     jnode = _child_node(node, "joints")
     if not isinstance(jl, list):
@@ -639,7 +658,9 @@ def _read_truth(folder):
         for key in ("axis_direction", "axis_point"):
             v = _require(entry, key, fname, f"joints[{k}].", enode)
             if not isinstance(v, list) or len(v) != 3:
-                raise _key_error(fname, enode, key, f"'joints[{k}].{key}' must be a list of 3 numbers")
+                raise _key_error(
+                    fname, enode, key, f"'joints[{k}].{key}' must be a list of 3 numbers"
+                )
             vals[key] = np.array([float(x) for x in v])
         joints.append(TruthJoint(joint=int(j), **vals))
     d = doc.get("percussion_offset_m")
@@ -681,25 +702,59 @@ def read_campaign(folder, *, read_truth=True, **test_checks):
     rnode = _child_node(node, "robot")
     n = _require(rob, "joints", fname, "robot.", rnode)
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-        raise _key_error(fname, rnode, "joints", f"'robot.joints' must be a positive integer, got {n!r}")
-    cpr = _int_list(_require(rob, "counts_per_revolution", fname, "robot.", rnode), n, fname, rnode,
-                    "counts_per_revolution", "robot.counts_per_revolution")
+        raise _key_error(
+            fname, rnode, "joints", f"'robot.joints' must be a positive integer, got {n!r}"
+        )
+    cpr = _int_list(
+        _require(rob, "counts_per_revolution", fname, "robot.", rnode),
+        n,
+        fname,
+        rnode,
+        "counts_per_revolution",
+        "robot.counts_per_revolution",
+    )
     if np.any(cpr <= 0):
-        raise _key_error(fname, rnode, "counts_per_revolution", "'robot.counts_per_revolution' must be positive")
-    ref = _int_list(_require(rob, "reference_counts", fname, "robot.", rnode), n, fname, rnode,
-                    "reference_counts", "robot.reference_counts")
-    robot = RobotInfo(name=str(rob.get("name", "")), joints=n, counts_per_revolution=cpr, reference_counts=ref)
+        raise _key_error(
+            fname, rnode, "counts_per_revolution", "'robot.counts_per_revolution' must be positive"
+        )
+    ref = _int_list(
+        _require(rob, "reference_counts", fname, "robot.", rnode),
+        n,
+        fname,
+        rnode,
+        "reference_counts",
+        "robot.reference_counts",
+    )
+    robot = RobotInfo(
+        name=str(rob.get("name", "")), joints=n, counts_per_revolution=cpr, reference_counts=ref
+    )
 
     sen = _require(doc, "sensor", fname, "", node)
     snode = _child_node(node, "sensor")
     sensor = SensorInfo(
         name=str(sen.get("name", "")),
-        percussion_offset_m=_float(_require(sen, "percussion_offset_m", fname, "sensor.", snode), fname, snode,
-                                   "percussion_offset_m", "sensor.percussion_offset_m"),
-        percussion_offset_std_m=_float(_require(sen, "percussion_offset_std_m", fname, "sensor.", snode), fname,
-                                       snode, "percussion_offset_std_m", "sensor.percussion_offset_std_m"),
-        local_gravity_m_s2=_float(_require(sen, "local_gravity_m_s2", fname, "sensor.", snode), fname, snode,
-                                  "local_gravity_m_s2", "sensor.local_gravity_m_s2", positive=True),
+        percussion_offset_m=_float(
+            _require(sen, "percussion_offset_m", fname, "sensor.", snode),
+            fname,
+            snode,
+            "percussion_offset_m",
+            "sensor.percussion_offset_m",
+        ),
+        percussion_offset_std_m=_float(
+            _require(sen, "percussion_offset_std_m", fname, "sensor.", snode),
+            fname,
+            snode,
+            "percussion_offset_std_m",
+            "sensor.percussion_offset_std_m",
+        ),
+        local_gravity_m_s2=_float(
+            _require(sen, "local_gravity_m_s2", fname, "sensor.", snode),
+            fname,
+            snode,
+            "local_gravity_m_s2",
+            "sensor.local_gravity_m_s2",
+            positive=True,
+        ),
     )
 
     tl = _require(doc, "tests", fname, "", node)
@@ -713,9 +768,19 @@ def read_campaign(folder, *, read_truth=True, **test_checks):
         joint = _require(entry, "joint", fname, f"tests[{k}].", enode)
         kind = _require(entry, "kind", fname, f"tests[{k}].", enode)
         if isinstance(joint, bool) or not isinstance(joint, int) or not 1 <= joint <= n:
-            raise _key_error(fname, enode, "joint", f"'tests[{k}].joint' must be an integer in 1..{n}, got {joint!r}")
+            raise _key_error(
+                fname,
+                enode,
+                "joint",
+                f"'tests[{k}].joint' must be an integer in 1..{n}, got {joint!r}",
+            )
         if kind not in ("static", "dynamic"):
-            raise _key_error(fname, enode, "kind", f"'tests[{k}].kind' must be 'static' or 'dynamic', got {kind!r}")
+            raise _key_error(
+                fname,
+                enode,
+                "kind",
+                f"'tests[{k}].kind' must be 'static' or 'dynamic', got {kind!r}",
+            )
         tests.append(read_test(folder, str(name), joint, kind, robot, **test_checks))
 
     truth = _read_truth(folder) if read_truth else None
@@ -768,19 +833,33 @@ def write_campaign(folder, robot, sensor, tests, truth=None, extra=None):
         if r.temperature is not None:
             cols.append(r.temperature)
             header += ",temperature"
-        np.savetxt(os.path.join(folder, f"{r.name}.accel.csv"), np.column_stack(cols), delimiter=",",
-                   header=header, comments="", fmt="%.17g")
+        np.savetxt(
+            os.path.join(folder, f"{r.name}.accel.csv"),
+            np.column_stack(cols),
+            delimiter=",",
+            header=header,
+            comments="",
+            fmt="%.17g",
+        )
         n = r.counts.shape[1]
         table = np.column_stack([r.t_joints, r.counts.astype(np.float64)])
-        np.savetxt(os.path.join(folder, f"{r.name}.joints.csv"), table, delimiter=",",
-                   header="t," + ",".join(f"q{i}" for i in range(1, n + 1)), comments="",
-                   fmt=["%.17g"] + ["%d"] * n)
+        np.savetxt(
+            os.path.join(folder, f"{r.name}.joints.csv"),
+            table,
+            delimiter=",",
+            header="t," + ",".join(f"q{i}" for i in range(1, n + 1)),
+            comments="",
+            fmt=["%.17g"] + ["%d"] * n,
+        )
     if truth is not None:
         tdoc = {
             "format": TRUTH_FORMAT,
             "joints": [
-                {"joint": int(tj.joint), "axis_direction": [float(x) for x in tj.axis_direction],
-                 "axis_point": [float(x) for x in tj.axis_point]}
+                {
+                    "joint": int(tj.joint),
+                    "axis_direction": [float(x) for x in tj.axis_direction],
+                    "axis_point": [float(x) for x in tj.axis_point],
+                }
                 for tj in truth.joints
             ],
         }

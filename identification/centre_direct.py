@@ -92,11 +92,12 @@ def direct_regressors(z, omega, alpha):
     z = np.asarray(z, dtype=float)
     zx = np.array([[0.0, -z[2], z[1]], [z[2], 0.0, -z[0]], [-z[1], z[0], 0.0]])
     zz = np.outer(z, z) - np.eye(3)
-    return alpha[:, None, None] * zx + (omega ** 2)[:, None, None] * zz
+    return alpha[:, None, None] * zx + (omega**2)[:, None, None] * zz
 
 
-def fit_centre_direct(a_hat, omega, alpha, z, *, percussion_offset_m, estimate_percussion=False,
-                      estimate_bias=True):
+def fit_centre_direct(
+    a_hat, omega, alpha, z, *, percussion_offset_m, estimate_percussion=False, estimate_bias=True
+):
     """Direct least-squares fit of the sensor's offset from a joint axis.
 
     Parameters
@@ -141,10 +142,10 @@ def fit_centre_direct(a_hat, omega, alpha, z, *, percussion_offset_m, estimate_p
         names += ["b"] * 3
     rhs = a_hat.reshape(-1).copy()
     if estimate_percussion:
-        blocks.append((-(omega ** 2)[:, None] * q[None, :]).reshape(3 * n, 1))
+        blocks.append((-(omega**2)[:, None] * q[None, :]).reshape(3 * n, 1))
         names += ["d"]
     else:
-        rhs += percussion_offset_m * ((omega ** 2)[:, None] * q[None, :]).reshape(-1)
+        rhs += percussion_offset_m * ((omega**2)[:, None] * q[None, :]).reshape(-1)
     a_mat = np.hstack(blocks)
     p = a_mat.shape[1]
 
@@ -172,9 +173,18 @@ def fit_centre_direct(a_hat, omega, alpha, z, *, percussion_offset_m, estimate_p
         d_std = float(np.sqrt(cov_red[-1, -1]))
     else:
         d, d_std = float(percussion_offset_m), None
-    return CentreFit(point=-r, cov_point=cov_r, point_std_m=float(np.sqrt(np.trace(cov_r))), offset=r,
-                     percussion_offset_m=d, percussion_offset_std_m=d_std, bias_change=bias,
-                     residual_std=float(np.sqrt(sigma2)), n_samples=n, method="direct")
+    return CentreFit(
+        point=-r,
+        cov_point=cov_r,
+        point_std_m=float(np.sqrt(np.trace(cov_r))),
+        offset=r,
+        percussion_offset_m=d,
+        percussion_offset_std_m=d_std,
+        bias_change=bias,
+        residual_std=float(np.sqrt(sigma2)),
+        n_samples=n,
+        method="direct",
+    )
 
 
 def centre_direct(data, z, *, percussion_offset_m, estimate_percussion=False, estimate_bias=True):
@@ -195,8 +205,14 @@ def centre_direct(data, z, *, percussion_offset_m, estimate_percussion=False, es
     CentreFit
     """
     use = np.zeros(len(data.t), dtype=bool)
-    use[data.start:data.stop] = True
+    use[data.start : data.stop] = True
     use &= data.smooth
-    return fit_centre_direct(data.a_hat[use], data.omega[use], data.alpha[use], z,
-                             percussion_offset_m=percussion_offset_m,
-                             estimate_percussion=estimate_percussion, estimate_bias=estimate_bias)
+    return fit_centre_direct(
+        data.a_hat[use],
+        data.omega[use],
+        data.alpha[use],
+        z,
+        percussion_offset_m=percussion_offset_m,
+        estimate_percussion=estimate_percussion,
+        estimate_bias=estimate_bias,
+    )

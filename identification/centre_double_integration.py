@@ -194,8 +194,17 @@ def trapezoid_adjoint(t, y):
     return out
 
 
-def white_noise_covariance(sensitivity_fixed, t, th, z, sigma, *, cutoff_hz=CUTOFF_HZ, order=FILTER_ORDER,
-                           rest_weights=None):
+def white_noise_covariance(
+    sensitivity_fixed,
+    t,
+    th,
+    z,
+    sigma,
+    *,
+    cutoff_hz=CUTOFF_HZ,
+    order=FILTER_ORDER,
+    rest_weights=None,
+):
     """Covariance (2, 2) of a result y = sum_i H_i a_w,i that is linear in
     the fixed-frame accelerations a_w,i = Rot(th_i) B^T (F a)_i (B =
     ``tangent_basis(z)``; F the zero-phase :func:`lowpass`, followed, with
@@ -225,7 +234,9 @@ def white_noise_covariance(sensitivity_fixed, t, th, z, sigma, *, cutoff_hz=CUTO
     flat = q.reshape(n, 6)
     s = lowpass(t, flat, cutoff_hz, order)
     if rest_weights is not None:
-        s = s - np.outer(lowpass(t, np.asarray(rest_weights, dtype=float), cutoff_hz, order), flat.sum(axis=0))
+        s = s - np.outer(
+            lowpass(t, np.asarray(rest_weights, dtype=float), cutoff_hz, order), flat.sum(axis=0)
+        )
     s = s.reshape(n, 2, 3)
     return np.einsum("nad,nbd,d->ab", s, s, np.asarray(sigma, dtype=float) ** 2)
 
@@ -291,8 +302,15 @@ ONSET_WINDOW_S = 0.1
 ONSET_FIT_TOLERANCE = 0.1
 
 
-def motion_onset(t, theta, *, rest_angle=None, threshold_rad=ONSET_THRESHOLD_RAD, window_s=ONSET_WINDOW_S,
-                 skip_s=0.0):
+def motion_onset(
+    t,
+    theta,
+    *,
+    rest_angle=None,
+    threshold_rad=ONSET_THRESHOLD_RAD,
+    window_s=ONSET_WINDOW_S,
+    skip_s=0.0,
+):
     """Start time of a move that begins with a jump in angular acceleration.
 
     Least-squares fit (equal angle errors) of
@@ -341,8 +359,11 @@ def motion_onset(t, theta, *, rest_angle=None, threshold_rad=ONSET_THRESHOLD_RAD
         return None, None
     k1 = int(above[0])
     sel = np.arange(k1, len(t))
-    sel = sel[(t[sel] >= t[k1] + skip_s) & (t[sel] <= t[k1] + skip_s + window_s)
-              & (np.abs(dev[sel]) > threshold_rad)]
+    sel = sel[
+        (t[sel] >= t[k1] + skip_s)
+        & (t[sel] <= t[k1] + skip_s + window_s)
+        & (np.abs(dev[sel]) > threshold_rad)
+    ]
     if sel.size < 4:
         return None, None
     ts, ys = t[sel], dev[sel]
@@ -408,7 +429,7 @@ def onset_corrected(t, a, t0):
         return a
     h = t[k] - t[k - 1]
     out = np.array(a, dtype=float)
-    out[:k - 1] = 0.0
+    out[: k - 1] = 0.0
     out[k] = out[k + 1]
     out[k - 1] = out[k + 1] * ((t[k] - t0) / h - 0.5)
     return out
@@ -431,7 +452,9 @@ REST_GUARD_S = 0.2
 REST_MIN_S = 0.1
 
 
-def rest_window(t, theta, *, window_s=REST_WINDOW_S, guard_s=REST_GUARD_S, threshold_rad=ONSET_THRESHOLD_RAD):
+def rest_window(
+    t, theta, *, window_s=REST_WINDOW_S, guard_s=REST_GUARD_S, threshold_rad=ONSET_THRESHOLD_RAD
+):
     """Index range [i0, i1) of the rest before the motion.
 
     Parameters
@@ -488,12 +511,30 @@ class IntegratedPath:
     rest: tuple = (0, 0)
 
 
-def double_integration_path(t, a_hat, theta, z, *, percussion_offset_m, cutoff_hz=CUTOFF_HZ,
-                            order=FILTER_ORDER, iterations=ITERATIONS, tolerance_m=TOLERANCE_M,
-                            first_excursion=True, start=0, stop=None, onset_correction=False,
-                            onset_threshold_rad=ONSET_THRESHOLD_RAD, onset_window_s=ONSET_WINDOW_S,
-                            onset_skip_s=0.0, rest_zeroing=True, rest_window_s=REST_WINDOW_S,
-                            rest_guard_s=REST_GUARD_S, noise_covariance=True, omega=None) -> IntegratedPath:
+def double_integration_path(
+    t,
+    a_hat,
+    theta,
+    z,
+    *,
+    percussion_offset_m,
+    cutoff_hz=CUTOFF_HZ,
+    order=FILTER_ORDER,
+    iterations=ITERATIONS,
+    tolerance_m=TOLERANCE_M,
+    first_excursion=True,
+    start=0,
+    stop=None,
+    onset_correction=False,
+    onset_threshold_rad=ONSET_THRESHOLD_RAD,
+    onset_window_s=ONSET_WINDOW_S,
+    onset_skip_s=0.0,
+    rest_zeroing=True,
+    rest_window_s=REST_WINDOW_S,
+    rest_guard_s=REST_GUARD_S,
+    noise_covariance=True,
+    omega=None,
+) -> IntegratedPath:
     """The integration of paper method 1: zero-phase low-pass, the percussion
     correction d |e_k x z|^2 w^2 (eq. 9-10, iterated with w from the
     integrated speed and the circle radius), rotation into the fixed frame
@@ -505,13 +546,21 @@ def double_integration_path(t, a_hat, theta, z, *, percussion_offset_m, cutoff_h
     stop = len(t) if stop is None else stop
     rest = (0, 0)
     if rest_zeroing:
-        rest = rest_window(t[:stop], theta[:stop], window_s=rest_window_s, guard_s=rest_guard_s,
-                           threshold_rad=onset_threshold_rad)
+        rest = rest_window(
+            t[:stop],
+            theta[:stop],
+            window_s=rest_window_s,
+            guard_s=rest_guard_s,
+            threshold_rad=onset_threshold_rad,
+        )
         if rest[1] - rest[0] < 2 or t[rest[1] - 1] - t[rest[0]] < REST_MIN_S:
-            warnings.warn(f"double integration: only {max(0.0, t[max(rest[1] - 1, 0)] - t[rest[0]]):.3f} s of rest "
-                          f"before the motion (needs {REST_MIN_S} s, ending {rest_guard_s} s before the encoder "
-                          f"moves); integrating from rest at the first sample without re-zeroing",
-                          RuntimeWarning, stacklevel=3)
+            warnings.warn(
+                f"double integration: only {max(0.0, t[max(rest[1] - 1, 0)] - t[rest[0]]):.3f} s of rest "
+                f"before the motion (needs {REST_MIN_S} s, ending {rest_guard_s} s before the encoder "
+                f"moves); integrating from rest at the first sample without re-zeroing",
+                RuntimeWarning,
+                stacklevel=3,
+            )
             rest_zeroing = False
             rest = (0, 0)
         else:
@@ -520,8 +569,13 @@ def double_integration_path(t, a_hat, theta, z, *, percussion_offset_m, cutoff_h
         stop = start + first_excursion_length(theta[start:stop])
     a_in = np.asarray(a_hat, dtype=float)
     if onset_correction:
-        t0, _ = motion_onset(t[start:stop], theta[start:stop], threshold_rad=onset_threshold_rad,
-                             window_s=onset_window_s, skip_s=onset_skip_s)
+        t0, _ = motion_onset(
+            t[start:stop],
+            theta[start:stop],
+            threshold_rad=onset_threshold_rad,
+            window_s=onset_window_s,
+            skip_s=onset_skip_s,
+        )
         if t0 is not None and t0 > t[start]:
             a_in = np.array(a_in)
             a_in[start:stop] = onset_corrected(t[start:stop], a_in[start:stop], t0)
@@ -557,7 +611,7 @@ def double_integration_path(t, a_hat, theta, z, *, percussion_offset_m, cutoff_h
         previous = centre
         centre, radius, cov_c, res_std = fit_circle(x)
         if omega is None:
-            omega2 = np.sum(v * v, axis=1) / radius ** 2
+            omega2 = np.sum(v * v, axis=1) / radius**2
         if previous is not None and np.linalg.norm(centre - previous) < tolerance_m:
             break
     if noise_covariance:
@@ -578,20 +632,47 @@ def double_integration_path(t, a_hat, theta, z, *, percussion_offset_m, cutoff_h
             sens = sens - np.multiply.outer(w_full, sens.sum(axis=0))
             sens = trapezoid_adjoint(tt, sens)
         sigma = white_noise_std(a_in[start:stop])
-        cov_noise = white_noise_covariance(sens, tt, th, z, sigma, cutoff_hz=cutoff_hz, order=order,
-                                           rest_weights=w_full if rest_zeroing else None)
+        cov_noise = white_noise_covariance(
+            sens,
+            tt,
+            th,
+            z,
+            sigma,
+            cutoff_hz=cutoff_hz,
+            order=order,
+            rest_weights=w_full if rest_zeroing else None,
+        )
         if np.trace(cov_noise) > np.trace(cov_c):
             cov_c = cov_noise
-    return IntegratedPath(tt, th, v, x, centre, cov_c, float(radius), float(res_std), done, bias,
-                          (rest[0], rest[1]))
+    return IntegratedPath(
+        tt, th, v, x, centre, cov_c, float(radius), float(res_std), done, bias, (rest[0], rest[1])
+    )
 
 
-def fit_centre_double_integration(t, a_hat, theta, z, *, percussion_offset_m, cutoff_hz=CUTOFF_HZ,
-                                  order=FILTER_ORDER, iterations=ITERATIONS, tolerance_m=TOLERANCE_M,
-                                  first_excursion=True, start=0, stop=None, onset_correction=False,
-                                  onset_threshold_rad=ONSET_THRESHOLD_RAD, onset_window_s=ONSET_WINDOW_S,
-                                  onset_skip_s=0.0, rest_zeroing=True, rest_window_s=REST_WINDOW_S,
-                                  rest_guard_s=REST_GUARD_S, noise_covariance=True, omega=None):
+def fit_centre_double_integration(
+    t,
+    a_hat,
+    theta,
+    z,
+    *,
+    percussion_offset_m,
+    cutoff_hz=CUTOFF_HZ,
+    order=FILTER_ORDER,
+    iterations=ITERATIONS,
+    tolerance_m=TOLERANCE_M,
+    first_excursion=True,
+    start=0,
+    stop=None,
+    onset_correction=False,
+    onset_threshold_rad=ONSET_THRESHOLD_RAD,
+    onset_window_s=ONSET_WINDOW_S,
+    onset_skip_s=0.0,
+    rest_zeroing=True,
+    rest_window_s=REST_WINDOW_S,
+    rest_guard_s=REST_GUARD_S,
+    noise_covariance=True,
+    omega=None,
+):
     """Paper method 1: double integration and circle fit.
 
     Parameters
@@ -656,26 +737,56 @@ def fit_centre_double_integration(t, a_hat, theta, z, *, percussion_offset_m, cu
         ``residual_std`` in m (circle fit).
     """
     z = np.asarray(z, dtype=float) / np.linalg.norm(z)
-    path = double_integration_path(t, a_hat, theta, z, percussion_offset_m=percussion_offset_m,
-                                   cutoff_hz=cutoff_hz, order=order, iterations=iterations,
-                                   tolerance_m=tolerance_m, first_excursion=first_excursion,
-                                   start=start, stop=stop, onset_correction=onset_correction,
-                                   onset_threshold_rad=onset_threshold_rad, onset_window_s=onset_window_s,
-                                   onset_skip_s=onset_skip_s, rest_zeroing=rest_zeroing,
-                                   rest_window_s=rest_window_s, rest_guard_s=rest_guard_s,
-                                   noise_covariance=noise_covariance, omega=omega)
-    tt, th, centre, cov_c, res_std, done = path.t, path.theta, path.centre, path.cov_centre, \
-        path.residual_std, path.iterations
+    path = double_integration_path(
+        t,
+        a_hat,
+        theta,
+        z,
+        percussion_offset_m=percussion_offset_m,
+        cutoff_hz=cutoff_hz,
+        order=order,
+        iterations=iterations,
+        tolerance_m=tolerance_m,
+        first_excursion=first_excursion,
+        start=start,
+        stop=stop,
+        onset_correction=onset_correction,
+        onset_threshold_rad=onset_threshold_rad,
+        onset_window_s=onset_window_s,
+        onset_skip_s=onset_skip_s,
+        rest_zeroing=rest_zeroing,
+        rest_window_s=rest_window_s,
+        rest_guard_s=rest_guard_s,
+        noise_covariance=noise_covariance,
+        omega=omega,
+    )
+    tt, th, centre, cov_c, res_std, done = (
+        path.t,
+        path.theta,
+        path.centre,
+        path.cov_centre,
+        path.residual_std,
+        path.iterations,
+    )
     basis = tangent_basis(z)
     # Sensor origin relative to the centre at angle th[0]: -centre (x[0] = 0).
     rho0 = rot2(np.array([-th[0]]))[0] @ (-centre)
     r = basis @ rho0
     rmat = basis @ rot2(np.array([-th[0]]))[0]
     cov_r = rmat @ cov_c @ rmat.T
-    return CentreFit(point=-r, cov_point=cov_r, point_std_m=float(np.sqrt(np.trace(cov_r))), offset=r,
-                     percussion_offset_m=float(percussion_offset_m), percussion_offset_std_m=None,
-                     bias_change=path.bias_change, residual_std=res_std, n_samples=len(tt), method="double-integration",
-                     iterations=done)
+    return CentreFit(
+        point=-r,
+        cov_point=cov_r,
+        point_std_m=float(np.sqrt(np.trace(cov_r))),
+        offset=r,
+        percussion_offset_m=float(percussion_offset_m),
+        percussion_offset_std_m=None,
+        bias_change=path.bias_change,
+        residual_std=res_std,
+        n_samples=len(tt),
+        method="double-integration",
+        iterations=done,
+    )
 
 
 def centre_double_integration(data, z, *, percussion_offset_m, **options):
@@ -702,6 +813,13 @@ def centre_double_integration(data, z, *, percussion_offset_m, **options):
     """
     options.setdefault("onset_skip_s", SMOOTHING_WINDOW_S)
     options.setdefault("omega", data.omega)
-    return fit_centre_double_integration(data.t, data.a_hat, data.theta, z,
-                                         percussion_offset_m=percussion_offset_m,
-                                         start=data.start, stop=data.stop, **options)
+    return fit_centre_double_integration(
+        data.t,
+        data.a_hat,
+        data.theta,
+        z,
+        percussion_offset_m=percussion_offset_m,
+        start=data.start,
+        stop=data.stop,
+        **options,
+    )

@@ -24,18 +24,37 @@ from scipy.integrate import cumulative_trapezoid
 
 from identification.axis_direction import tangent_basis
 from identification.centre_direct import CentreFit, percussion_weights
-from identification.centre_double_integration import (CUTOFF_HZ, FILTER_ORDER, correlation_inflation,
-                                                      fixed_frame_acceleration, lowpass, rot2, trapezoid_adjoint,
-                                                      white_noise_covariance, white_noise_std)
+from identification.centre_double_integration import (
+    CUTOFF_HZ,
+    FILTER_ORDER,
+    correlation_inflation,
+    fixed_frame_acceleration,
+    lowpass,
+    rot2,
+    trapezoid_adjoint,
+    white_noise_covariance,
+    white_noise_std,
+)
 
 #: Samples with |omega| below this fraction of the peak are not used
 #: (assumption; the paper keeps the samples "where v is different from zero").
 MIN_SPEED_FRACTION = 0.3
 
 
-def fit_centre_encoder_velocity(t, a_hat, theta, omega, z, *, percussion_offset_m, cutoff_hz=CUTOFF_HZ,
-                                order=FILTER_ORDER, min_speed_fraction=MIN_SPEED_FRACTION, start=0,
-                                stop=None):
+def fit_centre_encoder_velocity(
+    t,
+    a_hat,
+    theta,
+    omega,
+    z,
+    *,
+    percussion_offset_m,
+    cutoff_hz=CUTOFF_HZ,
+    order=FILTER_ORDER,
+    min_speed_fraction=MIN_SPEED_FRACTION,
+    start=0,
+    stop=None,
+):
     """Paper method 2: one integration, encoder rate, least squares.
 
     Parameters
@@ -73,7 +92,7 @@ def fit_centre_encoder_velocity(t, a_hat, theta, omega, z, *, percussion_offset_
     af = lowpass(t, a_hat, cutoff_hz, order)[start:stop]
     tt, th, om = t[start:stop], theta[start:stop], omega[start:stop]
     q = percussion_weights(z)
-    a_corr = af + percussion_offset_m * (om ** 2)[:, None] * q[None, :]
+    a_corr = af + percussion_offset_m * (om**2)[:, None] * q[None, :]
     v = cumulative_trapezoid(fixed_frame_acceleration(a_corr, th, z), tt, axis=0, initial=0.0)
     use = np.abs(om) >= min_speed_fraction * np.max(np.abs(om))
     jmat = np.array([[0.0, -1.0], [1.0, 0.0]])
@@ -91,18 +110,32 @@ def fit_centre_encoder_velocity(t, a_hat, theta, omega, z, *, percussion_offset_
     # a_w linear in the filtered a_hat), whichever is larger.
     sens_v = np.zeros((len(tt), 2, 2))
     sens_v[use] = -(w / np.sum(w * w))[:, None, None] * (rt @ jmat)
-    cov_noise = white_noise_covariance(trapezoid_adjoint(tt, sens_v), tt, th, z,
-                                       white_noise_std(np.asarray(a_hat, dtype=float)[start:stop]),
-                                       cutoff_hz=cutoff_hz, order=order)
+    cov_noise = white_noise_covariance(
+        trapezoid_adjoint(tt, sens_v),
+        tt,
+        th,
+        z,
+        white_noise_std(np.asarray(a_hat, dtype=float)[start:stop]),
+        cutoff_hz=cutoff_hz,
+        order=order,
+    )
     if np.trace(cov_noise) > np.trace(cov_rho):
         cov_rho = cov_noise
     basis = tangent_basis(z)
     r = basis @ rho0
     cov_r = basis @ cov_rho @ basis.T
-    return CentreFit(point=-r, cov_point=cov_r, point_std_m=float(np.sqrt(np.trace(cov_r))), offset=r,
-                     percussion_offset_m=float(percussion_offset_m), percussion_offset_std_m=None,
-                     bias_change=None, residual_std=float(np.sqrt(sigma2)), n_samples=int(use.sum()),
-                     method="encoder-velocity")
+    return CentreFit(
+        point=-r,
+        cov_point=cov_r,
+        point_std_m=float(np.sqrt(np.trace(cov_r))),
+        offset=r,
+        percussion_offset_m=float(percussion_offset_m),
+        percussion_offset_std_m=None,
+        bias_change=None,
+        residual_std=float(np.sqrt(sigma2)),
+        n_samples=int(use.sum()),
+        method="encoder-velocity",
+    )
 
 
 def centre_encoder_velocity(data, z, *, percussion_offset_m, **options):
@@ -119,6 +152,14 @@ def centre_encoder_velocity(data, z, *, percussion_offset_m, **options):
     **options
         ``cutoff_hz``, ``order``, ``min_speed_fraction``.
     """
-    return fit_centre_encoder_velocity(data.t, data.a_hat, data.theta, data.omega, z,
-                                       percussion_offset_m=percussion_offset_m, start=data.start,
-                                       stop=data.stop, **options)
+    return fit_centre_encoder_velocity(
+        data.t,
+        data.a_hat,
+        data.theta,
+        data.omega,
+        z,
+        percussion_offset_m=percussion_offset_m,
+        start=data.start,
+        stop=data.stop,
+        **options,
+    )

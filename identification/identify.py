@@ -30,8 +30,13 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from identification.axis_direction import (AxisFit, StaticModel, fit_axis_unit_norm, fit_gravity_predictor,
-                                           fit_static_model)
+from identification.axis_direction import (
+    AxisFit,
+    StaticModel,
+    fit_axis_unit_norm,
+    fit_gravity_predictor,
+    fit_static_model,
+)
 from identification.centre_direct import CentreFit, centre_direct
 from identification.centre_double_integration import centre_double_integration
 from identification.centre_encoder_velocity import centre_encoder_velocity
@@ -149,10 +154,14 @@ def point_covariance(cov_point, offset, direction, direction_cov):
     """
     r = np.asarray(offset, dtype=float)
     z = np.asarray(direction, dtype=float)
-    return np.asarray(cov_point, dtype=float) + float(r @ np.asarray(direction_cov, dtype=float) @ r) * np.outer(z, z)
+    return np.asarray(cov_point, dtype=float) + float(
+        r @ np.asarray(direction_cov, dtype=float) @ r
+    ) * np.outer(z, z)
 
 
-def estimate_accel_delay(residual_of_delay, max_delay_s=MAX_ACCEL_DELAY_S, *, around_s=0.0, step_s=0.0005):
+def estimate_accel_delay(
+    residual_of_delay, max_delay_s=MAX_ACCEL_DELAY_S, *, around_s=0.0, step_s=0.0005
+):
     """Lag (s) of the triad behind the encoder that minimises a fit's residual.
 
     A scan at ``step_s`` then a bounded scalar minimisation around the best
@@ -171,13 +180,25 @@ def estimate_accel_delay(residual_of_delay, max_delay_s=MAX_ACCEL_DELAY_S, *, ar
     vals = [residual_of_delay(t) for t in grid]
     k = int(np.argmin(vals))
     lo, hi = grid[max(0, k - 1)], grid[min(len(grid) - 1, k + 1)]
-    res = minimize_scalar(residual_of_delay, bounds=(lo, hi), method="bounded", options={"xatol": 1e-6})
+    res = minimize_scalar(
+        residual_of_delay, bounds=(lo, hi), method="bounded", options={"xatol": 1e-6}
+    )
     return float(res.x) if res.fun <= vals[k] else float(grid[k])
 
 
-def identify_joint(campaign, joint, method="direct", *, axis="static-model", gravity_model="ellipse",
-                   estimate_percussion=False, estimate_bias=True, accel_delay_s=None, window_options=None,
-                   centre_options=None):
+def identify_joint(
+    campaign,
+    joint,
+    method="direct",
+    *,
+    axis="static-model",
+    gravity_model="ellipse",
+    estimate_percussion=False,
+    estimate_bias=True,
+    accel_delay_s=None,
+    window_options=None,
+    centre_options=None,
+):
     """Identify one joint's line in S0 from its static and dynamic tests.
 
     Parameters
@@ -222,7 +243,9 @@ def identify_joint(campaign, joint, method="direct", *, axis="static-model", gra
     if axis not in ("static-model", "unit-norm"):
         raise ValueError(f"unknown axis fit {axis!r}; expected 'static-model' or 'unit-norm'")
     if gravity_model not in ("ellipse", "rotation"):
-        raise ValueError(f"unknown gravity model {gravity_model!r}; expected 'ellipse' or 'rotation'")
+        raise ValueError(
+            f"unknown gravity model {gravity_model!r}; expected 'ellipse' or 'rotation'"
+        )
     t0 = time.perf_counter()
     static = campaign.test(joint, "static")
     dynamic = campaign.test(joint, "dynamic")
@@ -241,8 +264,14 @@ def identify_joint(campaign, joint, method="direct", *, axis="static-model", gra
 
     def direct_fit(tau, **options):
         data = prepare_dynamic(campaign, dynamic, gravity, accel_delay_s=tau)
-        return centre_direct(data, z, percussion_offset_m=d, estimate_percussion=estimate_percussion,
-                             estimate_bias=estimate_bias, **options)
+        return centre_direct(
+            data,
+            z,
+            percussion_offset_m=d,
+            estimate_percussion=estimate_percussion,
+            estimate_bias=estimate_bias,
+            **options,
+        )
 
     if accel_delay_s is None:
         scan_options = opts if method == "direct" else {}
@@ -252,26 +281,42 @@ def identify_joint(campaign, joint, method="direct", *, axis="static-model", gra
     if method == "direct":
         centre = direct_fit(delay, **opts)
     elif method == "double-integration":
+
         def integration_fit(tau, **options):
             data = prepare_dynamic(campaign, dynamic, gravity, accel_delay_s=tau)
             return centre_double_integration(data, z, percussion_offset_m=d, **{**opts, **options})
 
         if accel_delay_s is None:
             # The residual alone decides the lag: no covariance in the scan.
-            delay = estimate_accel_delay(lambda tau: integration_fit(tau, noise_covariance=False).residual_std,
-                                         DOUBLE_INTEGRATION_DELAY_SPAN_S, around_s=delay,
-                                         step_s=DOUBLE_INTEGRATION_DELAY_STEP_S)
+            delay = estimate_accel_delay(
+                lambda tau: integration_fit(tau, noise_covariance=False).residual_std,
+                DOUBLE_INTEGRATION_DELAY_SPAN_S,
+                around_s=delay,
+                step_s=DOUBLE_INTEGRATION_DELAY_STEP_S,
+            )
         centre = integration_fit(delay)
     else:
         data = prepare_dynamic(campaign, dynamic, gravity, accel_delay_s=delay)
         centre = centre_encoder_velocity(data, z, percussion_offset_m=d, **opts)
     centre.delay_s = delay
     point_cov = point_covariance(centre.cov_point, centre.offset, z, zcov)
-    return JointEstimate(joint=joint, method=method, direction=z, direction_cov=zcov, direction_std_rad=zstd,
-                         point=centre.point, point_cov=point_cov, point_std_m=float(np.sqrt(np.trace(point_cov))),
-                         percussion_offset_m=centre.percussion_offset_m, static_model=model, gravity=gravity,
-                         axis_fit=paper,
-                         centre=centre, windows=windows, wall_time_s=time.perf_counter() - t0)
+    return JointEstimate(
+        joint=joint,
+        method=method,
+        direction=z,
+        direction_cov=zcov,
+        direction_std_rad=zstd,
+        point=centre.point,
+        point_cov=point_cov,
+        point_std_m=float(np.sqrt(np.trace(point_cov))),
+        percussion_offset_m=centre.percussion_offset_m,
+        static_model=model,
+        gravity=gravity,
+        axis_fit=paper,
+        centre=centre,
+        windows=windows,
+        wall_time_s=time.perf_counter() - t0,
+    )
 
 
 def identify_campaign(campaign, method="direct", *, correct_triad=False, **options):
@@ -299,6 +344,8 @@ def identify_campaign(campaign, method="direct", *, correct_triad=False, **optio
     if not joints:
         raise ValueError(f"{campaign.path}: no joint has both a static and a dynamic test")
     if correct_triad:
-        correction = triad_correction_from_campaign(campaign, **(options.get("window_options") or {}))
+        correction = triad_correction_from_campaign(
+            campaign, **(options.get("window_options") or {})
+        )
         campaign = corrected_campaign(campaign, correction)
     return [identify_joint(campaign, j, method, **options) for j in joints]

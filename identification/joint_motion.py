@@ -70,12 +70,22 @@ class JointMotion:
 
     def at(self, t):
         """(theta, omega, alpha) linearly interpolated at times ``t`` (s)."""
-        return (np.interp(t, self.t, self.theta), np.interp(t, self.t, self.omega),
-                np.interp(t, self.t, self.alpha))
+        return (
+            np.interp(t, self.t, self.theta),
+            np.interp(t, self.t, self.omega),
+            np.interp(t, self.t, self.alpha),
+        )
 
 
-def smooth_joint_angle(t, angle, *, window_s=SMOOTHING_WINDOW_S, polyorder=SMOOTHING_ORDER,
-                       resolution_rad=0.0, rough_factor=ROUGH_FACTOR):
+def smooth_joint_angle(
+    t,
+    angle,
+    *,
+    window_s=SMOOTHING_WINDOW_S,
+    polyorder=SMOOTHING_ORDER,
+    resolution_rad=0.0,
+    rough_factor=ROUGH_FACTOR,
+):
     """Savitzky-Golay smoothing and differentiation of a joint angle.
 
     Parameters
@@ -108,7 +118,9 @@ def smooth_joint_angle(t, angle, *, window_s=SMOOTHING_WINDOW_S, polyorder=SMOOT
     n = int(round(window_s / dt)) | 1
     n = max(n, polyorder + 2 + (polyorder % 2 == 0))
     if n > t.size:
-        raise ValueError(f"joint record of {t.size} samples is shorter than the smoothing window ({n})")
+        raise ValueError(
+            f"joint record of {t.size} samples is shorter than the smoothing window ({n})"
+        )
     theta = savgol_filter(angle, n, polyorder, deriv=0, mode="interp")
     omega = savgol_filter(angle, n, polyorder, deriv=1, delta=dt, mode="interp")
     alpha = savgol_filter(angle, n, polyorder, deriv=2, delta=dt, mode="interp")
@@ -121,7 +133,7 @@ def smooth_joint_angle(t, angle, *, window_s=SMOOTHING_WINDOW_S, polyorder=SMOOT
     rough = maximum_filter1d(flagged.astype(np.uint8), 2 * n + 1, mode="nearest") > 0
     # The first and last half windows come from one-sided fits: less accurate.
     rough[: n // 2 + 1] = True
-    rough[-(n // 2 + 1):] = True
+    rough[-(n // 2 + 1) :] = True
     return JointMotion(t=t, theta=theta, omega=omega, alpha=alpha, rough=rough)
 
 
@@ -156,8 +168,9 @@ class DynamicData:
     smooth: np.ndarray
 
 
-def motion_range(t_joints, counts, t_accel, *, threshold_counts=MOTION_THRESHOLD_COUNTS,
-                 margin_s=REST_MARGIN_S):
+def motion_range(
+    t_joints, counts, t_accel, *, threshold_counts=MOTION_THRESHOLD_COUNTS, margin_s=REST_MARGIN_S
+):
     """Triad index range [start, stop) covering the motion plus rest margins.
 
     Parameters
@@ -184,8 +197,16 @@ def motion_range(t_joints, counts, t_accel, *, threshold_counts=MOTION_THRESHOLD
     return start, max(stop, start + 1)
 
 
-def prepare_dynamic(campaign, record, static_model, *, window_s=SMOOTHING_WINDOW_S,
-                    polyorder=SMOOTHING_ORDER, accel_delay_s=0.0, rough_factor=ROUGH_FACTOR):
+def prepare_dynamic(
+    campaign,
+    record,
+    static_model,
+    *,
+    window_s=SMOOTHING_WINDOW_S,
+    polyorder=SMOOTHING_ORDER,
+    accel_delay_s=0.0,
+    rough_factor=ROUGH_FACTOR,
+):
     """Bring a dynamic test onto the triad's time base and remove gravity + bias.
 
     Parameters
@@ -215,8 +236,14 @@ def prepare_dynamic(campaign, record, static_model, *, window_s=SMOOTHING_WINDOW
     counts = record.counts[:, i]
     angle = campaign.robot.counts_to_angles(counts, joint=record.joint)
     resolution = 2.0 * np.pi / float(campaign.robot.counts_per_revolution[i])
-    motion = smooth_joint_angle(record.t_joints, angle, window_s=window_s, polyorder=polyorder,
-                                resolution_rad=resolution, rough_factor=rough_factor)
+    motion = smooth_joint_angle(
+        record.t_joints,
+        angle,
+        window_s=window_s,
+        polyorder=polyorder,
+        resolution_rad=resolution,
+        rough_factor=rough_factor,
+    )
     t = record.t_accel - accel_delay_s
     inside = (t >= motion.t[0]) & (t <= motion.t[-1])
     if not inside.all():
@@ -228,5 +255,13 @@ def prepare_dynamic(campaign, record, static_model, *, window_s=SMOOTHING_WINDOW
     a_hat = accel - static_model.predict(theta)
     start, stop = motion_range(record.t_joints, counts, t)
     smooth = np.interp(t, motion.t, motion.rough.astype(float)) == 0.0
-    return DynamicData(t=t, a_hat=a_hat, theta=theta, omega=omega, alpha=alpha, start=start, stop=stop,
-                       smooth=smooth)
+    return DynamicData(
+        t=t,
+        a_hat=a_hat,
+        theta=theta,
+        omega=omega,
+        alpha=alpha,
+        start=start,
+        stop=stop,
+        smooth=smooth,
+    )

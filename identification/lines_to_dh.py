@@ -131,7 +131,9 @@ class DHFromLines:
     tool_std: np.ndarray | None = None
 
 
-def isotropic_line_covariance(line: Line, direction_std_rad: float, point_std_m: float) -> np.ndarray:
+def isotropic_line_covariance(
+    line: Line, direction_std_rad: float, point_std_m: float
+) -> np.ndarray:
     """A 6x6 covariance of (direction, point) of ``line`` (S0) with isotropic
     errors perpendicular to the line: ``direction_std_rad`` (rad) per
     perpendicular axis of the direction and ``point_std_m`` (m) per
@@ -242,7 +244,11 @@ def _extract(
         f = None if forced is None else forced[i - 1]
         if i < n:
             line2 = lines[i]
-            sine_ok = np.linalg.norm(np.cross(u1, line2.direction)) >= threshold if f is None else f != PARALLEL
+            sine_ok = (
+                np.linalg.norm(np.cross(u1, line2.direction)) >= threshold
+                if f is None
+                else f != PARALLEL
+            )
             sign = _sign_for(i - 1, sine_ok, sign_hint, threshold)
             return _place_normal(o, u1, x_prev, line2, threshold, sign, f)
         # Last frame: perpendicular from line n to the sensor (S0 origin).
@@ -313,7 +319,9 @@ def _propagate(lines, covariances, q_ref, params, tool, conventions, **kwargs):
     for k, (line, cov) in enumerate(zip(lines, covariances)):
         cov = np.asarray(cov, dtype=float)
         if cov.shape != (6, 6) or not np.all(np.isfinite(cov)):
-            raise ValueError(f"line {k + 1}: covariance must be a finite 6x6 array, got shape {cov.shape}")
+            raise ValueError(
+                f"line {k + 1}: covariance must be a finite 6x6 array, got shape {cov.shape}"
+            )
         raw = np.concatenate([line.direction, line.point])
         J = np.zeros((base.size, 6))
         for j in range(6):
@@ -425,13 +433,17 @@ def lines_to_dh(
     model = DHModel(name=name, joints=joints, tool=tool)
     # How well the model's own lines at q_ref reproduce the input lines.
     again = joint_lines_in_s0(model, model.counts_to_angles(counts))
-    direction_errors = np.array([angle_between(a.direction, b.direction) for a, b in zip(lines, again)])
+    direction_errors = np.array(
+        [angle_between(a.direction, b.direction) for a, b in zip(lines, again)]
+    )
     point_errors = np.array([np.linalg.norm(a.point - b.point) for a, b in zip(lines, again)])
     parameter_std = tool_std = None
     if line_covariances is not None:
         if len(line_covariances) != n:
             raise ValueError(f"{len(line_covariances)} line covariances for {n} lines")
-        parameter_std, tool_std = _propagate(lines, line_covariances, q_ref, params, tool, conventions, **kwargs)
+        parameter_std, tool_std = _propagate(
+            lines, line_covariances, q_ref, params, tool, conventions, **kwargs
+        )
     return DHFromLines(
         model=model,
         conventions=conventions,

@@ -51,8 +51,15 @@ from matplotlib.figure import Figure
 from scipy.signal import welch
 
 from identification.axis_direction import tangent_basis
-from identification.centre_double_integration import (CUTOFF_HZ, FILTER_ORDER, ITERATIONS, TOLERANCE_M,
-                                                      double_integration_path, lowpass, rot2)
+from identification.centre_double_integration import (
+    CUTOFF_HZ,
+    FILTER_ORDER,
+    ITERATIONS,
+    TOLERANCE_M,
+    double_integration_path,
+    lowpass,
+    rot2,
+)
 from identification.joint_motion import prepare_dynamic, smooth_joint_angle
 from kinematics.atomic_io import write_bytes_atomic
 
@@ -228,8 +235,16 @@ def static_output(campaign, estimate, *, max_points=MAX_PLOT_POINTS):
     th = np.linspace(lo - pad, hi + pad, 200)
     model = estimate.static_model.predict(th)
     residual = mean - estimate.static_model.predict(ang) if ang.size else np.zeros((0, 3))
-    return StaticOutput(t=t, accel=a, windows=spans, window_angle=ang, window_mean=mean, model_angle=th,
-                        model=model, residual=residual)
+    return StaticOutput(
+        t=t,
+        accel=a,
+        windows=spans,
+        window_angle=ang,
+        window_mean=mean,
+        model_angle=th,
+        model=model,
+        residual=residual,
+    )
 
 
 def plot_static_output(campaign, estimate, path):
@@ -260,8 +275,13 @@ def plot_static_output(campaign, estimate, path):
         a0.plot(d.t, d.accel[:, k], color=AXIS_COLOURS[k], lw=0.6, label=f"a{AXIS_LABELS[k]}")
     if len(d.windows):
         ylo, yhi = a0.get_ylim()
-        a0.broken_barh([(s, e - s) for s, e in d.windows], (ylo, yhi - ylo), facecolors="0.85", zorder=0,
-                       label=f"still windows ({len(d.windows)})")
+        a0.broken_barh(
+            [(s, e - s) for s, e in d.windows],
+            (ylo, yhi - ylo),
+            facecolors="0.85",
+            zorder=0,
+            label=f"still windows ({len(d.windows)})",
+        )
         a0.set_ylim(ylo, yhi)
     a0.set_xlabel("time [s]")
     a0.set_ylabel("specific force in S [m/s$^2$]")
@@ -272,8 +292,14 @@ def plot_static_output(campaign, estimate, path):
     ref = d.window_mean[0] if len(d.window_mean) else np.zeros(3)
     for k in range(3):
         a1.plot(deg_m, d.model[:, k] - ref[k], color=AXIS_COLOURS[k], lw=1.0)
-        a1.plot(deg_w, d.window_mean[:, k] - ref[k], "o", color=AXIS_COLOURS[k], ms=3,
-                label=f"a{AXIS_LABELS[k]} (first {ref[k]:.3f})")
+        a1.plot(
+            deg_w,
+            d.window_mean[:, k] - ref[k],
+            "o",
+            color=AXIS_COLOURS[k],
+            ms=3,
+            label=f"a{AXIS_LABELS[k]} (first {ref[k]:.3f})",
+        )
         a2.plot(deg_w, 1e3 * d.residual[:, k], ".-", color=AXIS_COLOURS[k], ms=3, lw=0.5)
     a1.set_xlabel("joint angle from q$_{ref}$ [deg]")
     a1.set_ylabel("change of mean [m/s$^2$]")
@@ -396,7 +422,9 @@ def dynamic_spectrum(campaign, joint, *, cutoff_hz=CUTOFF_HZ, f0_hz=None, nperse
         want = BINS_PER_FUNDAMENTAL * fs / f0_hz if f0_hz else n
         nperseg = int(min(n, 2 ** int(np.ceil(np.log2(max(want, 16))))))
     f, p = welch(record.accel, fs=fs, nperseg=nperseg, detrend="constant", axis=0)
-    return DynamicSpectrum(frequency=f, psd=p, f0_hz=f0_hz, cutoff_hz=float(cutoff_hz), nperseg=int(nperseg))
+    return DynamicSpectrum(
+        frequency=f, psd=p, f0_hz=f0_hz, cutoff_hz=float(cutoff_hz), nperseg=int(nperseg)
+    )
 
 
 def plot_dynamic_spectrum(campaign, joint, path, *, cutoff_hz=CUTOFF_HZ):
@@ -426,10 +454,18 @@ def plot_dynamic_spectrum(campaign, joint, path, *, cutoff_hz=CUTOFF_HZ):
     a = ax[0, 0]
     keep = d.frequency > 0
     for k in range(3):
-        a.semilogy(d.frequency[keep], d.psd[keep, k], color=AXIS_COLOURS[k], lw=0.8, label=f"a{AXIS_LABELS[k]}")
+        a.semilogy(
+            d.frequency[keep],
+            d.psd[keep, k],
+            color=AXIS_COLOURS[k],
+            lw=0.8,
+            label=f"a{AXIS_LABELS[k]}",
+        )
     if d.f0_hz:
         a.axvline(d.f0_hz, color="k", ls="--", lw=0.8, label=f"f0 = {d.f0_hz:.3g} Hz (eq. 11)")
-    a.axvline(d.cutoff_hz, color="tab:red", ls=":", lw=1.0, label=f"low-pass corner {d.cutoff_hz:.3g} Hz")
+    a.axvline(
+        d.cutoff_hz, color="tab:red", ls=":", lw=1.0, label=f"low-pass corner {d.cutoff_hz:.3g} Hz"
+    )
     a.set_xscale("log")
     positive = d.psd[keep][d.psd[keep] > 0]
     if positive.size:
@@ -504,8 +540,10 @@ def plot_dynamic_output(campaign, joint, path, cutoff_hz=PAPER_FIGURE_CUTOFF_HZ)
         a.plot(tf, af[:, k], color=AXIS_COLOURS[k], lw=1.0, label=f"a{AXIS_LABELS[k]}, filtered")
     a.set_xlabel("time [s]")
     a.set_ylabel("specific force in S [m/s$^2$]")
-    a.set_title(f"Joint {joint}: triad output, dynamic test, zero-phase Butterworth "
-                f"{cutoff_hz:g} Hz (Fig. 8; raw faint)")
+    a.set_title(
+        f"Joint {joint}: triad output, dynamic test, zero-phase Butterworth "
+        f"{cutoff_hz:g} Hz (Fig. 8; raw faint)"
+    )
     a.grid(True, lw=0.3, alpha=0.5)
     _legend_on_top(a, 3, 0.15)
     return _save(fig, path)
@@ -555,8 +593,16 @@ class ReconstructedTrajectory:
     iterations: int
 
 
-def reconstructed_trajectory(campaign, estimate, *, cutoff_hz=CUTOFF_HZ, order=FILTER_ORDER,
-                             iterations=ITERATIONS, tolerance_m=TOLERANCE_M, first_excursion=True):
+def reconstructed_trajectory(
+    campaign,
+    estimate,
+    *,
+    cutoff_hz=CUTOFF_HZ,
+    order=FILTER_ORDER,
+    iterations=ITERATIONS,
+    tolerance_m=TOLERANCE_M,
+    first_excursion=True,
+):
     """Data of Fig. 9: double integration of the dynamic test (paper method 1).
 
     :func:`~identification.centre_double_integration.double_integration_path`,
@@ -587,13 +633,30 @@ def reconstructed_trajectory(campaign, estimate, *, cutoff_hz=CUTOFF_HZ, order=F
     data = prepare_dynamic(campaign, record, estimate.gravity, accel_delay_s=delay)
     z = np.asarray(estimate.direction, dtype=float)
     z = z / np.linalg.norm(z)
-    path = double_integration_path(data.t, data.a_hat, data.theta, z,
-                                   percussion_offset_m=float(estimate.percussion_offset_m),
-                                   cutoff_hz=cutoff_hz, order=order, iterations=iterations,
-                                   tolerance_m=tolerance_m, first_excursion=first_excursion,
-                                   start=data.start, stop=data.stop, omega=data.omega, noise_covariance=False)
-    tt, th, x, centre, radius, done = path.t, path.theta, path.position, path.centre, path.radius, \
-        path.iterations
+    path = double_integration_path(
+        data.t,
+        data.a_hat,
+        data.theta,
+        z,
+        percussion_offset_m=float(estimate.percussion_offset_m),
+        cutoff_hz=cutoff_hz,
+        order=order,
+        iterations=iterations,
+        tolerance_m=tolerance_m,
+        first_excursion=first_excursion,
+        start=data.start,
+        stop=data.stop,
+        omega=data.omega,
+        noise_covariance=False,
+    )
+    tt, th, x, centre, radius, done = (
+        path.t,
+        path.theta,
+        path.position,
+        path.centre,
+        path.radius,
+        path.iterations,
+    )
     # Axis in the joint frame: A = Rot(-theta0) c; origin at theta0: A - c.
     axis_2d = rot2(np.array([-th[0]]))[0] @ centre
     offset = axis_2d - centre
@@ -601,12 +664,22 @@ def reconstructed_trajectory(campaign, estimate, *, cutoff_hz=CUTOFF_HZ, order=F
     truth_centre = None
     if campaign.truth is not None:
         try:
-            truth_centre = basis.T @ np.asarray(campaign.truth.joint(estimate.joint).axis_point, dtype=float)
+            truth_centre = basis.T @ np.asarray(
+                campaign.truth.joint(estimate.joint).axis_point, dtype=float
+            )
         except KeyError:
             truth_centre = None
-    return ReconstructedTrajectory(t=tt, theta=th, path=x + offset, circle_centre=axis_2d, radius=float(radius),
-                                   identified_centre=basis.T @ np.asarray(estimate.point, dtype=float),
-                                   truth_centre=truth_centre, basis=basis, iterations=done)
+    return ReconstructedTrajectory(
+        t=tt,
+        theta=th,
+        path=x + offset,
+        circle_centre=axis_2d,
+        radius=float(radius),
+        identified_centre=basis.T @ np.asarray(estimate.point, dtype=float),
+        truth_centre=truth_centre,
+        basis=basis,
+        iterations=done,
+    )
 
 
 def plot_reconstructed_trajectory(campaign, estimate, path):
@@ -638,25 +711,41 @@ def plot_reconstructed_trajectory(campaign, estimate, path):
     a.plot(p[-1, 0], p[-1, 1], "o", color="tab:blue", ms=4, label="end")
     phi = np.linspace(0.0, 2.0 * np.pi, 361)
     c = d.circle_centre * mm
-    a.plot(c[0] + d.radius * mm * np.cos(phi), c[1] + d.radius * mm * np.sin(phi), color="0.6", lw=0.8, ls="--",
-           label=f"fitted circle, r = {d.radius * mm:.1f} mm")
+    a.plot(
+        c[0] + d.radius * mm * np.cos(phi),
+        c[1] + d.radius * mm * np.sin(phi),
+        color="0.6",
+        lw=0.8,
+        ls="--",
+        label=f"fitted circle, r = {d.radius * mm:.1f} mm",
+    )
     a.plot(*c, "+", color="0.3", ms=12, mew=1.5, label="circle centre")
     ic = d.identified_centre * mm
-    a.plot(*ic, "x", color="tab:red", ms=10, mew=1.5, label=f"identified centre ({estimate.method})")
+    a.plot(
+        *ic, "x", color="tab:red", ms=10, mew=1.5, label=f"identified centre ({estimate.method})"
+    )
     if d.truth_centre is not None:
         tc = d.truth_centre * mm
         a.plot(*tc, "s", mfc="none", color="tab:green", ms=9, mew=1.2, label="true centre")
     a.plot(0.0, 0.0, ".", color="k", ms=4, label="S0 origin (sensor at q$_{ref}$)")
-    lines = [f"|circle centre - identified| = {mm * np.linalg.norm(d.circle_centre - d.identified_centre):.2f} mm"]
+    lines = [
+        f"|circle centre - identified| = {mm * np.linalg.norm(d.circle_centre - d.identified_centre):.2f} mm"
+    ]
     if d.truth_centre is not None:
-        lines += [f"|circle centre - true| = {mm * np.linalg.norm(d.circle_centre - d.truth_centre):.2f} mm",
-                  f"|identified - true| = {mm * np.linalg.norm(d.identified_centre - d.truth_centre):.2f} mm"]
+        lines += [
+            f"|circle centre - true| = {mm * np.linalg.norm(d.circle_centre - d.truth_centre):.2f} mm",
+            f"|identified - true| = {mm * np.linalg.norm(d.identified_centre - d.truth_centre):.2f} mm",
+        ]
     lines.append(f"{len(d.t)} samples over {d.t[-1] - d.t[0]:.2f} s, {d.iterations} passes")
-    a.text(1.02, 0.0, "\n".join(lines), transform=a.transAxes, fontsize="small", va="bottom", ha="left")
+    a.text(
+        1.02, 0.0, "\n".join(lines), transform=a.transAxes, fontsize="small", va="bottom", ha="left"
+    )
     a.set_aspect("equal", adjustable="datalim")
     a.set_xlabel("x$_w$ [mm]")
     a.set_ylabel("y$_w$ [mm]")
-    a.set_title(f"Joint {estimate.joint}: sensor-origin trajectory in the joint frame (Fig. 9)", loc="left")
+    a.set_title(
+        f"Joint {estimate.joint}: sensor-origin trajectory in the joint frame (Fig. 9)", loc="left"
+    )
     a.grid(True, lw=0.3, alpha=0.5)
     a.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize="small", borderaxespad=0.0)
     return _save(fig, path)
@@ -727,8 +816,21 @@ def plot_encoder_velocity(campaign, joint, path):
     t2, om2 = decimate_minmax(t_sg, om_sg)
     fig, ax = _new_figure()
     a = ax[0, 0]
-    a.plot(t1, om1, color="tab:blue", lw=1.2, label=f"low-pass {PAPER_FIGURE_CUTOFF_HZ:g} Hz, then d/dt")
-    a.plot(t2, om2, color="tab:orange", lw=0.8, ls="--", label="Savitzky-Golay (used by the identification)")
+    a.plot(
+        t1,
+        om1,
+        color="tab:blue",
+        lw=1.2,
+        label=f"low-pass {PAPER_FIGURE_CUTOFF_HZ:g} Hz, then d/dt",
+    )
+    a.plot(
+        t2,
+        om2,
+        color="tab:orange",
+        lw=0.8,
+        ls="--",
+        label="Savitzky-Golay (used by the identification)",
+    )
     a.set_xlabel("time [s]")
     a.set_ylabel("joint rate [rad/s]")
     a.set_title(f"Joint {joint}: angular velocity from the encoder, dynamic test (Fig. 10)")
@@ -783,9 +885,17 @@ def joint_errors(estimates, truth):
         js.append(e.joint)
         ae.append(float(np.arctan2(np.linalg.norm(np.cross(a, b)), a @ b)))
         astd.append(float(e.direction_std_rad))
-        pe.append(float(np.linalg.norm(np.asarray(e.point, dtype=float) - np.asarray(tj.axis_point, dtype=float))))
+        pe.append(
+            float(
+                np.linalg.norm(
+                    np.asarray(e.point, dtype=float) - np.asarray(tj.axis_point, dtype=float)
+                )
+            )
+        )
         pstd.append(float(e.point_std_m))
-    return JointErrors(np.array(js, dtype=int), np.array(ae), np.array(astd), np.array(pe), np.array(pstd))
+    return JointErrors(
+        np.array(js, dtype=int), np.array(ae), np.array(astd), np.array(pe), np.array(pstd)
+    )
 
 
 def plot_joint_errors(estimates, truth, path):
@@ -809,12 +919,14 @@ def plot_joint_errors(estimates, truth, path):
     fig, ax = _new_figure(2, 1)
     x = np.arange(len(d.joints))
     labels = [str(j) for j in d.joints]
-    for a, err, std, unit, what in ((ax[0, 0], 1e3 * d.axis_error_rad, 1e3 * d.axis_std_rad, "mrad",
-                                     "axis direction error"),
-                                    (ax[1, 0], 1e3 * d.point_error_m, 1e3 * d.point_std_m, "mm",
-                                     "axis point error")):
+    for a, err, std, unit, what in (
+        (ax[0, 0], 1e3 * d.axis_error_rad, 1e3 * d.axis_std_rad, "mrad", "axis direction error"),
+        (ax[1, 0], 1e3 * d.point_error_m, 1e3 * d.point_std_m, "mm", "axis point error"),
+    ):
         a.bar(x, err, color="tab:blue", width=0.6, label="|identified - true|")
-        a.errorbar(x, err, yerr=std, fmt="none", ecolor="k", capsize=4, lw=1.0, label="estimator 1-sigma")
+        a.errorbar(
+            x, err, yerr=std, fmt="none", ecolor="k", capsize=4, lw=1.0, label="estimator 1-sigma"
+        )
         a.set_xticks(x, labels)
         a.set_xlabel("joint")
         a.set_ylabel(f"{what} [{unit}]")
@@ -856,12 +968,14 @@ def plot_validation(result, path):
     """
     series = [("identified", np.asarray(result.position_error_mm, dtype=float), "tab:blue")]
     if result.nominal_position_error_mm is not None:
-        series.append(("nominal", np.asarray(result.nominal_position_error_mm, dtype=float), "tab:orange"))
+        series.append(
+            ("nominal", np.asarray(result.nominal_position_error_mm, dtype=float), "tab:orange")
+        )
     bins, logx = _log_bins([s[1] for s in series])
     fig, ax = _new_figure(1, 2)
     h, c = ax[0, 0], ax[0, 1]
     for name, v, colour in series:
-        rms = float(np.sqrt(np.mean(v ** 2)))
+        rms = float(np.sqrt(np.mean(v**2)))
         h.hist(v, bins=bins, color=colour, alpha=0.6, label=f"{name} (rms {rms:.3g} mm)")
         s = np.sort(v)
         c.step(s, np.arange(1, s.size + 1) / s.size, where="post", color=colour, label=name)

@@ -98,7 +98,9 @@ def find_plateaus(t, counts, *, count_tolerance=COUNT_TOLERANCE, min_duration_s=
     dt = float(np.median(np.diff(t)))
     half = max(1, int(round(0.5 * QUIET_WINDOW_S / dt)))
     size = 2 * half + 1
-    spread = maximum_filter1d(counts, size, mode="nearest") - minimum_filter1d(counts, size, mode="nearest")
+    spread = maximum_filter1d(counts, size, mode="nearest") - minimum_filter1d(
+        counts, size, mode="nearest"
+    )
     held = spread <= count_tolerance
     edges = np.diff(np.concatenate(([0], held.astype(np.int8), [0])))
     starts = np.flatnonzero(edges == 1)
@@ -122,7 +124,7 @@ def _quiet_tail(a, dt, *, quiet_window_s, quiet_factor):
     """First index of the quiet tail of ``a`` (K, 3)."""
     k = a.shape[0]
     w = max(3, int(round(quiet_window_s / dt)))
-    tail = a[max(0, k - 4 * w):]
+    tail = a[max(0, k - 4 * w) :]
     mean = tail.mean(axis=0)
     # Floor: 1e-9 m/s^2 per axis, far below any accelerometer's resolution
     # (assumption), so noise-free data still has a finite threshold.
@@ -130,16 +132,26 @@ def _quiet_tail(a, dt, *, quiet_window_s, quiet_factor):
     dev2 = np.sum((a - mean) ** 2, axis=1)
     csum = np.concatenate(([0.0], np.cumsum(dev2)))
     msq = (csum[w:] - csum[:-w]) / w  # msq[i] = mean of dev2[i:i+w]
-    loud = np.flatnonzero(msq > quiet_factor ** 2 * power)
+    loud = np.flatnonzero(msq > quiet_factor**2 * power)
     if loud.size == 0:
         return 0
     return int(loud[-1] + w)
 
 
-def find_still_windows(t_accel, accel, t_joints, joint_counts, *, reference_counts, counts_per_revolution,
-                       count_tolerance=COUNT_TOLERANCE, min_window_s=MIN_WINDOW_S,
-                       quiet_window_s=QUIET_WINDOW_S, quiet_factor=QUIET_FACTOR,
-                       end_guard_s=END_GUARD_S):
+def find_still_windows(
+    t_accel,
+    accel,
+    t_joints,
+    joint_counts,
+    *,
+    reference_counts,
+    counts_per_revolution,
+    count_tolerance=COUNT_TOLERANCE,
+    min_window_s=MIN_WINDOW_S,
+    quiet_window_s=QUIET_WINDOW_S,
+    quiet_factor=QUIET_FACTOR,
+    end_guard_s=END_GUARD_S,
+):
     """Still windows of a static test, each reduced to its mean.
 
     Parameters
@@ -169,8 +181,9 @@ def find_still_windows(t_accel, accel, t_joints, joint_counts, *, reference_coun
     joint_counts = np.asarray(joint_counts, dtype=np.int64)
     dt = float(np.median(np.diff(t_accel)))
     windows = []
-    for s, e in find_plateaus(t_joints, joint_counts, count_tolerance=count_tolerance,
-                              min_duration_s=min_window_s):
+    for s, e in find_plateaus(
+        t_joints, joint_counts, count_tolerance=count_tolerance, min_duration_s=min_window_s
+    ):
         t0, t1 = t_joints[s], t_joints[e - 1] - end_guard_s
         i0, i1 = np.searchsorted(t_accel, [t0, t1], side="left")
         if i1 - i0 < 3 or t_accel[i1 - 1] - t_accel[i0] < min_window_s:
@@ -183,18 +196,20 @@ def find_still_windows(t_accel, accel, t_joints, joint_counts, *, reference_coun
         w = accel[j0:i1]
         ta, tb = t_accel[j0], t_accel[i1 - 1]
         js, je = np.searchsorted(t_joints, [ta, tb], side="left")
-        jc = joint_counts[js:max(je, js + 1)]
+        jc = joint_counts[js : max(je, js + 1)]
         mean_counts = float(np.mean(jc))
         angle = 2.0 * np.pi * (mean_counts - float(reference_counts)) / float(counts_per_revolution)
-        windows.append(StillWindow(
-            specific_force=w.mean(axis=0),
-            angle=angle,
-            counts=mean_counts,
-            std=w.std(axis=0, ddof=1),
-            n_samples=int(w.shape[0]),
-            t_start=float(ta),
-            t_end=float(tb),
-        ))
+        windows.append(
+            StillWindow(
+                specific_force=w.mean(axis=0),
+                angle=angle,
+                counts=mean_counts,
+                std=w.std(axis=0, ddof=1),
+                n_samples=int(w.shape[0]),
+                t_start=float(ta),
+                t_end=float(tb),
+            )
+        )
     return windows
 
 
@@ -216,10 +231,15 @@ def still_windows_of_test(campaign, record, **options):
         Mean specific force in m/s^2 in S, angles in rad relative to q_ref.
     """
     if record.kind != "static":
-        raise ValueError(f"{record.name}: still windows need a static test, this one is {record.kind!r}")
+        raise ValueError(
+            f"{record.name}: still windows need a static test, this one is {record.kind!r}"
+        )
     i = record.joint - 1
     windows = find_still_windows(
-        record.t_accel, record.accel, record.t_joints, record.counts[:, i],
+        record.t_accel,
+        record.accel,
+        record.t_joints,
+        record.counts[:, i],
         reference_counts=int(campaign.robot.reference_counts[i]),
         counts_per_revolution=int(campaign.robot.counts_per_revolution[i]),
         **options,
@@ -231,6 +251,8 @@ def still_windows_of_test(campaign, record, **options):
         )
     angles = np.array([w.angle for w in windows])
     if np.ptp(angles) < np.deg2rad(1.0):
-        warnings.warn(f"{record.name}: still windows span only {np.rad2deg(np.ptp(angles)):.3f} deg",
-                      stacklevel=2)
+        warnings.warn(
+            f"{record.name}: still windows span only {np.rad2deg(np.ptp(angles)):.3f} deg",
+            stacklevel=2,
+        )
     return windows

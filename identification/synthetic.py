@@ -35,9 +35,9 @@ def quintic_move(t, t0, duration, theta0, dtheta):
     """
     tau = np.clip((np.asarray(t, dtype=float) - t0) / duration, 0.0, 1.0)
     inside = (tau > 0.0) & (tau < 1.0)
-    th = theta0 + dtheta * (10 * tau ** 3 - 15 * tau ** 4 + 6 * tau ** 5)
-    om = np.where(inside, dtheta * (30 * tau ** 2 - 60 * tau ** 3 + 30 * tau ** 4) / duration, 0.0)
-    al = np.where(inside, dtheta * (60 * tau - 180 * tau ** 2 + 120 * tau ** 3) / duration ** 2, 0.0)
+    th = theta0 + dtheta * (10 * tau**3 - 15 * tau**4 + 6 * tau**5)
+    om = np.where(inside, dtheta * (30 * tau**2 - 60 * tau**3 + 30 * tau**4) / duration, 0.0)
+    al = np.where(inside, dtheta * (60 * tau - 180 * tau**2 + 120 * tau**3) / duration**2, 0.0)
     return th, om, al
 
 
@@ -53,7 +53,7 @@ def cosine_move(t, t0, f0, theta0, theta_s, cycles=1):
     inside = (tau > 0) & (tau < cycles / f0)
     th = np.where(inside, theta0 + theta_s * (1 - np.cos(w0 * tau)) / 2, theta0)
     om = np.where(inside, theta_s * w0 * np.sin(w0 * tau) / 2, 0.0)
-    al = np.where(inside, theta_s * w0 ** 2 * np.cos(w0 * tau) / 2, 0.0)
+    al = np.where(inside, theta_s * w0**2 * np.cos(w0 * tau) / 2, 0.0)
     return th, om, al
 
 
@@ -82,8 +82,10 @@ def triad_reading(theta, omega, alpha, direction, point, f0, percussion_offset_m
     out = np.empty((len(theta), 3))
     for k in range(3):
         x = percussion_offset_m * np.eye(3)[k] - p
-        out[:, k] = alpha * (zx @ x)[k] + omega ** 2 * (zz @ x)[k]
-    rest = np.einsum("nij,j->ni", rotation_about(z, -np.asarray(theta)), np.asarray(f0, dtype=float))
+        out[:, k] = alpha * (zx @ x)[k] + omega**2 * (zz @ x)[k]
+    rest = np.einsum(
+        "nij,j->ni", rotation_about(z, -np.asarray(theta)), np.asarray(f0, dtype=float)
+    )
     return out + rest + np.asarray(bias, dtype=float)
 
 
@@ -146,8 +148,19 @@ def static_motion(t, protocol):
     return th, om, al, np.array(ends)
 
 
-def joint_tests(joint, direction, point, *, robot, f0, percussion_offset_m, bias, protocol=None,
-                noise_std_m_s2=0.0, rng=None):
+def joint_tests(
+    joint,
+    direction,
+    point,
+    *,
+    robot,
+    f0,
+    percussion_offset_m,
+    bias,
+    protocol=None,
+    noise_std_m_s2=0.0,
+    rng=None,
+):
     """Static and dynamic :class:`TestRecord` of one joint, closed form.
 
     Parameters
@@ -200,20 +213,46 @@ def joint_tests(joint, direction, point, *, robot, f0, percussion_offset_m, bias
             for te in ends:
                 dtau = ta - te
                 on = dtau > 0
-                ring = np.where(on, p.settle_amplitude_m_s2 * np.exp(-np.where(on, dtau, 0) / p.settle_time_constant_s)
-                                * np.sin(2 * np.pi * p.settle_frequency_hz * np.where(on, dtau, 0)), 0.0)
+                ring = np.where(
+                    on,
+                    p.settle_amplitude_m_s2
+                    * np.exp(-np.where(on, dtau, 0) / p.settle_time_constant_s)
+                    * np.sin(2 * np.pi * p.settle_frequency_hz * np.where(on, dtau, 0)),
+                    0.0,
+                )
                 acc += ring[:, None] * np.array([1.0, -0.5, 0.3])
         if noise_std_m_s2 > 0:
             acc = acc + noise_std_m_s2 * rng.standard_normal(acc.shape)
         counts = np.tile(robot.reference_counts, (tj.size, 1)).astype(np.int64)
-        counts[:, i] = robot.reference_counts[i] + np.floor(thj * cpr / (2 * np.pi)).astype(np.int64)
-        records.append(TestRecord(name=f"joint{joint}_{kind}", joint=joint, kind=kind, t_accel=ta, accel=acc,
-                                  temperature=None, t_joints=tj, counts=counts))
+        counts[:, i] = robot.reference_counts[i] + np.floor(thj * cpr / (2 * np.pi)).astype(
+            np.int64
+        )
+        records.append(
+            TestRecord(
+                name=f"joint{joint}_{kind}",
+                joint=joint,
+                kind=kind,
+                t_accel=ta,
+                accel=acc,
+                temperature=None,
+                t_joints=tj,
+                counts=counts,
+            )
+        )
     return records[0], records[1]
 
 
-def synthetic_campaign(lines, *, f0, percussion_offset_m=0.0182, bias=(0.0, 0.0, 0.0),
-                       counts_per_revolution=400000, protocol=None, noise_std_m_s2=0.0, seed=None):
+def synthetic_campaign(
+    lines,
+    *,
+    f0,
+    percussion_offset_m=0.0182,
+    bias=(0.0, 0.0, 0.0),
+    counts_per_revolution=400000,
+    protocol=None,
+    noise_std_m_s2=0.0,
+    seed=None,
+):
     """A whole campaign (robot, sensor, tests, truth) from known lines.
 
     Parameters
@@ -239,19 +278,36 @@ def synthetic_campaign(lines, *, f0, percussion_offset_m=0.0182, bias=(0.0, 0.0,
     truth : Truth
     """
     n = len(lines)
-    robot = RobotInfo(name="synthetic", joints=n, counts_per_revolution=np.full(n, counts_per_revolution, np.int64),
-                      reference_counts=np.arange(n, dtype=np.int64) * 1000)
+    robot = RobotInfo(
+        name="synthetic",
+        joints=n,
+        counts_per_revolution=np.full(n, counts_per_revolution, np.int64),
+        reference_counts=np.arange(n, dtype=np.int64) * 1000,
+    )
     f0 = np.asarray(f0, dtype=float)
-    sensor = SensorInfo(name="synthetic triad", percussion_offset_m=percussion_offset_m,
-                        percussion_offset_std_m=0.00025, local_gravity_m_s2=float(np.linalg.norm(f0)))
+    sensor = SensorInfo(
+        name="synthetic triad",
+        percussion_offset_m=percussion_offset_m,
+        percussion_offset_std_m=0.00025,
+        local_gravity_m_s2=float(np.linalg.norm(f0)),
+    )
     rng = np.random.default_rng(seed)
     tests, truth = [], []
     for j, (z, pt) in enumerate(lines, start=1):
         z = np.asarray(z, dtype=float) / np.linalg.norm(z)
         pt = np.asarray(pt, dtype=float)
-        s, d = joint_tests(j, z, pt, robot=robot, f0=f0, percussion_offset_m=percussion_offset_m,
-                           bias=np.asarray(bias, dtype=float), protocol=protocol,
-                           noise_std_m_s2=noise_std_m_s2, rng=rng)
+        s, d = joint_tests(
+            j,
+            z,
+            pt,
+            robot=robot,
+            f0=f0,
+            percussion_offset_m=percussion_offset_m,
+            bias=np.asarray(bias, dtype=float),
+            protocol=protocol,
+            noise_std_m_s2=noise_std_m_s2,
+            rng=rng,
+        )
         tests += [s, d]
         truth.append(TruthJoint(joint=j, axis_direction=z, axis_point=pt - (pt @ z) * z))
     return robot, sensor, tests, Truth(joints=truth, percussion_offset_m=percussion_offset_m)

@@ -87,7 +87,9 @@ def fit_triad_correction(s, gravity_m_s2, *, iterations=10, max_condition=1e8):
     """
     s = np.asarray(s, dtype=float)
     if s.shape[0] < 12:
-        raise ValueError(f"triad self-calibration needs at least 12 still windows, got {s.shape[0]}")
+        raise ValueError(
+            f"triad self-calibration needs at least 12 still windows, got {s.shape[0]}"
+        )
     p = np.zeros(9)
     cond = np.inf
     for _ in range(iterations):
@@ -106,16 +108,23 @@ def fit_triad_correction(s, gravity_m_s2, *, iterations=10, max_condition=1e8):
         jac[:, 6:] = -u @ k
         cond = float(np.linalg.cond(jac))
         if cond > max_condition:
-            raise ValueError(f"triad self-calibration is ill-conditioned (condition {cond:.3g}): the static "
-                             f"tests do not turn gravity through enough directions in S")
+            raise ValueError(
+                f"triad self-calibration is ill-conditioned (condition {cond:.3g}): the static "
+                f"tests do not turn gravity through enough directions in S"
+            )
         step, *_ = np.linalg.lstsq(jac, -r, rcond=None)
         p = p + step
         if np.linalg.norm(step) < 1e-14:
             break
     k, b = _unpack(p)
     r = np.linalg.norm((s - b) @ k.T, axis=1) - gravity_m_s2
-    return TriadCorrection(gain=k, bias=b, residual_std=float(np.sqrt(np.mean(r * r))), n_windows=s.shape[0],
-                           condition=cond)
+    return TriadCorrection(
+        gain=k,
+        bias=b,
+        residual_std=float(np.sqrt(np.mean(r * r))),
+        n_windows=s.shape[0],
+        condition=cond,
+    )
 
 
 def triad_correction_from_campaign(campaign, **window_options):
@@ -131,8 +140,12 @@ def triad_correction_from_campaign(campaign, **window_options):
     -------
     TriadCorrection
     """
-    s = [w.specific_force for rec in campaign.tests if rec.kind == "static"
-         for w in still_windows_of_test(campaign, rec, **window_options)]
+    s = [
+        w.specific_force
+        for rec in campaign.tests
+        if rec.kind == "static"
+        for w in still_windows_of_test(campaign, rec, **window_options)
+    ]
     return fit_triad_correction(np.array(s), campaign.sensor.local_gravity_m_s2)
 
 

@@ -39,7 +39,7 @@ class ErrorSummary:
     max: float
 
     @staticmethod
-    def of(values) -> "ErrorSummary":
+    def of(values) -> ErrorSummary:
         """Summary of ``values`` (1-D array)."""
         v = np.asarray(values, dtype=float)
         return ErrorSummary(float(np.sqrt(np.mean(v**2))), float(np.median(v)), float(np.max(v)))
@@ -79,7 +79,11 @@ class ValidationResult:
     @property
     def nominal_position(self) -> ErrorSummary | None:
         """Summary of the nominal model's position error (mm), if any."""
-        return None if self.nominal_position_error_mm is None else ErrorSummary.of(self.nominal_position_error_mm)
+        return (
+            None
+            if self.nominal_position_error_mm is None
+            else ErrorSummary.of(self.nominal_position_error_mm)
+        )
 
     @property
     def nominal_orientation(self) -> ErrorSummary | None:
@@ -168,7 +172,9 @@ def validate(
     position, orientation = pose_errors(identified, truth, reference_counts, counts)
     nominal_position = nominal_orientation = None
     if nominal is not None:
-        nominal_position, nominal_orientation = pose_errors(nominal, truth, reference_counts, counts)
+        nominal_position, nominal_orientation = pose_errors(
+            nominal, truth, reference_counts, counts
+        )
     return ValidationResult(counts, position, orientation, nominal_position, nominal_orientation)
 
 

@@ -63,7 +63,9 @@ def install_folder(tmp, out_dir) -> None:
     out_dir = os.path.abspath(os.fspath(out_dir))
     old = None
     if os.path.exists(out_dir):
-        old = tempfile.mkdtemp(prefix=f".{os.path.basename(out_dir)}.old-", dir=os.path.dirname(out_dir))
+        old = tempfile.mkdtemp(
+            prefix=f".{os.path.basename(out_dir)}.old-", dir=os.path.dirname(out_dir)
+        )
         os.rmdir(old)
         os.rename(out_dir, old)
     os.chmod(tmp, 0o777 & ~_umask())

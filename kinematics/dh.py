@@ -108,9 +108,9 @@ class DHModel:
 
     def angles_to_counts(self, q) -> np.ndarray:
         """Encoder counts (int64, floored) from joint angles q (rad) (..., n)."""
-        return np.floor(np.asarray(q, dtype=float) * self.counts_per_revolution / (2.0 * np.pi)).astype(
-            np.int64
-        )
+        return np.floor(
+            np.asarray(q, dtype=float) * self.counts_per_revolution / (2.0 * np.pi)
+        ).astype(np.int64)
 
     def link_transforms(self, q) -> np.ndarray:
         """A_i(q_i) for every joint: (..., n, 4, 4)."""
@@ -152,7 +152,7 @@ class DHModel:
             T = T @ A[..., i, :, :]
         return T @ self.tool_matrix
 
-    def replace_joint(self, index: int, **changes) -> "DHModel":
+    def replace_joint(self, index: int, **changes) -> DHModel:
         """A copy with joint ``index`` (0-based) changed."""
         joints = list(self.joints)
         joints[index] = dataclasses.replace(joints[index], **changes)
@@ -199,12 +199,18 @@ def _matrix(value, where: str) -> np.ndarray:
     except (TypeError, ValueError) as exc:
         raise ModelFormatError(f"{where}: expected a 4x4 list of numbers ({exc})") from None
     if T.shape != (4, 4) or not np.all(np.isfinite(T)):
-        raise ModelFormatError(f"{where}: expected a finite 4x4 homogeneous transform, got shape {T.shape}")
+        raise ModelFormatError(
+            f"{where}: expected a finite 4x4 homogeneous transform, got shape {T.shape}"
+        )
     R = T[:3, :3]
-    if not np.allclose(R.T @ R, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0 or not np.allclose(
-        T[3], [0, 0, 0, 1]
+    if (
+        not np.allclose(R.T @ R, np.eye(3), atol=1e-6)
+        or np.linalg.det(R) < 0
+        or not np.allclose(T[3], [0, 0, 0, 1])
     ):
-        raise ModelFormatError(f"{where}: not a rigid transform (rotation not orthonormal or last row not 0 0 0 1)")
+        raise ModelFormatError(
+            f"{where}: not a rigid transform (rotation not orthonormal or last row not 0 0 0 1)"
+        )
     return T
 
 
@@ -221,7 +227,9 @@ def model_from_dict(data, source: str = "model") -> DHModel:
         if key not in data:
             raise ModelFormatError(f"{source}: missing key {key!r}")
     if data["format"] != MODEL_FORMAT:
-        raise ModelFormatError(f"{source}: key 'format' is {data['format']!r}, expected {MODEL_FORMAT!r}")
+        raise ModelFormatError(
+            f"{source}: key 'format' is {data['format']!r}, expected {MODEL_FORMAT!r}"
+        )
     if not isinstance(data["joints"], list) or not data["joints"]:
         raise ModelFormatError(f"{source}: key 'joints' must be a non-empty list")
     joints = []
@@ -231,7 +239,9 @@ def model_from_dict(data, source: str = "model") -> DHModel:
             raise ModelFormatError(f"{where}: expected a mapping with keys {list(_JOINT_KEYS)}")
         for key in entry:
             if key not in _JOINT_KEYS:
-                raise ModelFormatError(f"{where}: unknown key {key!r} (expected {list(_JOINT_KEYS)})")
+                raise ModelFormatError(
+                    f"{where}: unknown key {key!r} (expected {list(_JOINT_KEYS)})"
+                )
         for key in _JOINT_KEYS:
             if key not in entry:
                 raise ModelFormatError(f"{where}: missing key {key!r}")
@@ -243,7 +253,9 @@ def model_from_dict(data, source: str = "model") -> DHModel:
             raise ModelFormatError(f"{where}.range: min {lo} is not below max {hi}")
         cpr = entry["counts_per_revolution"]
         if isinstance(cpr, bool) or not isinstance(cpr, int) or cpr <= 0:
-            raise ModelFormatError(f"{where}.counts_per_revolution: expected a positive integer, got {cpr!r}")
+            raise ModelFormatError(
+                f"{where}.counts_per_revolution: expected a positive integer, got {cpr!r}"
+            )
         joints.append(
             DHJoint(
                 a=_number(entry["a"], f"{where}.a"),

@@ -32,13 +32,15 @@ class Line:
         u = np.asarray(self.direction, dtype=float)
         norm = np.linalg.norm(u)
         if not np.isfinite(norm) or norm == 0.0:
-            raise ValueError(f"line direction must be a finite non-zero vector, got {self.direction!r}")
+            raise ValueError(
+                f"line direction must be a finite non-zero vector, got {self.direction!r}"
+            )
         u = u / norm
         p = np.asarray(self.point, dtype=float)
         object.__setattr__(self, "direction", u)
         object.__setattr__(self, "point", p - u * (u @ p))
 
-    def transformed(self, T_AB) -> "Line":
+    def transformed(self, T_AB) -> Line:
         """This line (written in B) written in A, for T_AB (4x4)."""
         T_AB = np.asarray(T_AB, dtype=float)
         return Line(T_AB[:3, :3] @ self.direction, T_AB[:3, :3] @ self.point + T_AB[:3, 3])

@@ -115,8 +115,13 @@ def true_robot(seed: int, errors: DHErrors = DHErrors(), nominal: DHModel | None
     dp = rng.normal(0.0, errors.tool_position_std_m, 3)
     dr = rng.normal(0.0, errors.tool_rotation_std_rad, 3)
     joints = tuple(
-        dataclasses.replace(j, a=j.a + da[i], d=j.d + dd[i], alpha=j.alpha + dalpha[i],
-                            theta_offset=j.theta_offset + doffset[i])
+        dataclasses.replace(
+            j,
+            a=j.a + da[i],
+            d=j.d + dd[i],
+            alpha=j.alpha + dalpha[i],
+            theta_offset=j.theta_offset + doffset[i],
+        )
         for i, j in enumerate(nominal.joints)
     )
     tool = nominal.tool_matrix.copy()
@@ -124,4 +129,6 @@ def true_robot(seed: int, errors: DHErrors = DHErrors(), nominal: DHModel | None
     if angle > 0.0:
         tool[:3, :3] = tool[:3, :3] @ rotation_about(dr / angle, angle)
     tool[:3, 3] += dp
-    return dataclasses.replace(nominal, name=f"{nominal.name}-true-seed{seed}", joints=joints, tool=tool)
+    return dataclasses.replace(
+        nominal, name=f"{nominal.name}-true-seed{seed}", joints=joints, tool=tool
+    )

@@ -118,14 +118,18 @@ def model_to_urdf(
         The URDF document.
     """
     n = model.n
-    masses = [PLACEHOLDER_LINK_MASS_KG] * (n + 1) if link_masses_kg is None else list(link_masses_kg)
+    masses = (
+        [PLACEHOLDER_LINK_MASS_KG] * (n + 1) if link_masses_kg is None else list(link_masses_kg)
+    )
     if len(masses) != n + 1:
         raise ValueError(f"{len(masses)} link masses for {n + 1} links (link0..link{n})")
     offsets = [np.eye(4)] + [dh_link_offset(j) for j in model.joints]
     out = ['<?xml version="1.0"?>\n', f"<robot name={quoteattr(name or model.name)}>\n"]
     if attach_to_world:
         out.append('  <link name="world"/>\n')
-        out.append('  <joint name="base_mount" type="fixed">\n    <parent link="world"/>\n    <child link="link0"/>\n')
+        out.append(
+            '  <joint name="base_mount" type="fixed">\n    <parent link="world"/>\n    <child link="link0"/>\n'
+        )
         out.append(f"    {_origin(model.base_matrix)}\n  </joint>\n")
     for i in range(n + 1):
         next_origin = offsets[i][:3, 3]

@@ -19,14 +19,18 @@ where a Python ``LeafSystem`` discrete update costs ~10 us a call (both
 measured on the reference machine).
 """
 
-
 import dataclasses as dc
 import math
 
 import numpy as np
 import pydrake.symbolic as sym
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import AffineSystem, LinearSystem, SymbolicVectorSystem, ZeroOrderHold
+from pydrake.systems.primitives import (
+    AffineSystem,
+    LinearSystem,
+    SymbolicVectorSystem,
+    ZeroOrderHold,
+)
 
 
 @dc.dataclass
@@ -55,11 +59,17 @@ class ADSamplerParams:
     filter_period: float = 0.001
 
 
-def triad_ad_params(*, accel_range: float = 50.0, accel_bits: int = 16,
-                    temperature_range=(-20.0, 80.0), temperature_bits: int = 16,
-                    sample_period: float = 0.002, filter_period: float = 0.001,
-                    accel_cutoff_hz: float = 250.0,
-                    temperature_cutoff_hz: float = 1.0) -> ADSamplerParams:
+def triad_ad_params(
+    *,
+    accel_range: float = 50.0,
+    accel_bits: int = 16,
+    temperature_range=(-20.0, 80.0),
+    temperature_bits: int = 16,
+    sample_period: float = 0.002,
+    filter_period: float = 0.001,
+    accel_cutoff_hz: float = 250.0,
+    temperature_cutoff_hz: float = 1.0,
+) -> ADSamplerParams:
     """Channels ax, ay, az (m/s^2) and temperature (degC) of the reference rig.
 
     Corners and rate from the paper (Section 3.1: 250 Hz, 1 Hz, 500 Hz).
@@ -67,14 +77,26 @@ def triad_ad_params(*, accel_range: float = 50.0, accel_bits: int = 16,
     sets the range): +-50 m/s^2 covers gravity plus the dynamic tests'
     centripetal terms; 16 bits gives an acceleration step of 1.5 mm/s^2.
     """
-    acc = [ADChannelParams(name=nm, cutoff_hz=accel_cutoff_hz, range_min=-accel_range,
-                           range_max=accel_range, bits=accel_bits)
-           for nm in ("ax", "ay", "az")]
-    tmp = ADChannelParams(name="temperature", cutoff_hz=temperature_cutoff_hz,
-                          range_min=float(temperature_range[0]),
-                          range_max=float(temperature_range[1]), bits=temperature_bits)
-    return ADSamplerParams(channels=acc + [tmp], sample_period=sample_period,
-                           filter_period=filter_period)
+    acc = [
+        ADChannelParams(
+            name=nm,
+            cutoff_hz=accel_cutoff_hz,
+            range_min=-accel_range,
+            range_max=accel_range,
+            bits=accel_bits,
+        )
+        for nm in ("ax", "ay", "az")
+    ]
+    tmp = ADChannelParams(
+        name="temperature",
+        cutoff_hz=temperature_cutoff_hz,
+        range_min=float(temperature_range[0]),
+        range_max=float(temperature_range[1]),
+        bits=temperature_bits,
+    )
+    return ADSamplerParams(
+        channels=acc + [tmp], sample_period=sample_period, filter_period=filter_period
+    )
 
 
 def lowpass_discrete(cutoff_hz, period):
@@ -105,8 +127,7 @@ def quantize(values, range_min, range_max, bits):
     hi = np.asarray(range_max, dtype=float)
     nb = np.asarray(bits, dtype=float)
     lsb = (hi - lo) / 2.0**nb
-    code = np.clip(np.floor((np.asarray(values, dtype=float) - lo) / lsb + 0.5),
-                   0, 2.0**nb - 1)
+    code = np.clip(np.floor((np.asarray(values, dtype=float) - lo) / lsb + 0.5), 0, 2.0**nb - 1)
     return code, lo + code * lsb
 
 
@@ -154,11 +175,17 @@ class ADSampler(Diagram):
         self._lsb, self._lo = lsb, lo
         a, b, c, d = lowpass_discrete(fc, params.filter_period)
         builder = DiagramBuilder()
-        filt = builder.AddNamedSystem("analog_filter", LinearSystem(
-            np.diag(a), np.diag(b), np.diag(c), np.diag(d), params.filter_period))
+        filt = builder.AddNamedSystem(
+            "analog_filter",
+            LinearSystem(np.diag(a), np.diag(b), np.diag(c), np.diag(d), params.filter_period),
+        )
         y = sym.MakeVectorVariable(m, "y")
-        codes = [sym.min(sym.max(sym.floor((y[i] - lo[i]) * (1.0 / lsb[i]) + 0.5), 0.0),
-                         2.0**nb[i] - 1) for i in range(m)]
+        codes = [
+            sym.min(
+                sym.max(sym.floor((y[i] - lo[i]) * (1.0 / lsb[i]) + 0.5), 0.0), 2.0 ** nb[i] - 1
+            )
+            for i in range(m)
+        ]
         # Sample and hold in C++ (ZeroOrderHold), then round and saturate in a
         # stateless SymbolicVectorSystem (of m inputs: its cost grows with
         # them). Stateless SymbolicVectorSystems refuse CalcTimeDerivatives,
@@ -166,9 +193,12 @@ class ADSampler(Diagram):
         hold = builder.AddNamedSystem("sample_and_hold", ZeroOrderHold(params.sample_period, m))
         conv = builder.AddNamedSystem("converter", SymbolicVectorSystem(input=y, output=codes))
         builder.Connect(filt.get_output_port(), hold.get_input_port())
-        scale = builder.AddNamedSystem("code_to_units", AffineSystem(
-            np.zeros((0, 0)), np.zeros((0, m)), np.zeros(0), np.zeros((m, 0)),
-            np.diag(lsb), lo))
+        scale = builder.AddNamedSystem(
+            "code_to_units",
+            AffineSystem(
+                np.zeros((0, 0)), np.zeros((0, m)), np.zeros(0), np.zeros((m, 0)), np.diag(lsb), lo
+            ),
+        )
         builder.Connect(hold.get_output_port(), conv.get_input_port())
         builder.Connect(conv.get_output_port(), scale.get_input_port())
         builder.ExportInput(filt.get_input_port(), "analog")
@@ -199,8 +229,8 @@ class ADSampler(Diagram):
         (e.g. 1 Hz temperature filter starting from 0 degC)."""
         v = np.asarray(values, dtype=float)
         a, b, c, d = lowpass_discrete(
-            np.array([ch.cutoff_hz for ch in self._params.channels]),
-            self._params.filter_period)
+            np.array([ch.cutoff_hz for ch in self._params.channels]), self._params.filter_period
+        )
         x = b * v / (1 - a)
         self._filter.GetMyMutableContextFromRoot(context).SetDiscreteState(x)
         self._hold.GetMyMutableContextFromRoot(context).SetDiscreteState(v)

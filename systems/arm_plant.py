@@ -34,7 +34,7 @@ from pydrake.multibody.tree import (
 )
 
 from kinematics.dh import DHModel
-from kinematics.transforms import inverse_transform, rot_z, trans, rot_x
+from kinematics.transforms import inverse_transform, rot_x, rot_z, trans
 
 STANDARD_GRAVITY_M_S2 = 9.80665
 
@@ -98,8 +98,13 @@ def _add_segment_visual(plant, body, p_a, p_b, radius, name) -> None:
     axis = np.asarray(p_b, float) - np.asarray(p_a, float)
     length = float(np.linalg.norm(axis))
     if length < 1e-6:  # frames i-1 and i share an origin: a joint ball
-        plant.RegisterVisualGeometry(body, RigidTransform(np.asarray(p_a, float)), Sphere(radius), name,
-                                     [0.6, 0.6, 0.65, 1.0])
+        plant.RegisterVisualGeometry(
+            body,
+            RigidTransform(np.asarray(p_a, float)),
+            Sphere(radius),
+            name,
+            [0.6, 0.6, 0.65, 1.0],
+        )
         return
     R = RotationMatrix.MakeFromOneVector(axis / length, 2)  # cylinder z along the segment
     X = RigidTransform(R, 0.5 * (np.asarray(p_a, float) + np.asarray(p_b, float)))
@@ -140,9 +145,12 @@ def build_arm_plant(
     plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -gravity_m_s2])
     if discrete_contact_approximation:
         plant.set_discrete_contact_approximation(
-            DiscreteContactApproximation.__members__[discrete_contact_approximation])
+            DiscreteContactApproximation.__members__[discrete_contact_approximation]
+        )
 
-    frame0 = plant.AddFrame(FixedOffsetFrame("frame0", plant.world_frame(), _rigid(model.base_matrix)))
+    frame0 = plant.AddFrame(
+        FixedOffsetFrame("frame0", plant.world_frame(), _rigid(model.base_matrix))
+    )
     parent_frame = frame0
     links, joints = [], []
     for i, dh in enumerate(model.joints, start=1):
@@ -154,7 +162,9 @@ def build_arm_plant(
             link_masses_kg[i - 1], LINK_RADIUS_M, X_BC[:3, 3], np.zeros(3), MIN_LINK_LENGTH_M
         )
         body = plant.AddRigidBody(f"link{i}", inertia)
-        jp = plant.AddFrame(FixedOffsetFrame(f"joint{i}_parent", parent_frame, _rigid(rot_z(dh.theta_offset))))
+        jp = plant.AddFrame(
+            FixedOffsetFrame(f"joint{i}_parent", parent_frame, _rigid(rot_z(dh.theta_offset)))
+        )
         jc = plant.AddFrame(FixedOffsetFrame(f"joint{i}_child", body.body_frame(), _rigid(X_BC)))
         joint = plant.AddJoint(
             RevoluteJoint(f"joint{i}", jp, jc, [0.0, 0.0, 1.0], damping=float(joint_damping))
@@ -175,13 +185,16 @@ def build_arm_plant(
     plant.WeldFrames(links[-1].body_frame(), handle.body_frame(), RigidTransform())
     triad = plant.AddRigidBody(
         "triad",
-        SpatialInertia.SolidBoxWithMass(TRIAD_MASS_KG, TRIAD_BLOCK_SIZE_M, TRIAD_BLOCK_SIZE_M, TRIAD_BLOCK_SIZE_M),
+        SpatialInertia.SolidBoxWithMass(
+            TRIAD_MASS_KG, TRIAD_BLOCK_SIZE_M, TRIAD_BLOCK_SIZE_M, TRIAD_BLOCK_SIZE_M
+        ),
     )
     plant.WeldFrames(links[-1].body_frame(), triad.body_frame(), _rigid(tool))
     if scene_graph is not None:
         _add_segment_visual(plant, handle, np.zeros(3), tool[:3, 3], HANDLE_RADIUS_M, "handle")
-        plant.RegisterVisualGeometry(triad, RigidTransform(), Box(*(3 * [TRIAD_BLOCK_SIZE_M])), "triad",
-                                     [0.9, 0.5, 0.1, 1.0])
+        plant.RegisterVisualGeometry(
+            triad, RigidTransform(), Box(*(3 * [TRIAD_BLOCK_SIZE_M])), "triad", [0.9, 0.5, 0.1, 1.0]
+        )
     plant.Finalize()
     return ArmPlant(
         plant=plant,

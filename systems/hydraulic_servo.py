@@ -30,8 +30,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import (LinearSystem, MatrixGain, Multiplexer,
-                                        Saturation)
+from pydrake.systems.primitives import LinearSystem, MatrixGain, Multiplexer, Saturation
 
 from systems.hydraulic_servo_params import HydraulicServoParams
 
@@ -89,8 +88,9 @@ def pd_gain_matrix(params: HydraulicServoParams, *, with_feedforward: bool):
     return np.hstack(blocks)
 
 
-def coupled_loop_matrix(params: HydraulicServoParams, joint: int, inertia: float,
-                        time_step: float, *, plant_first: bool) -> np.ndarray:
+def coupled_loop_matrix(
+    params: HydraulicServoParams, joint: int, inertia: float, time_step: float, *, plant_first: bool
+) -> np.ndarray:
     """Transition matrix of the sampled loop servo + rigid inertia, one joint.
 
     State z = [x_v, P, q, v]; regulation about zero (u = -Kp q - Kd v), no
@@ -113,8 +113,8 @@ def coupled_loop_matrix(params: HydraulicServoParams, joint: int, inertia: float
     h = time_step
     Bu, Bq, Bv = Bd[:, 0], Bd[:, 1], Bd[:, 2]
     plant = np.zeros((2, 4))
-    plant[1] = np.array([0.0, h * C[0, 1] / inertia, 0.0, 1.0])   # v+
-    plant[0] = np.array([0.0, 0.0, 1.0, 0.0]) + h * plant[1]      # q+
+    plant[1] = np.array([0.0, h * C[0, 1] / inertia, 0.0, 1.0])  # v+
+    plant[0] = np.array([0.0, 0.0, 1.0, 0.0]) + h * plant[1]  # q+
     feed = np.outer(-Kp * Bu + Bq, [1, 0]) + np.outer(-Kd * Bu + Bv, [0, 1])
     M = np.zeros((4, 4))
     M[2:] = plant
@@ -126,8 +126,9 @@ def coupled_loop_matrix(params: HydraulicServoParams, joint: int, inertia: float
     return M
 
 
-def coupled_loop_poles(params: HydraulicServoParams, inertia, time_step: float,
-                       *, plant_first: bool = False) -> np.ndarray:
+def coupled_loop_poles(
+    params: HydraulicServoParams, inertia, time_step: float, *, plant_first: bool = False
+) -> np.ndarray:
     """Continuous-equivalent poles log(z)/h (1/s) of the sampled servo + inertia
     loop, per joint: array (n, 4), sorted by imaginary part.  See
     `coupled_loop_matrix`; a negative real part everywhere means the explicit
@@ -135,23 +136,32 @@ def coupled_loop_poles(params: HydraulicServoParams, inertia, time_step: float,
     J = np.broadcast_to(np.asarray(inertia, dtype=float), (params.num_joints,))
     out = []
     for i in range(params.num_joints):
-        z = np.linalg.eigvals(coupled_loop_matrix(params, i, J[i], time_step,
-                                                  plant_first=plant_first))
+        z = np.linalg.eigvals(
+            coupled_loop_matrix(params, i, J[i], time_step, plant_first=plant_first)
+        )
         s = np.log(z.astype(complex)) / time_step
         out.append(s[np.argsort(s.imag)])
     return np.array(out)
 
 
-def discrete_coupling_spectral_radius(params: HydraulicServoParams, inertia,
-                                      time_step: float, *,
-                                      plant_first: bool = False) -> np.ndarray:
+def discrete_coupling_spectral_radius(
+    params: HydraulicServoParams, inertia, time_step: float, *, plant_first: bool = False
+) -> np.ndarray:
     """Largest |eigenvalue| (n,) of `coupled_loop_matrix` per joint; < 1 means
     the explicit servo-plant coupling is stable at ``time_step`` (s)."""
     J = np.broadcast_to(np.asarray(inertia, dtype=float), (params.num_joints,))
-    return np.array([
-        np.max(np.abs(np.linalg.eigvals(coupled_loop_matrix(
-            params, i, J[i], time_step, plant_first=plant_first))))
-        for i in range(params.num_joints)])
+    return np.array(
+        [
+            np.max(
+                np.abs(
+                    np.linalg.eigvals(
+                        coupled_loop_matrix(params, i, J[i], time_step, plant_first=plant_first)
+                    )
+                )
+            )
+            for i in range(params.num_joints)
+        ]
+    )
 
 
 class HydraulicServo(Diagram):
@@ -186,8 +196,9 @@ class HydraulicServo(Diagram):
     be integrated together with a continuous plant.
     """
 
-    def __init__(self, *, params: HydraulicServoParams, time_step: float,
-                 with_feedforward: bool = False):
+    def __init__(
+        self, *, params: HydraulicServoParams, time_step: float, with_feedforward: bool = False
+    ):
         super().__init__()
         self._params = params
         self._time_step = float(time_step)
@@ -205,12 +216,14 @@ class HydraulicServo(Diagram):
         sizes = [2 * n, 2 * n] + ([n] if with_feedforward else [])
         cmd_mux = builder.AddNamedSystem("command_mux", Multiplexer(sizes))
         pd = builder.AddNamedSystem(
-            "pd_law", MatrixGain(pd_gain_matrix(params, with_feedforward=with_feedforward)))
+            "pd_law", MatrixGain(pd_gain_matrix(params, with_feedforward=with_feedforward))
+        )
         lim = a["spool_limit"]
         sat = builder.AddNamedSystem("spool_limit", Saturation(-lim, lim))
         lin_mux = builder.AddNamedSystem("valve_mux", Multiplexer([n, 2 * n]))
         lin = builder.AddNamedSystem(
-            "spool_and_oil", LinearSystem(Ad, Bd, C, np.zeros((n, 3 * n)), time_step))
+            "spool_and_oil", LinearSystem(Ad, Bd, C, np.zeros((n, 3 * n)), time_step)
+        )
         builder.Connect(cmd_mux.get_output_port(), pd.get_input_port())
         builder.Connect(pd.get_output_port(), sat.get_input_port())
         builder.Connect(sat.get_output_port(), lin_mux.get_input_port(0))
@@ -226,7 +239,8 @@ class HydraulicServo(Diagram):
         self.desired_state_input = self.GetInputPort("desired_state")
         self.measured_state_input = self.GetInputPort("measured_state")
         self.feedforward_torque_input = (
-            self.GetInputPort("feedforward_torque") if with_feedforward else None)
+            self.GetInputPort("feedforward_torque") if with_feedforward else None
+        )
         self.torque_output = self.GetOutputPort("torque")
 
     @property
@@ -261,11 +275,11 @@ class HydraulicServo(Diagram):
 
     def get_pressure(self, context) -> np.ndarray:
         """Load pressures P (n, Pa), from the root context."""
-        return self._state(context)[self._n:]
+        return self._state(context)[self._n :]
 
     def get_spool_position(self, context) -> np.ndarray:
         """Spool positions x_v (n, fraction of full stroke), from the root context."""
-        return self._state(context)[:self._n]
+        return self._state(context)[: self._n]
 
     def _state(self, context) -> np.ndarray:
         sub = self._lin.GetMyContextFromRoot(context)

@@ -29,7 +29,6 @@ Every parameter is returned in a commented dataclass, loadable with
 ``pydrake.common.yaml.yaml_load_typed``.
 """
 
-
 import dataclasses as dc
 import math
 
@@ -76,7 +75,8 @@ class HydraulicServoParams:
             a = np.asarray(getattr(self, f.name), dtype=float).reshape(-1)
             if a.shape != (n,):
                 raise ValueError(
-                    f"HydraulicServoParams.{f.name} has {a.size} entries, expected {n}")
+                    f"HydraulicServoParams.{f.name} has {a.size} entries, expected {n}"
+                )
             out[f.name] = a
         return out
 
@@ -91,32 +91,33 @@ class HydraulicServoParams:
 
 
 # Defaults of the sizing rule; all are assumptions (see module docstring).
-DEFAULT_BANDWIDTH_HZ = 6.0          # position loop, "roughly 5-10 Hz"
+DEFAULT_BANDWIDTH_HZ = 6.0  # position loop, "roughly 5-10 Hz"
 DEFAULT_HYDRAULIC_FREQUENCY_HZ = 25.0  # oil-column mode, "tens of Hz"
-DEFAULT_DECAY_RATE_PER_S = 12.0     # closed-loop damping ratio ~0.08 at 25 Hz
+DEFAULT_DECAY_RATE_PER_S = 12.0  # closed-loop damping ratio ~0.08 at 25 Hz
 DEFAULT_SPOOL_BANDWIDTH_HZ = 100.0  # servo valve
-DEFAULT_NO_LOAD_SPEED = 6.0         # rad/s at full stroke; the paper's cosine
-                                    # law (150 deg at 0.5 Hz) peaks at 4.1 rad/s
-DEFAULT_SUPPLY_PRESSURE = 21.0e6    # Pa (3000 psi), used only to size Dm
-DEFAULT_BULK_MODULUS = 1.0e9        # Pa, effective, oil plus hoses
+DEFAULT_NO_LOAD_SPEED = 6.0  # rad/s at full stroke; the paper's cosine
+# law (150 deg at 0.5 Hz) peaks at 4.1 rad/s
+DEFAULT_SUPPLY_PRESSURE = 21.0e6  # Pa (3000 psi), used only to size Dm
+DEFAULT_BULK_MODULUS = 1.0e9  # Pa, effective, oil plus hoses
 DEFAULT_TORQUE_PER_INERTIA = 500.0  # rad/s^2: Dm * supply pressure = J * this
-DEFAULT_LEAKAGE_FRACTION = 0.3      # share of Kc + Ctl that is actuator leakage
+DEFAULT_LEAKAGE_FRACTION = 0.3  # share of Kc + Ctl that is actuator leakage
 
 
 def servo_params_for_inertia(
-        inertia,
-        *,
-        bandwidth_hz=DEFAULT_BANDWIDTH_HZ,
-        hydraulic_frequency_hz=DEFAULT_HYDRAULIC_FREQUENCY_HZ,
-        decay_rate_per_s=DEFAULT_DECAY_RATE_PER_S,
-        spool_bandwidth_hz=DEFAULT_SPOOL_BANDWIDTH_HZ,
-        no_load_speed=DEFAULT_NO_LOAD_SPEED,
-        supply_pressure=DEFAULT_SUPPLY_PRESSURE,
-        bulk_modulus=DEFAULT_BULK_MODULUS,
-        torque_capacity=None,
-        leakage_fraction=DEFAULT_LEAKAGE_FRACTION,
-        time_step=None,
-        plant_first=False) -> HydraulicServoParams:
+    inertia,
+    *,
+    bandwidth_hz=DEFAULT_BANDWIDTH_HZ,
+    hydraulic_frequency_hz=DEFAULT_HYDRAULIC_FREQUENCY_HZ,
+    decay_rate_per_s=DEFAULT_DECAY_RATE_PER_S,
+    spool_bandwidth_hz=DEFAULT_SPOOL_BANDWIDTH_HZ,
+    no_load_speed=DEFAULT_NO_LOAD_SPEED,
+    supply_pressure=DEFAULT_SUPPLY_PRESSURE,
+    bulk_modulus=DEFAULT_BULK_MODULUS,
+    torque_capacity=None,
+    leakage_fraction=DEFAULT_LEAKAGE_FRACTION,
+    time_step=None,
+    plant_first=False,
+) -> HydraulicServoParams:
     """Sizes one servo per joint from the inertia it drives.
 
     Parameters
@@ -165,12 +166,19 @@ def servo_params_for_inertia(
     J = np.atleast_1d(np.asarray(inertia, dtype=float))
     if time_step is not None:
         return _params_for_sampled_loop(
-            J, time_step=time_step, plant_first=plant_first,
-            bandwidth_hz=bandwidth_hz, hydraulic_frequency_hz=hydraulic_frequency_hz,
-            decay_rate_per_s=decay_rate_per_s, spool_bandwidth_hz=spool_bandwidth_hz,
-            no_load_speed=no_load_speed, supply_pressure=supply_pressure,
-            bulk_modulus=bulk_modulus, torque_capacity=torque_capacity,
-            leakage_fraction=leakage_fraction)
+            J,
+            time_step=time_step,
+            plant_first=plant_first,
+            bandwidth_hz=bandwidth_hz,
+            hydraulic_frequency_hz=hydraulic_frequency_hz,
+            decay_rate_per_s=decay_rate_per_s,
+            spool_bandwidth_hz=spool_bandwidth_hz,
+            no_load_speed=no_load_speed,
+            supply_pressure=supply_pressure,
+            bulk_modulus=bulk_modulus,
+            torque_capacity=torque_capacity,
+            leakage_fraction=leakage_fraction,
+        )
     if np.any(J <= 0):
         raise ValueError(f"inertias must be positive, got {J}")
     n = J.size
@@ -186,8 +194,7 @@ def servo_params_for_inertia(
     if np.any(sigma >= Omega) or np.any(sigma <= 0):
         raise ValueError("need 0 < decay_rate_per_s < 2 pi hydraulic_frequency_hz")
     tau_v = 1.0 / q
-    cap = J * DEFAULT_TORQUE_PER_INERTIA if torque_capacity is None \
-        else per_joint(torque_capacity)
+    cap = J * DEFAULT_TORQUE_PER_INERTIA if torque_capacity is None else per_joint(torque_capacity)
     Dm = cap / supply_pressure
     Kq = per_joint(no_load_speed) * Dm  # x_max = 1
 
@@ -198,8 +205,9 @@ def servo_params_for_inertia(
     w0sq = Omega**2 + 2 * sigma * p
     kd = (p / q) * Omega**2 / w0sq
     Kv = p * Omega**2 / w0sq
-    Ch = Dm**2 / (J * w0sq)            # V / (4 beta)
+    Ch = Dm**2 / (J * w0sq)  # V / (4 beta)
     Kce = c * Ch
+
     def fl(x):
         return [float(v) for v in np.broadcast_to(x, (n,))]
 
@@ -226,11 +234,14 @@ def _params_for_sampled_loop(J, *, time_step, plant_first, decay_rate_per_s, **k
 
     n = J.size
     target = np.broadcast_to(np.asarray(decay_rate_per_s, dtype=float), (n,))
-    omega = 2 * math.pi * np.broadcast_to(
-        np.asarray(kw["hydraulic_frequency_hz"], dtype=float), (n,))
-    per = {k: np.broadcast_to(np.asarray(v, dtype=float), (n,))
-           for k, v in kw.items() if v is not None and k not in (
-               "supply_pressure", "bulk_modulus", "leakage_fraction")}
+    omega = (
+        2 * math.pi * np.broadcast_to(np.asarray(kw["hydraulic_frequency_hz"], dtype=float), (n,))
+    )
+    per = {
+        k: np.broadcast_to(np.asarray(v, dtype=float), (n,))
+        for k, v in kw.items()
+        if v is not None and k not in ("supply_pressure", "bulk_modulus", "leakage_fraction")
+    }
     parts = []
     for i in range(n):
         one = {k: float(v[i]) for k, v in per.items()}
@@ -242,18 +253,21 @@ def _params_for_sampled_loop(J, *, time_step, plant_first, decay_rate_per_s, **k
             return servo_params_for_inertia([J[i]], decay_rate_per_s=sig, **one)
 
         def miss(sig):
-            s = coupled_loop_poles(make(sig), [J[i]], time_step,
-                                   plant_first=plant_first)[0]
-            return -s[-1].real - target[i]   # s[-1]: the oil mode, Im > 0
+            s = coupled_loop_poles(make(sig), [J[i]], time_step, plant_first=plant_first)[0]
+            return -s[-1].real - target[i]  # s[-1]: the oil mode, Im > 0
 
         hi = 0.95 * omega[i]
         if miss(hi) < 0:
             raise ValueError(
                 f"joint {i + 1}: decay rate {target[i]} 1/s is not reachable "
-                f"at time step {time_step} s; shorten the step")
+                f"at time step {time_step} s; shorten the step"
+            )
         lo = 1e-3 * target[i]
-        sig = target[i] if abs(miss(target[i])) < 1e-9 else (
-            brentq(miss, lo, hi, xtol=1e-10) if miss(lo) < 0 else lo)
+        sig = (
+            target[i]
+            if abs(miss(target[i])) < 1e-9
+            else (brentq(miss, lo, hi, xtol=1e-10) if miss(lo) < 0 else lo)
+        )
         parts.append(make(sig))
     return HydraulicServoParams.concatenate(parts)
 
@@ -270,5 +284,9 @@ def static_stiffness(params: HydraulicServoParams) -> np.ndarray:
     """Static stiffness of the closed loop against an external torque
     (N m/rad), per joint: Dm Kq Kp / (Kc + Ctl)."""
     a = params.arrays()
-    return (a["displacement"] * a["flow_gain"] * a["proportional_gain"]
-            / (a["flow_pressure_coefficient"] + a["leakage_coefficient"]))
+    return (
+        a["displacement"]
+        * a["flow_gain"]
+        * a["proportional_gain"]
+        / (a["flow_pressure_coefficient"] + a["leakage_coefficient"])
+    )

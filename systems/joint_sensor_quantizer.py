@@ -12,7 +12,6 @@ evaluating ``floor``) ~1-2 us, so the quantizer is the latter inside a small
 Diagram that gives its ports their names.
 """
 
-
 import dataclasses as dc
 import math
 
@@ -41,13 +40,18 @@ class JointSensorParams:
     sample_period: float = DEFAULT_SAMPLE_PERIOD
 
     @staticmethod
-    def uniform(num_joints: int, *,
-                counts_per_revolution: float = DEFAULT_COUNTS_PER_REVOLUTION,
-                sample_period: float = DEFAULT_SAMPLE_PERIOD) -> "JointSensorParams":
+    def uniform(
+        num_joints: int,
+        *,
+        counts_per_revolution: float = DEFAULT_COUNTS_PER_REVOLUTION,
+        sample_period: float = DEFAULT_SAMPLE_PERIOD,
+    ) -> "JointSensorParams":
         """n identical sensors zeroed at angle 0."""
         return JointSensorParams(
             counts_per_revolution=[float(counts_per_revolution)] * num_joints,
-            zero_angle=[0.0] * num_joints, sample_period=float(sample_period))
+            zero_angle=[0.0] * num_joints,
+            sample_period=float(sample_period),
+        )
 
 
 def angles_to_counts(angles, counts_per_revolution, zero_angle=0.0):
@@ -99,7 +103,9 @@ class JointSensorQuantizer(Diagram):
         # diagram must have no continuous state (a discrete plant).
         select = builder.AddNamedSystem("angles", MatrixGain(np.eye(n, width)))
         hold = builder.AddNamedSystem("encoder_sampler", ZeroOrderHold(params.sample_period, n))
-        floor = builder.AddNamedSystem("encoder_floor", SymbolicVectorSystem(input=u, output=counts))
+        floor = builder.AddNamedSystem(
+            "encoder_floor", SymbolicVectorSystem(input=u, output=counts)
+        )
         builder.Connect(select.get_output_port(), hold.get_input_port())
         builder.Connect(hold.get_output_port(), floor.get_input_port())
         builder.ExportInput(select.get_input_port(), "joint_state")

@@ -66,8 +66,15 @@ class PercussionPointSpecificForce(LeafSystem):
     #: the rest of the diagram reads it.
     latency_steps = 1
 
-    def __init__(self, *, body_index: int, X_BS: RigidTransform, percussion_offset: float,
-                 gravity_vector, time_step: float):
+    def __init__(
+        self,
+        *,
+        body_index: int,
+        X_BS: RigidTransform,
+        percussion_offset: float,
+        gravity_vector,
+        time_step: float,
+    ):
         """
         Parameters
         ----------
@@ -90,7 +97,9 @@ class PercussionPointSpecificForce(LeafSystem):
         self._d = float(percussion_offset)
         self._g = np.asarray(gravity_vector, dtype=float).reshape(3)
         self._h = float(time_step)
-        self._poses = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
+        self._poses = self.DeclareAbstractInputPort(
+            "body_poses", AbstractValue.Make([RigidTransform()])
+        )
         # History: percussion points (3 x 3, row k = p_k in W) at t_(n-1) and
         # t_(n-2), and R_WS at t_(n-1).
         self._history = self.DeclareDiscreteState(27)

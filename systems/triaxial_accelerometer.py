@@ -44,9 +44,17 @@ import pydrake.symbolic as sym
 from pydrake.common import RandomDistribution
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import (Adder, AffineSystem, MatrixGain, Multiplexer,
-                                        RandomSource, Saturation, Sine, SymbolicVectorSystem,
-                                        ZeroOrderHold)
+from pydrake.systems.primitives import (
+    Adder,
+    AffineSystem,
+    MatrixGain,
+    Multiplexer,
+    RandomSource,
+    Saturation,
+    Sine,
+    SymbolicVectorSystem,
+    ZeroOrderHold,
+)
 from pydrake.systems.sensors import Accelerometer
 
 from systems.percussion_point_kinematics import PercussionPointSpecificForce
@@ -85,7 +93,7 @@ def misalignment_matrix(params: TriadParams) -> np.ndarray:
     M = misaligned_axes(params.misalignment)
     G = np.zeros((3, 9))
     for k in range(3):
-        G[k, 3 * k:3 * k + 3] = M[k]
+        G[k, 3 * k : 3 * k + 3] = M[k]
     return G
 
 
@@ -118,8 +126,15 @@ def scale_bias_nonlinearity(params: TriadParams, sensed, temperature):
     return out
 
 
-def apply_sensor_errors(params: TriadParams, specific_forces, temperature,
-                        noise=None, vibration=None, *, clip: bool = True):
+def apply_sensor_errors(
+    params: TriadParams,
+    specific_forces,
+    temperature,
+    noise=None,
+    vibration=None,
+    *,
+    clip: bool = True,
+):
     """Readings of the three accelerometers from the ideal specific forces.
 
     Parameters
@@ -145,8 +160,12 @@ def apply_sensor_errors(params: TriadParams, specific_forces, temperature,
     params.check()
     f = np.asarray(specific_forces).reshape(9)
     G = misalignment_matrix(params)
-    sensed = [f[3 * k + k] if np.array_equal(G[k], np.eye(9)[3 * k + k]) else
-              sum(G[k, j] * f[j] for j in range(9) if G[k, j] != 0.0) for k in range(3)]
+    sensed = [
+        f[3 * k + k]
+        if np.array_equal(G[k], np.eye(9)[3 * k + k])
+        else sum(G[k, j] * f[j] for j in range(9) if G[k, j] != 0.0)
+        for k in range(3)
+    ]
     out = []
     for k, y in enumerate(scale_bias_nonlinearity(params, sensed, temperature)):
         if noise is not None:
@@ -210,8 +229,16 @@ class TriaxialAccelerometer(Diagram):
     #: See `PercussionPointSpecificForce.latency_steps`.
     latency_steps = PercussionPointSpecificForce.latency_steps
 
-    def __init__(self, *, params: TriadParams, body, X_BS: RigidTransform,
-                 gravity_vector, time_step: float, kinematics: str = "second-difference"):
+    def __init__(
+        self,
+        *,
+        params: TriadParams,
+        body,
+        X_BS: RigidTransform,
+        gravity_vector,
+        time_step: float,
+        kinematics: str = "second-difference",
+    ):
         """
         Parameters
         ----------
@@ -239,25 +266,40 @@ class TriaxialAccelerometer(Diagram):
             raise ValueError(f"kinematics {kinematics!r} is not one of {', '.join(KINEMATICS)}")
         self._kinematics = kinematics
         if kinematics == "second-difference":
-            source = builder.AddNamedSystem("percussion_points", PercussionPointSpecificForce(
-                body_index=int(body.index()), X_BS=X_BS, percussion_offset=params.percussion_offset,
-                gravity_vector=g, time_step=time_step))
+            source = builder.AddNamedSystem(
+                "percussion_points",
+                PercussionPointSpecificForce(
+                    body_index=int(body.index()),
+                    X_BS=X_BS,
+                    percussion_offset=params.percussion_offset,
+                    gravity_vector=g,
+                    time_step=time_step,
+                ),
+            )
             builder.ExportInput(source.body_poses_input, "body_poses")
             ideal9 = source.specific_force_output
             self._source = source
         else:
             # The pose one step old, as the body acceleration (v_n - v_(n-1)) / h.
-            hold = builder.AddNamedSystem("pose_hold", ZeroOrderHold(
-                time_step, body.GetParentPlant().get_body_poses_output_port().Allocate()))
+            hold = builder.AddNamedSystem(
+                "pose_hold",
+                ZeroOrderHold(
+                    time_step, body.GetParentPlant().get_body_poses_output_port().Allocate()
+                ),
+            )
             builder.ExportInput(hold.get_input_port(), "body_poses")
-            accs = [builder.AddNamedSystem(f"accelerometer_{'xyz'[k]}", Accelerometer(body, X, g))
-                    for k, X in enumerate(percussion_poses(X_BS, params.percussion_offset))]
+            accs = [
+                builder.AddNamedSystem(f"accelerometer_{'xyz'[k]}", Accelerometer(body, X, g))
+                for k, X in enumerate(percussion_poses(X_BS, params.percussion_offset))
+            ]
             mux9 = builder.AddNamedSystem("percussion_mux", Multiplexer([3, 3, 3]))
             for k, a in enumerate(accs):
                 builder.Connect(hold.get_output_port(), a.get_body_poses_input_port())
                 builder.Connect(a.get_measurement_output_port(), mux9.get_input_port(k))
-            for name, getter in (("body_spatial_velocities", "get_body_velocities_input_port"),
-                                 ("body_spatial_accelerations", "get_body_accelerations_input_port")):
+            for name, getter in (
+                ("body_spatial_velocities", "get_body_velocities_input_port"),
+                ("body_spatial_accelerations", "get_body_accelerations_input_port"),
+            ):
                 builder.ExportInput(getattr(accs[0], getter)(), name)
                 for a in accs[1:]:
                     builder.ConnectInput(name, getattr(a, getter)())
@@ -265,7 +307,7 @@ class TriaxialAccelerometer(Diagram):
             self._source = hold
         select = np.zeros((3, 9))
         for k in range(3):
-            select[k, 4 * k] = 1.0   # component k of f(p_k)
+            select[k, 4 * k] = 1.0  # component k of f(p_k)
         ideal_out = builder.AddNamedSystem("ideal_readings", MatrixGain(select))
         builder.Connect(ideal9, ideal_out.get_input_port())
 
@@ -273,13 +315,21 @@ class TriaxialAccelerometer(Diagram):
         h_t = params.temperature_update_period
         phi = math.exp(-h_t / params.temperature_correlation_time)
         sig = params.temperature_fluctuation_std * math.sqrt(1 - phi * phi)
-        temp = builder.AddNamedSystem("temperature_model", AffineSystem(
-            np.diag([1.0, phi]), np.array([[0.0], [sig]]),
-            np.array([params.temperature_drift_rate * h_t, 0.0]),
-            np.array([[1.0, 1.0]]), np.zeros((1, 1)),
-            np.array([params.initial_temperature]), h_t))
-        temp_noise = builder.AddNamedSystem("temperature_noise", RandomSource(
-            RandomDistribution.kGaussian, 1, h_t))
+        temp = builder.AddNamedSystem(
+            "temperature_model",
+            AffineSystem(
+                np.diag([1.0, phi]),
+                np.array([[0.0], [sig]]),
+                np.array([params.temperature_drift_rate * h_t, 0.0]),
+                np.array([[1.0, 1.0]]),
+                np.zeros((1, 1)),
+                np.array([params.initial_temperature]),
+                h_t,
+            ),
+        )
+        temp_noise = builder.AddNamedSystem(
+            "temperature_noise", RandomSource(RandomDistribution.kGaussian, 1, h_t)
+        )
         builder.Connect(temp_noise.get_output_port(), temp.get_input_port())
 
         # Error model (see module docstring): the linear parts in C++
@@ -293,8 +343,10 @@ class TriaxialAccelerometer(Diagram):
         y = [e if isinstance(e, sym.Expression) else sym.Expression(e) for e in y]
         # Stateless, so the diagram must have no continuous state (a discrete
         # plant): stateless SymbolicVectorSystems refuse CalcTimeDerivatives.
-        errors = builder.AddNamedSystem("scale_bias_nonlinearity", SymbolicVectorSystem(
-            input=np.concatenate([avar, [tvar]]), output=y))
+        errors = builder.AddNamedSystem(
+            "scale_bias_nonlinearity",
+            SymbolicVectorSystem(input=np.concatenate([avar, [tvar]]), output=y),
+        )
         emux = builder.AddNamedSystem("error_mux", Multiplexer([3, 1]))
         builder.Connect(sensed.get_output_port(), emux.get_input_port(0))
         builder.Connect(temp.get_output_port(), emux.get_input_port(1))
@@ -306,18 +358,25 @@ class TriaxialAccelerometer(Diagram):
         terms = [errors.get_output_port()]
         sig_n = np.asarray(params.noise_density, dtype=float) * math.sqrt(0.5 / time_step)
         if np.any(sig_n > 0):
-            noise_src = builder.AddNamedSystem("accel_noise", RandomSource(
-                RandomDistribution.kGaussian, 3, time_step))
+            noise_src = builder.AddNamedSystem(
+                "accel_noise", RandomSource(RandomDistribution.kGaussian, 3, time_step)
+            )
             noise_gain = builder.AddNamedSystem("noise_std", MatrixGain(np.diag(sig_n)))
             builder.Connect(noise_src.get_output_port(), noise_gain.get_input_port())
             terms.append(noise_gain.get_output_port())
         amp = np.asarray(params.vibration_amplitude, dtype=float)
         if np.any(amp != 0):
-            sine = builder.AddNamedSystem("vibration", Sine(
-                amp, 2 * math.pi * np.asarray(params.vibration_frequency_hz, dtype=float),
-                np.asarray(params.vibration_phase, dtype=float)))
-            vib_gain = builder.AddNamedSystem("vibration_axes", MatrixGain(
-                vibration_basis(params.vibration_tangential_direction)))
+            sine = builder.AddNamedSystem(
+                "vibration",
+                Sine(
+                    amp,
+                    2 * math.pi * np.asarray(params.vibration_frequency_hz, dtype=float),
+                    np.asarray(params.vibration_phase, dtype=float),
+                ),
+            )
+            vib_gain = builder.AddNamedSystem(
+                "vibration_axes", MatrixGain(vibration_basis(params.vibration_tangential_direction))
+            )
             builder.Connect(sine.get_output_port(0), vib_gain.get_input_port())
             terms.append(vib_gain.get_output_port())
         total = builder.AddNamedSystem("add_noise_vibration", Adder(len(terms), 3))
@@ -331,10 +390,16 @@ class TriaxialAccelerometer(Diagram):
         builder.ExportOutput(temp.get_output_port(), "temperature")
         builder.BuildInto(self)
         self.body_poses_input = self.GetInputPort("body_poses")
-        self.body_spatial_velocities_input = (self.GetInputPort("body_spatial_velocities")
-                                              if self.HasInputPort("body_spatial_velocities") else None)
-        self.body_spatial_accelerations_input = (self.GetInputPort("body_spatial_accelerations")
-                                                 if self.HasInputPort("body_spatial_accelerations") else None)
+        self.body_spatial_velocities_input = (
+            self.GetInputPort("body_spatial_velocities")
+            if self.HasInputPort("body_spatial_velocities")
+            else None
+        )
+        self.body_spatial_accelerations_input = (
+            self.GetInputPort("body_spatial_accelerations")
+            if self.HasInputPort("body_spatial_accelerations")
+            else None
+        )
         self.specific_force_output = self.GetOutputPort("specific_force")
         self.ideal_specific_force_output = self.GetOutputPort("ideal_specific_force")
         self.temperature_output = self.GetOutputPort("temperature")
@@ -359,9 +424,17 @@ class TriaxialAccelerometer(Diagram):
         return self._params
 
 
-def add_triaxial_accelerometer(builder: DiagramBuilder, plant, body, X_BS, *,
-                               params: TriadParams, time_step=None, name: str = "triad",
-                               kinematics: str = "second-difference") -> TriaxialAccelerometer:
+def add_triaxial_accelerometer(
+    builder: DiagramBuilder,
+    plant,
+    body,
+    X_BS,
+    *,
+    params: TriadParams,
+    time_step=None,
+    name: str = "triad",
+    kinematics: str = "second-difference",
+) -> TriaxialAccelerometer:
     """Adds a `TriaxialAccelerometer` on ``body`` (pose X_BS of S in B, m) of
     the finalised ``plant`` to ``builder`` and connects the plant's body
     outputs it needs.  ``time_step`` defaults to the plant's step (s);
@@ -369,13 +442,24 @@ def add_triaxial_accelerometer(builder: DiagramBuilder, plant, body, X_BS, *,
     dt = plant.time_step() if time_step is None else time_step
     if dt <= 0:
         raise ValueError("need a discrete plant or an explicit time_step")
-    triad = builder.AddNamedSystem(name, TriaxialAccelerometer(
-        params=params, body=body, X_BS=X_BS,
-        gravity_vector=plant.gravity_field().gravity_vector(), time_step=dt, kinematics=kinematics))
+    triad = builder.AddNamedSystem(
+        name,
+        TriaxialAccelerometer(
+            params=params,
+            body=body,
+            X_BS=X_BS,
+            gravity_vector=plant.gravity_field().gravity_vector(),
+            time_step=dt,
+            kinematics=kinematics,
+        ),
+    )
     builder.Connect(plant.get_body_poses_output_port(), triad.body_poses_input)
     if triad.body_spatial_velocities_input is not None:
-        builder.Connect(plant.get_body_spatial_velocities_output_port(),
-                        triad.body_spatial_velocities_input)
-        builder.Connect(plant.get_body_spatial_accelerations_output_port(),
-                        triad.body_spatial_accelerations_input)
+        builder.Connect(
+            plant.get_body_spatial_velocities_output_port(), triad.body_spatial_velocities_input
+        )
+        builder.Connect(
+            plant.get_body_spatial_accelerations_output_port(),
+            triad.body_spatial_accelerations_input,
+        )
     return triad

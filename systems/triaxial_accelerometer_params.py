@@ -21,7 +21,6 @@ The presets have no vibration; ``with_paper_vibration`` adds the paper's
 (Section 4) for a dynamic test.
 """
 
-
 import dataclasses as dc
 import math
 
@@ -60,10 +59,10 @@ class TriadParams:
     reference_temperature: float = 25.0
     # Triad temperature: T(t) = initial + drift_rate t + Gauss-Markov term.
     initial_temperature: float = 25.0
-    temperature_drift_rate: float = 0.0          # degC/s
-    temperature_fluctuation_std: float = 0.0     # degC, stationary std
+    temperature_drift_rate: float = 0.0  # degC/s
+    temperature_fluctuation_std: float = 0.0  # degC, stationary std
     temperature_correlation_time: float = 600.0  # s
-    temperature_update_period: float = 0.1       # s
+    temperature_update_period: float = 0.1  # s
     # Sinusoidal vibration (paper Section 4), in S: amplitudes (m/s^2),
     # frequencies (Hz), phases (rad) along [tangential, normal_1, normal_2];
     # tangential = vibration_tangential_direction (unit vector in S),
@@ -71,23 +70,31 @@ class TriadParams:
     vibration_amplitude: list[float] = dc.field(default_factory=lambda: [0.0] * 3)
     vibration_frequency_hz: list[float] = dc.field(default_factory=lambda: [9.0, 14.0, 21.0])
     vibration_phase: list[float] = dc.field(default_factory=lambda: [0.0] * 3)
-    vibration_tangential_direction: list[float] = dc.field(
-        default_factory=lambda: [1.0, 0.0, 0.0])
+    vibration_tangential_direction: list[float] = dc.field(default_factory=lambda: [1.0, 0.0, 0.0])
 
     def check(self) -> None:
         """Raises ValueError when a list has the wrong length."""
-        for f, n in (("misalignment", 6), ("scale_factor_error", 3),
-                     ("scale_factor_thermal", 9), ("bias", 3), ("bias_thermal", 9),
-                     ("second_order_nonlinearity", 3), ("noise_density", 3),
-                     ("vibration_amplitude", 3), ("vibration_frequency_hz", 3),
-                     ("vibration_phase", 3), ("vibration_tangential_direction", 3)):
+        for f, n in (
+            ("misalignment", 6),
+            ("scale_factor_error", 3),
+            ("scale_factor_thermal", 9),
+            ("bias", 3),
+            ("bias_thermal", 9),
+            ("second_order_nonlinearity", 3),
+            ("noise_density", 3),
+            ("vibration_amplitude", 3),
+            ("vibration_frequency_hz", 3),
+            ("vibration_phase", 3),
+            ("vibration_tangential_direction", 3),
+        ):
             if len(getattr(self, f)) != n:
                 raise ValueError(f"TriadParams.{f} needs {n} entries")
 
     def without_errors(self) -> "TriadParams":
         """Same geometry (d), every error term off."""
-        return dc.replace(ideal(), percussion_offset=self.percussion_offset,
-                          name=self.name + " (ideal)")
+        return dc.replace(
+            ideal(), percussion_offset=self.percussion_offset, name=self.name + " (ideal)"
+        )
 
 
 def ideal(*, percussion_offset: float = 0.0182) -> TriadParams:
@@ -96,23 +103,23 @@ def ideal(*, percussion_offset: float = 0.0182) -> TriadParams:
 
 
 # QA700, paper Table 1 (Sundstrand data sheet) and text.
-QA700_BIAS_MAX = 0.080                 # m/s^2, "Bias: 80 mm/s^2 max"
-QA700_BIAS_THERMAL_MAX = 700e-6        # m/s^2/degC, "Bias Thermal Coefficient"
-QA700_SCALE_THERMAL_MAX = 200e-6       # 1/degC, "Scale Factor Thermal Coef."
-QA700_SCALE_RESIDUAL_MAX = 200e-6      # "Residual Scale Factor Error: 200 ppm"
-QA700_K2_MAX = 4.8e-6                  # s^2/m, "Second Order Nonlinearity"
-QA700_MISALIGNMENT_MAX = 2e-3          # rad, "Axis Misalignment < 2 mrad" (one QA700 vs its case)
+QA700_BIAS_MAX = 0.080  # m/s^2, "Bias: 80 mm/s^2 max"
+QA700_BIAS_THERMAL_MAX = 700e-6  # m/s^2/degC, "Bias Thermal Coefficient"
+QA700_SCALE_THERMAL_MAX = 200e-6  # 1/degC, "Scale Factor Thermal Coef."
+QA700_SCALE_RESIDUAL_MAX = 200e-6  # "Residual Scale Factor Error: 200 ppm"
+QA700_K2_MAX = 4.8e-6  # s^2/m, "Second Order Nonlinearity"
+QA700_MISALIGNMENT_MAX = 2e-3  # rad, "Axis Misalignment < 2 mrad" (one QA700 vs its case)
 # The paper's triad: the three QA700s sit in a CNC-machined frame and "the
 # real orientation errors of the accelerometer axes is less than 0.05 mrad"
 # (Section 4). The triad preset uses that, not the single-sensor figure.
 QA700_TRIAD_MISALIGNMENT_MAX = 0.05e-3  # rad
-QA700_RANGE = 300.0                    # m/s^2, "Output Range"
+QA700_RANGE = 300.0  # m/s^2, "Output Range"
 # "Noise 0-10 Hz < 80 um/s^2 rms": a white density with 80 um/s^2 in 10 Hz,
 # 25.3 um/s^2/sqrt(Hz).  It also meets "10-500 Hz < 800 um/s^2 rms" (566) and
 # gives ~0.5 mm/s^2 std behind the 250 Hz filter (noise bandwidth pi/2 x
 # 250 Hz), the environmental noise the paper measured (Section 4).
 QA700_NOISE_DENSITY = 80e-6 / math.sqrt(10.0)
-PERCUSSION_OFFSET = 0.0182             # m, Section 3.1: 18.2 +- 0.25 mm
+PERCUSSION_OFFSET = 0.0182  # m, Section 3.1: 18.2 +- 0.25 mm
 PERCUSSION_OFFSET_STD = 0.00025
 # Section 4: vibration "amplitude of 100 mm/s^2 along axis tangential to the
 # trajectory, and 10 mm/s^2 along the orthogonal axes".  Frequencies and
@@ -142,13 +149,15 @@ def _thermal(rng, first):
     return out
 
 
-def _preset(name, seed, *, bias, bias_thermal, scale, scale_thermal, k2,
-            misalignment, noise_density):
+def _preset(
+    name, seed, *, bias, bias_thermal, scale, scale_thermal, k2, misalignment, noise_density
+):
     rng = np.random.default_rng(seed)
     d = float(PERCUSSION_OFFSET + PERCUSSION_OFFSET_STD * rng.standard_normal())
     phases = [float(v) for v in rng.uniform(0, 2 * math.pi, 3)]
     return TriadParams(
-        name=name, percussion_offset=d,
+        name=name,
+        percussion_offset=d,
         misalignment=_draw(rng, misalignment / math.sqrt(2.0), 6),
         scale_factor_error=_draw(rng, scale, 3),
         scale_factor_thermal=_thermal(rng, scale_thermal),
@@ -160,7 +169,8 @@ def _preset(name, seed, *, bias, bias_thermal, scale, scale_thermal, k2,
         temperature_drift_rate=ASSUMED_DRIFT_RATE,
         temperature_fluctuation_std=ASSUMED_FLUCTUATION_STD,
         vibration_frequency_hz=list(ASSUMED_VIBRATION_FREQUENCY_HZ),
-        vibration_phase=phases)
+        vibration_phase=phases,
+    )
 
 
 def with_paper_vibration(params: TriadParams, tangential_direction) -> TriadParams:
@@ -176,18 +186,28 @@ def with_paper_vibration(params: TriadParams, tangential_direction) -> TriadPara
     n = float(np.linalg.norm(t))
     if not n > 0:
         raise ValueError("tangential_direction must be a non-zero 3-vector")
-    return dc.replace(params, vibration_amplitude=list(PAPER_VIBRATION_AMPLITUDE),
-                      vibration_tangential_direction=[float(v) for v in t / n])
+    return dc.replace(
+        params,
+        vibration_amplitude=list(PAPER_VIBRATION_AMPLITUDE),
+        vibration_tangential_direction=[float(v) for v in t / n],
+    )
 
 
 def qa700(seed: int = 0) -> TriadParams:
     """A QA700 triad (paper Table 1): each error term of this instance drawn
     uniformly within the data-sheet bound with ``np.random.default_rng(seed)``;
     d drawn from N(18.2 mm, 0.25 mm).  Same seed, same instance."""
-    return _preset("QA700 triad", seed, bias=QA700_BIAS_MAX,
-                   bias_thermal=QA700_BIAS_THERMAL_MAX, scale=QA700_SCALE_RESIDUAL_MAX,
-                   scale_thermal=QA700_SCALE_THERMAL_MAX, k2=QA700_K2_MAX,
-                   misalignment=QA700_TRIAD_MISALIGNMENT_MAX, noise_density=QA700_NOISE_DENSITY)
+    return _preset(
+        "QA700 triad",
+        seed,
+        bias=QA700_BIAS_MAX,
+        bias_thermal=QA700_BIAS_THERMAL_MAX,
+        scale=QA700_SCALE_RESIDUAL_MAX,
+        scale_thermal=QA700_SCALE_THERMAL_MAX,
+        k2=QA700_K2_MAX,
+        misalignment=QA700_TRIAD_MISALIGNMENT_MAX,
+        noise_density=QA700_NOISE_DENSITY,
+    )
 
 
 # QA3000-class: no data sheet at hand.  Assumptions: bias and its thermal
@@ -200,12 +220,17 @@ def qa700(seed: int = 0) -> TriadParams:
 def qa3000(seed: int = 0) -> TriadParams:
     """A better (QA3000-like) triad; figures assumed, see the module source.
     Instance drawn like `qa700`."""
-    return _preset("QA3000-class triad", seed, bias=QA700_BIAS_MAX / 5,
-                   bias_thermal=QA700_BIAS_THERMAL_MAX / 5,
-                   scale=QA700_SCALE_RESIDUAL_MAX / 2,
-                   scale_thermal=QA700_SCALE_THERMAL_MAX / 2, k2=QA700_K2_MAX / 2,
-                   misalignment=QA700_TRIAD_MISALIGNMENT_MAX,
-                   noise_density=QA700_NOISE_DENSITY / 3)
+    return _preset(
+        "QA3000-class triad",
+        seed,
+        bias=QA700_BIAS_MAX / 5,
+        bias_thermal=QA700_BIAS_THERMAL_MAX / 5,
+        scale=QA700_SCALE_RESIDUAL_MAX / 2,
+        scale_thermal=QA700_SCALE_THERMAL_MAX / 2,
+        k2=QA700_K2_MAX / 2,
+        misalignment=QA700_TRIAD_MISALIGNMENT_MAX,
+        noise_density=QA700_NOISE_DENSITY / 3,
+    )
 
 
 PRESETS = {"ideal": lambda seed=0: ideal(), "qa700": qa700, "qa3000": qa3000}

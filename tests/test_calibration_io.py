@@ -121,8 +121,16 @@ def test_axis_point_is_written_as_the_point_nearest_the_s0_origin(tmp_path):
     "key, value, message",
     [
         ("axis_points", "nan", r"joints\[2\]\.axis_point\[1\]: expected a finite number"),
-        ("axis_direction_std_rad", "nan", r"joints\[2\]\.axis_direction_std_rad: expected a finite"),
-        ("axis_point_std_m", "negative", r"joints\[2\]\.axis_point_std_m: a standard deviation must be >= 0"),
+        (
+            "axis_direction_std_rad",
+            "nan",
+            r"joints\[2\]\.axis_direction_std_rad: expected a finite",
+        ),
+        (
+            "axis_point_std_m",
+            "negative",
+            r"joints\[2\]\.axis_point_std_m: a standard deviation must be >= 0",
+        ),
         ("axis_directions", "long", r"joints\[2\]\.axis_direction: expected a unit vector"),
         ("percussion_offset_m", "nan", r"percussion_offset_m: expected a finite number"),
     ],
@@ -163,13 +171,25 @@ def test_writer_checks_shapes_against_the_model():
         (lambda d: d.update(extra=1), r"unknown key 'extra'"),
         (lambda d: d.update(format="triadcal-calibration/2"), r"key 'format'"),
         (lambda d: d.update(frame="S"), r"key 'frame'"),
-        (lambda d: d["joints"][3].pop("axis_point_std_m"), r"joints\[3\]: missing key 'axis_point_std_m'"),
+        (
+            lambda d: d["joints"][3].pop("axis_point_std_m"),
+            r"joints\[3\]: missing key 'axis_point_std_m'",
+        ),
         (lambda d: d["joints"][1].update(joint=5), r"joints\[1\]\.joint: expected 2"),
-        (lambda d: d["joints"][0].update(axis_point=[0.0, 1.0]), r"joints\[0\]\.axis_point: expected a list of 3"),
-        (lambda d: d["joints"][0].update(axis_direction=[0.0, True, 0.0]), r"axis_direction\[1\]: expected a number"),
+        (
+            lambda d: d["joints"][0].update(axis_point=[0.0, 1.0]),
+            r"joints\[0\]\.axis_point: expected a list of 3",
+        ),
+        (
+            lambda d: d["joints"][0].update(axis_direction=[0.0, True, 0.0]),
+            r"axis_direction\[1\]: expected a number",
+        ),
         (lambda d: d["dh"].update(convention="modified"), r"dh\.convention"),
         (lambda d: d["dh"]["joints"].pop(), r"dh\.joints must be a list of 7"),
-        (lambda d: d["dh"]["joints"][6].update(alpha="x"), r"dh\.joints\[6\]\.alpha: expected a number"),
+        (
+            lambda d: d["dh"]["joints"][6].update(alpha="x"),
+            r"dh\.joints\[6\]\.alpha: expected a number",
+        ),
         (lambda d: d["dh"]["joints"][2].pop("d"), r"dh\.joints\[2\]: missing key 'd'"),
         (lambda d: d["dh"]["tool"][0].__setitem__(0, 2.0), r"dh\.tool: rotation part"),
         (lambda d: d["dh"]["tool"][3].__setitem__(0, 0.5), r"dh\.tool: last row"),
@@ -188,7 +208,9 @@ def test_reader_names_the_bad_key(tmp_path, edit, message):
 
 def test_reader_refuses_nan_tokens_and_reports_syntax_position(tmp_path):
     path = tmp_path / "calibration.json"
-    path.write_text(DOCUMENTED_EXAMPLE.replace('"percussion_offset_m": 0.0182', '"percussion_offset_m": NaN'))
+    path.write_text(
+        DOCUMENTED_EXAMPLE.replace('"percussion_offset_m": 0.0182', '"percussion_offset_m": NaN')
+    )
     with pytest.raises(CalibrationFormatError, match="NaN is not allowed"):
         read_calibration(path)
     path.write_text(DOCUMENTED_EXAMPLE.replace('"frame": "S0",', '"frame": "S0"'))

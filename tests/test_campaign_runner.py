@@ -14,14 +14,18 @@ from triadcal.cli import main
 
 
 def _files(folder):
-    return {name: open(os.path.join(folder, name), "rb").read() for name in sorted(os.listdir(folder))}
+    return {
+        name: open(os.path.join(folder, name), "rb").read() for name in sorted(os.listdir(folder))
+    }
 
 
 def test_same_seed_same_bytes_whatever_jobs_and_other_seed_other_noise(tmp_path):
     scenario = load_scenario("quick")
     run_campaign(scenario, tmp_path / "a", joints=[6, 7], jobs=1, progress=False)
     run_campaign(scenario, tmp_path / "b", joints=[6, 7], jobs=2, progress=False)
-    run_campaign(with_overrides(scenario, seed=1), tmp_path / "c", joints=[6, 7], jobs=2, progress=False)
+    run_campaign(
+        with_overrides(scenario, seed=1), tmp_path / "c", joints=[6, 7], jobs=2, progress=False
+    )
     a, b, c = _files(tmp_path / "a"), _files(tmp_path / "b"), _files(tmp_path / "c")
     assert a == b
     assert set(a) == set(c)
@@ -80,7 +84,10 @@ def test_cli_refuses_non_empty_output_and_unknown_scenarios(tmp_path, capsys):
     out = tmp_path / "out"
     out.mkdir()
     (out / "keep.txt").write_text("user data")
-    assert main(["simulate", "--scenario", "quick", "--out", str(out), "--joints", "7", "--quiet"]) == 2
+    assert (
+        main(["simulate", "--scenario", "quick", "--out", str(out), "--joints", "7", "--quiet"])
+        == 2
+    )
     assert "not empty" in capsys.readouterr().err
     assert (out / "keep.txt").read_text() == "user data"
     assert main(["simulate", "--scenario", "nosuch", "--out", str(tmp_path / "x")]) == 2
@@ -89,8 +96,22 @@ def test_cli_refuses_non_empty_output_and_unknown_scenarios(tmp_path, capsys):
     bad.write_text("static: {step_degs: 1.0}\n")
     with pytest.raises(ScenarioError, match="step_degs"):
         load_scenario(str(bad))
-    assert main(["simulate", "--scenario", "quick", "--out", str(out), "--joints", "7", "--force",
-                 "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                "--scenario",
+                "quick",
+                "--out",
+                str(out),
+                "--joints",
+                "7",
+                "--force",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     assert not (out / "keep.txt").exists() and (out / "campaign.yaml").exists()
 
 

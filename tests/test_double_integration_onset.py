@@ -11,9 +11,13 @@ integration against stated bounds.
 import numpy as np
 import pytest
 
-from identification.centre_double_integration import (ONSET_THRESHOLD_RAD, ONSET_WINDOW_S,
-                                                      fit_centre_double_integration, motion_onset,
-                                                      onset_corrected)
+from identification.centre_double_integration import (
+    ONSET_THRESHOLD_RAD,
+    ONSET_WINDOW_S,
+    fit_centre_double_integration,
+    motion_onset,
+    onset_corrected,
+)
 from identification.synthetic import cosine_move, quintic_move, triad_reading
 
 D = 0.0182  # percussion offset, m (Canepa et al., sec. 3.1)
@@ -52,16 +56,16 @@ def _onset_error_bound(t0, alpha0, w0):
     count of the threshold may or may not be selected: the bound is taken
     over both selections.
     """
-    c2, c4 = alpha0 / 2, -alpha0 * w0 ** 2 / 24
+    c2, c4 = alpha0 / 2, -alpha0 * w0**2 / 24
     dev = np.where(T > t0, THETA_S * (1 - np.cos(w0 * (T - t0))) / 2, 0.0)
     bounds = []
     for thr in (ONSET_THRESHOLD_RAD - COUNT, ONSET_THRESHOLD_RAD + COUNT):
         k1 = int(np.flatnonzero(dev > thr)[0])
         sel = np.flatnonzero((dev > thr) & (T <= T[k1] + ONSET_WINDOW_S))
         tau = T[sel] - t0
-        jac = np.column_stack([-(2 * c2 * tau + 4 * c4 * tau ** 3), tau ** 2, tau ** 4])
+        jac = np.column_stack([-(2 * c2 * tau + 4 * c4 * tau**3), tau**2, tau**4])
         row = np.linalg.pinv(jac)[0]
-        bounds.append(np.sum(np.abs(row) * (COUNT / 2 + alpha0 * w0 ** 4 * tau ** 6 / 720)))
+        bounds.append(np.sum(np.abs(row) * (COUNT / 2 + alpha0 * w0**4 * tau**6 / 720)))
     return max(bounds)
 
 
@@ -70,7 +74,7 @@ def test_onset_located_within_quantisation_bound(phase):
     t0 = T_REST + phase * H
     th, _, _ = cosine_move(T, t0, F0, 0.0, THETA_S)
     w0 = 2 * np.pi * F0
-    alpha0 = THETA_S * w0 ** 2 / 2
+    alpha0 = THETA_S * w0**2 / 2
     est, alpha_est = motion_onset(T, _quantised(th))
     bound = _onset_error_bound(t0, alpha0, w0)
     # The bound is a small fraction of a sample interval: the test can tell phases apart.
@@ -96,7 +100,7 @@ def test_onset_corrected_trapezoid_is_exact_for_a_step():
     # Trapezoid sum from rest to the end equals a (T_end - t0).
     total = H * (out[:-1] + out[1:]).sum(axis=0) / 2
     np.testing.assert_allclose(total, np.array([2.0, -1.0]) * (T[-1] - t0), rtol=0, atol=1e-12)
-    assert np.all(out[:k - 1] == 0)
+    assert np.all(out[: k - 1] == 0)
     # Without the correction the sum is off by a (t_k - t0 - h / 2).
     plain = H * (a[:-1] + a[1:]).sum(axis=0) / 2
     assert np.all(np.abs(plain - total) > 0.1 * H * np.abs([2.0, -1.0]))
@@ -150,22 +154,32 @@ def test_corrected_double_integration_within_discretisation_bound(z, p, phase):
     # Circle through points each off by <= ex: the centre moves by a few ex
     # over the arc (factor 4, as for the paper's methods in
     # test_identification_centre.py, assumption).
-    fit = fit_centre_double_integration(T, a, thq, z, percussion_offset_m=D, cutoff_hz=None,
-                                        tolerance_m=1e-12, onset_correction=True)
+    fit = fit_centre_double_integration(
+        T,
+        a,
+        thq,
+        z,
+        percussion_offset_m=D,
+        cutoff_hz=None,
+        tolerance_m=1e-12,
+        onset_correction=True,
+    )
     err = np.linalg.norm(fit.point - truth)
     assert err <= 4 * ex
     # The 20 Hz zero-phase low-pass (paper, sec. 5) has unit gain at 0 Hz and
     # commutes with summation: it adds under 0.1 mm (as in
     # test_identification_centre.py).
-    fitf = fit_centre_double_integration(T, a, thq, z, percussion_offset_m=D, cutoff_hz=20.0,
-                                         onset_correction=True)
+    fitf = fit_centre_double_integration(
+        T, a, thq, z, percussion_offset_m=D, cutoff_hz=20.0, onset_correction=True
+    )
     assert np.linalg.norm(fitf.point - truth) <= 4 * ex + 1e-4
     # Without the correction, the jump's phase shows: the velocity error
     # a(t0+) |t_k - t0 - h / 2| integrates into a centre error beyond the
     # bound when the jump is within 0.1 h of a sample (at phase 1/2 the
     # trapezoid rule happens to be right).
-    plain = fit_centre_double_integration(T, a, thq, z, percussion_offset_m=D, cutoff_hz=None,
-                                          tolerance_m=1e-12)
+    plain = fit_centre_double_integration(
+        T, a, thq, z, percussion_offset_m=D, cutoff_hz=None, tolerance_m=1e-12
+    )
     if abs(phase - 0.5) >= 0.4:
         assert np.linalg.norm(plain.point - truth) > 4 * ex
 
@@ -184,13 +198,21 @@ def test_onset_correction_through_the_pipeline(tmp_path):
     # Axes well inclined to gravity and 30 one-degree steps (as in
     # test_identification_pipeline.py), so that the static test fixes the
     # directions well below the onset's effect.
-    lines = [(_unit([1.0, 0.1, 0.05]), np.array([0.0, 0.45, -0.1])),
-             (_unit([-0.5, 0.4, 0.3]), np.array([0.8, -0.2, 0.2]))]
-    proto = SyntheticProtocol(n_steps=30, settle_s=0.5, collect_s=0.5, settle_amplitude_m_s2=0.05,
-                              settle_time_constant_s=0.1)
+    lines = [
+        (_unit([1.0, 0.1, 0.05]), np.array([0.0, 0.45, -0.1])),
+        (_unit([-0.5, 0.4, 0.3]), np.array([0.8, -0.2, 0.2])),
+    ]
+    proto = SyntheticProtocol(
+        n_steps=30,
+        settle_s=0.5,
+        collect_s=0.5,
+        settle_amplitude_m_s2=0.05,
+        settle_time_constant_s=0.1,
+    )
     rest_force = 9.80665 * _unit([0.15, -0.25, 1.0])  # specific force at rest in S0, m/s^2
-    robot, sensor, tests, truth = synthetic_campaign(lines, f0=rest_force, protocol=proto, noise_std_m_s2=0.8e-3,
-                                                     seed=3)
+    robot, sensor, tests, truth = synthetic_campaign(
+        lines, f0=rest_force, protocol=proto, noise_std_m_s2=0.8e-3, seed=3
+    )
     write_campaign(str(tmp_path), robot, sensor, tests, truth)
     cam = read_campaign(str(tmp_path))
     # The data have no lag: given as such, so that the double integration's
@@ -198,10 +220,15 @@ def test_onset_correction_through_the_pipeline(tmp_path):
     for j in (1, 2):
         tj = cam.truth.joint(j)
         plain = identify_joint(cam, j, "double-integration", accel_delay_s=0.0)
-        fixed = identify_joint(cam, j, "double-integration", accel_delay_s=0.0,
-                               centre_options={"onset_correction": True})
+        fixed = identify_joint(
+            cam,
+            j,
+            "double-integration",
+            accel_delay_s=0.0,
+            centre_options={"onset_correction": True},
+        )
         data = prepare_dynamic(cam, cam.test(j, "dynamic"), fixed.gravity)
-        t0_est, _ = motion_onset(data.t[data.start:], data.theta[data.start:], skip_s=0.1)
+        t0_est, _ = motion_onset(data.t[data.start :], data.theta[data.start :], skip_s=0.1)
         assert abs(t0_est - proto.rest_s) < 0.05 * H
         # Same bound as the closed-form case, with the noise's share: the
         # doubly integrated white noise over ~2.5 s is ~0.1 mm (1 std), 0.5 mm.

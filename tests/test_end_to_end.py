@@ -16,9 +16,9 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
 from identification.calibrate import calibrate, write_calibration_folder
+from identification.calibration_io import read_calibration
 from identification.campaign import read_campaign
 from identification.identify import identify_campaign
-from identification.calibration_io import read_calibration
 
 G = 9.80665
 # Largest non-zero-mean error of a static measurement (Canepa et al., Sec. 4).

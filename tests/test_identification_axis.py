@@ -3,10 +3,15 @@
 import numpy as np
 import pytest
 
-from identification.axis_direction import (eigen_axis, fit_axis_unit_norm, fit_static_model, rotation_about)
+from identification.axis_direction import (
+    eigen_axis,
+    fit_axis_unit_norm,
+    fit_static_model,
+    rotation_about,
+)
+from identification.campaign import RobotInfo
 from identification.still_windows import find_plateaus, find_still_windows
 from identification.synthetic import SyntheticProtocol, joint_tests, static_motion
-from identification.campaign import RobotInfo
 
 G = 9.80665
 
@@ -23,7 +28,12 @@ def _angle(a, b):
 # Axes at several orientations relative to gravity (f0 ~ +z at q_ref): 90, 60
 # and 20 degrees from vertical, and an arbitrary one.
 F0 = G * _unit([0.1, -0.2, 1.0])
-AXES = [_unit([1.0, 0.0, 0.1]), _unit([0.5, 0.5, 0.8]), _unit([0.2, 0.25, 1.0]), _unit([-0.7, 0.3, -0.4])]
+AXES = [
+    _unit([1.0, 0.0, 0.1]),
+    _unit([0.5, 0.5, 0.8]),
+    _unit([0.2, 0.25, 1.0]),
+    _unit([-0.7, 0.3, -0.4]),
+]
 BIAS = np.array([0.02, -0.01, 0.03])  # m/s^2, a QA700-like residual bias (Table 1: 200 mm/s^2 max)
 
 
@@ -76,9 +86,11 @@ def test_predicted_std_matches_scatter_over_200_trials(fit_name):
     err2, var = [], []
     for _ in range(200):
         s = _windows(z, theta, sigma, rng)
-        fit = fit_axis_unit_norm(s, theta) if fit_name == "unit_norm" else fit_static_model(s, theta)
+        fit = (
+            fit_axis_unit_norm(s, theta) if fit_name == "unit_norm" else fit_static_model(s, theta)
+        )
         err2.append(_angle(fit.direction, z) ** 2)
-        var.append(fit.std_rad ** 2)
+        var.append(fit.std_rad**2)
     ratio = np.sqrt(np.mean(err2) / np.mean(var))
     # 200 trials x 2 tangent dof: the ratio's sampling spread is ~4 %.
     assert 0.7 <= ratio <= 1.4, ratio
@@ -103,10 +115,26 @@ def test_still_windows_skip_settling_and_recover_means():
     robot = RobotInfo("r", 1, np.array([400000]), np.array([5000]))
     z = AXES[0]
     rng = np.random.default_rng(5)
-    static, _ = joint_tests(1, z, np.zeros(3), robot=robot, f0=F0, percussion_offset_m=0.0182, bias=BIAS,
-                            protocol=proto, noise_std_m_s2=sigma, rng=rng)
-    windows = find_still_windows(static.t_accel, static.accel, static.t_joints, static.counts[:, 0],
-                                 reference_counts=5000, counts_per_revolution=400000)
+    static, _ = joint_tests(
+        1,
+        z,
+        np.zeros(3),
+        robot=robot,
+        f0=F0,
+        percussion_offset_m=0.0182,
+        bias=BIAS,
+        protocol=proto,
+        noise_std_m_s2=sigma,
+        rng=rng,
+    )
+    windows = find_still_windows(
+        static.t_accel,
+        static.accel,
+        static.t_joints,
+        static.counts[:, 0],
+        reference_counts=5000,
+        counts_per_revolution=400000,
+    )
     assert len(windows) == proto.n_steps + 1
     _, _, _, ends = static_motion(static.t_joints, proto)
     ring_norm = amp * np.linalg.norm([1.0, -0.5, 0.3])
@@ -120,9 +148,17 @@ def test_still_windows_skip_settling_and_recover_means():
             assert w.t_end - w.t_start >= 0.5
         exact = rotation_about(z, -w.angle) @ F0 + BIAS
         # Residual ring after t_start, averaged over the window, plus 5 sigma of the mean.
-        ring_left = ring_norm * np.exp(-(w.t_start - (ends[k - 1] if k else -np.inf)) / tau) if k else 0.0
-        bound = 5 * sigma / np.sqrt(w.n_samples) + ring_left * tau / (w.t_end - w.t_start) + G * count
-        assert np.all(np.abs(w.specific_force - exact) <= bound), (k, w.specific_force - exact, bound)
+        ring_left = (
+            ring_norm * np.exp(-(w.t_start - (ends[k - 1] if k else -np.inf)) / tau) if k else 0.0
+        )
+        bound = (
+            5 * sigma / np.sqrt(w.n_samples) + ring_left * tau / (w.t_end - w.t_start) + G * count
+        )
+        assert np.all(np.abs(w.specific_force - exact) <= bound), (
+            k,
+            w.specific_force - exact,
+            bound,
+        )
         assert np.all(np.abs(w.std - sigma) < 0.3 * sigma)
 
 
@@ -138,7 +174,9 @@ def test_gravity_predictor_absorbs_linear_triad_distortion():
     s = _windows(z, theta) @ m.T
     pred = fit_gravity_predictor(s, theta)
     np.testing.assert_allclose(pred.predict(theta), s, atol=1e-12)
-    np.testing.assert_allclose(pred.predict(np.array([0.77])), (_windows(z, np.array([0.77])) @ m.T), atol=1e-12)
+    np.testing.assert_allclose(
+        pred.predict(np.array([0.77])), (_windows(z, np.array([0.77])) @ m.T), atol=1e-12
+    )
     circle = fit_static_model(s, theta)
     assert np.max(np.abs(circle.predict(theta) - s)) > 1e-4
 

@@ -8,21 +8,39 @@ import numpy as np
 import pytest
 import yaml
 
-from identification.campaign import CampaignFormatError, CampaignWarning, read_campaign, write_campaign
+from identification.campaign import (
+    CampaignFormatError,
+    CampaignWarning,
+    read_campaign,
+    write_campaign,
+)
 from identification.synthetic import SyntheticProtocol, synthetic_campaign
 
 G = 9.80665
 F0 = G * np.array([0.2, -0.3, 0.93]) / np.linalg.norm([0.2, -0.3, 0.93])
 # Two joints, horizontal-ish axes, small tests so files stay tiny.
-LINES = [(np.array([1.0, 0.2, 0.1]), np.array([0.0, 0.3, -0.2])),
-         (np.array([0.1, 1.0, -0.3]), np.array([0.4, 0.0, 0.1]))]
-PROTOCOL = SyntheticProtocol(n_steps=3, move_s=0.2, settle_s=0.5, collect_s=0.5, settle_amplitude_m_s2=0.0,
-                             dynamic="cosine", f0_hz=2.0, theta_s_deg=40.0, rest_s=0.3)
+LINES = [
+    (np.array([1.0, 0.2, 0.1]), np.array([0.0, 0.3, -0.2])),
+    (np.array([0.1, 1.0, -0.3]), np.array([0.4, 0.0, 0.1])),
+]
+PROTOCOL = SyntheticProtocol(
+    n_steps=3,
+    move_s=0.2,
+    settle_s=0.5,
+    collect_s=0.5,
+    settle_amplitude_m_s2=0.0,
+    dynamic="cosine",
+    f0_hz=2.0,
+    theta_s_deg=40.0,
+    rest_s=0.3,
+)
 
 
 @pytest.fixture()
 def folder(tmp_path):
-    robot, sensor, tests, truth = synthetic_campaign(LINES, f0=F0, protocol=PROTOCOL, noise_std_m_s2=1e-3, seed=7)
+    robot, sensor, tests, truth = synthetic_campaign(
+        LINES, f0=F0, protocol=PROTOCOL, noise_std_m_s2=1e-3, seed=7
+    )
     write_campaign(str(tmp_path), robot, sensor, tests, truth, extra={"operator": "test bench"})
     return str(tmp_path), (robot, sensor, tests, truth)
 
@@ -67,14 +85,19 @@ def test_round_trip_keeps_values_extra_keys_and_truth(folder):
         np.testing.assert_array_equal(got.counts, want.counts)
         assert got.counts.dtype == np.int64
         assert got.temperature is None
-    np.testing.assert_allclose(cam.truth.joint(2).axis_point, truth.joint(2).axis_point, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(
+        cam.truth.joint(2).axis_point, truth.joint(2).axis_point, rtol=0, atol=1e-15
+    )
     assert cam.joints_tested() == [1, 2]
     assert cam.test(1, "dynamic").kind == "dynamic"
 
 
 def test_unknown_format(folder):
     path, _ = folder
-    _edit(os.path.join(path, "campaign.yaml"), lambda t: t.replace("triadcal-campaign/1", "triadcal-campaign/9"))
+    _edit(
+        os.path.join(path, "campaign.yaml"),
+        lambda t: t.replace("triadcal-campaign/1", "triadcal-campaign/9"),
+    )
     _raises(path, r"campaign\.yaml", r"line 1\b", r"unknown format", r"triadcal-campaign/1")
 
 
@@ -86,7 +109,10 @@ def test_missing_file(folder):
 
 def test_missing_key(folder):
     path, _ = folder
-    _edit(os.path.join(path, "campaign.yaml"), lambda t: re.sub(r"\n  percussion_offset_m:[^\n]*", "", t))
+    _edit(
+        os.path.join(path, "campaign.yaml"),
+        lambda t: re.sub(r"\n  percussion_offset_m:[^\n]*", "", t),
+    )
     msg = _raises(path, r"campaign\.yaml", r"sensor\.percussion_offset_m", r"missing")
     assert re.search(r"line \d+", msg)
 
@@ -110,9 +136,21 @@ def test_not_a_number_and_wrong_field_count(folder):
     path, _ = folder
     f = os.path.join(path, "joint2_dynamic.accel.csv")
     _edit_line(f, 12, lambda line: ",".join(line.split(",")[:3] + ["9.8x"]))
-    _raises(path, r"joint2_dynamic\.accel\.csv", r"line 12, column 4 \('az'\)", r"expected a number", r"9\.8x")
+    _raises(
+        path,
+        r"joint2_dynamic\.accel\.csv",
+        r"line 12, column 4 \('az'\)",
+        r"expected a number",
+        r"9\.8x",
+    )
     _edit_line(f, 12, lambda line: line.rsplit(",", 1)[0])
-    _raises(path, r"joint2_dynamic\.accel\.csv", r"line 12\b", r"expected 4 comma-separated fields", r"found 3")
+    _raises(
+        path,
+        r"joint2_dynamic\.accel\.csv",
+        r"line 12\b",
+        r"expected 4 comma-separated fields",
+        r"found 3",
+    )
 
 
 def test_non_increasing_time(folder):
@@ -128,7 +166,13 @@ def test_non_integer_counts(folder):
     path, _ = folder
     f = os.path.join(path, "joint2_static.joints.csv")
     _edit_line(f, 30, lambda line: ",".join(line.split(",")[:2] + ["1000.5"]))
-    _raises(path, r"joint2_static\.joints\.csv", r"line 30, column 3 \('q2'\)", r"integer count", r"1000\.5")
+    _raises(
+        path,
+        r"joint2_static\.joints\.csv",
+        r"line 30, column 3 \('q2'\)",
+        r"integer count",
+        r"1000\.5",
+    )
 
 
 def test_other_joint_moving(folder):
@@ -136,16 +180,31 @@ def test_other_joint_moving(folder):
     f = os.path.join(path, "joint1_dynamic.joints.csv")
     # q2 is held at 1000 counts while joint 1 is tested; from line 40 on it
     # sits 51 counts away, one over the default limit of 50.
-    _edit(f, lambda t: "\n".join(
-        line if k < 39 else ",".join(line.split(",")[:2] + ["1051"] + line.split(",")[3:])
-        for k, line in enumerate(t.split("\n")) if line) + "\n")
-    _raises(path, r"joint1_dynamic\.joints\.csv", r"line 40, column 3 \('q2'\)", r"joint 2 must stay still",
-            r"moved 51 counts", r"allowed: 50")
+    _edit(
+        f,
+        lambda t: (
+            "\n".join(
+                line if k < 39 else ",".join(line.split(",")[:2] + ["1051"] + line.split(",")[3:])
+                for k, line in enumerate(t.split("\n"))
+                if line
+            )
+            + "\n"
+        ),
+    )
+    _raises(
+        path,
+        r"joint1_dynamic\.joints\.csv",
+        r"line 40, column 3 \('q2'\)",
+        r"joint 2 must stay still",
+        r"moved 51 counts",
+        r"allowed: 50",
+    )
 
 
 def test_other_joint_ringing_is_tolerated_but_a_jump_is_not(folder):
     path, _ = folder
     f = os.path.join(path, "joint1_dynamic.joints.csv")
+
     # A 20-sample burst of +-200 counts on q2 (oil-column ringing after a
     # sudden start) passes; a single reading 501 counts off does not.
     def ring(t):
@@ -159,24 +218,46 @@ def test_other_joint_ringing_is_tolerated_but_a_jump_is_not(folder):
     _edit(f, ring)
     read_campaign(path)
     _edit_line(f, 80, lambda line: ",".join(line.split(",")[:2] + ["1501"] + line.split(",")[3:]))
-    _raises(path, r"joint1_dynamic\.joints\.csv", r"line 80, column 3 \('q2'\)", r"moved 501 counts")
+    _raises(
+        path, r"joint1_dynamic\.joints\.csv", r"line 80, column 3 \('q2'\)", r"moved 501 counts"
+    )
 
 
 def test_joint_under_test_never_moved(folder):
     path, _ = folder
     f = os.path.join(path, "joint2_dynamic.joints.csv")
-    _edit(f, lambda t: "\n".join([t.split("\n")[0]] + [",".join(line.split(",")[:2] + ["1000"])
-                                                       for line in t.split("\n")[1:] if line]) + "\n")
-    _raises(path, r"joint2_dynamic\.joints\.csv", r"column 3 \('q2'\)", r"joint 2 is under test but never moved")
+    _edit(
+        f,
+        lambda t: (
+            "\n".join(
+                [t.split("\n")[0]]
+                + [",".join(line.split(",")[:2] + ["1000"]) for line in t.split("\n")[1:] if line]
+            )
+            + "\n"
+        ),
+    )
+    _raises(
+        path,
+        r"joint2_dynamic\.joints\.csv",
+        r"column 3 \('q2'\)",
+        r"joint 2 is under test but never moved",
+    )
 
 
 def test_axis_invisible_to_gravity(tmp_path):
     # Joint 1 vertical: gravity turns about its own direction, s does not change.
     lines = [(F0 / G, np.array([0.1, 0.2, 0.0]))]
-    robot, sensor, tests, truth = synthetic_campaign(lines, f0=F0, protocol=PROTOCOL, noise_std_m_s2=1e-3, seed=1)
+    robot, sensor, tests, truth = synthetic_campaign(
+        lines, f0=F0, protocol=PROTOCOL, noise_std_m_s2=1e-3, seed=1
+    )
     write_campaign(str(tmp_path), robot, sensor, tests, truth)
-    _raises(str(tmp_path), r"joint1_static\.accel\.csv", r"columns 'ax','ay','az'", r"gravity cannot see joint 1",
-            r"near vertical")
+    _raises(
+        str(tmp_path),
+        r"joint1_static\.accel\.csv",
+        r"columns 'ax','ay','az'",
+        r"gravity cannot see joint 1",
+        r"near vertical",
+    )
 
 
 def test_clipped_samples_warn(folder):
@@ -186,15 +267,25 @@ def test_clipped_samples_warn(folder):
         rows = [r.split(",") for r in fh.read().strip().split("\n")[1:]]
     ax = np.array([float(r[1]) for r in rows])
     top = float(ax.max() + 1.0)  # a rail well above the signal
-    _edit(f, lambda t: "\n".join(
-        [line if not 200 <= k <= 210 else ",".join([line.split(",")[0], repr(top)] + line.split(",")[2:])
-         for k, line in enumerate(t.split("\n"), start=1)]))
+    _edit(
+        f,
+        lambda t: "\n".join(
+            [
+                line
+                if not 200 <= k <= 210
+                else ",".join([line.split(",")[0], repr(top)] + line.split(",")[2:])
+                for k, line in enumerate(t.split("\n"), start=1)
+            ]
+        ),
+    )
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         read_campaign(path)
     msgs = [str(w.message) for w in caught if issubclass(w.category, CampaignWarning)]
-    assert any(re.search(r"joint1_dynamic\.accel\.csv: lines 200-210, column 'ax'", m) and "saturated" in m
-               for m in msgs), msgs
+    assert any(
+        re.search(r"joint1_dynamic\.accel\.csv: lines 200-210, column 'ax'", m) and "saturated" in m
+        for m in msgs
+    ), msgs
 
 
 def test_no_warning_on_clean_data(folder):
@@ -213,8 +304,9 @@ def test_bad_test_kind_in_yaml(folder):
 
 
 def test_optional_temperature_column(tmp_path):
-    robot, sensor, tests, truth = synthetic_campaign(LINES[:1], f0=F0, protocol=PROTOCOL, noise_std_m_s2=1e-3,
-                                                     seed=2)
+    robot, sensor, tests, truth = synthetic_campaign(
+        LINES[:1], f0=F0, protocol=PROTOCOL, noise_std_m_s2=1e-3, seed=2
+    )
     tests[0].temperature = 25.0 + 0.01 * np.arange(tests[0].t_accel.size)
     write_campaign(str(tmp_path), robot, sensor, tests, truth)
     cam = read_campaign(str(tmp_path))
@@ -223,4 +315,9 @@ def test_optional_temperature_column(tmp_path):
     # An unknown column is refused, naming it.
     f = os.path.join(str(tmp_path), "joint1_dynamic.accel.csv")
     _edit_line(f, 1, lambda line: line.replace("az", "az_g"))
-    _raises(str(tmp_path), r"joint1_dynamic\.accel\.csv", r"line 1, column 4", r"unexpected column 'az_g'")
+    _raises(
+        str(tmp_path),
+        r"joint1_dynamic\.accel\.csv",
+        r"line 1, column 4",
+        r"unexpected column 'az_g'",
+    )

@@ -2,12 +2,12 @@
 
 import numpy as np
 import pytest
+from trapezoid_bounds import trapezoid_bounds
 
 from identification.centre_direct import fit_centre_direct
 from identification.centre_double_integration import fit_centre_double_integration
 from identification.centre_encoder_velocity import fit_centre_encoder_velocity
 from identification.synthetic import cosine_move, quintic_move, triad_reading
-from trapezoid_bounds import trapezoid_bounds
 
 D = 0.0182  # percussion offset, m (Canepa et al., sec. 3.1: 18.2 +- 0.25 mm)
 
@@ -44,8 +44,14 @@ def test_direct_noise_free_exact_rates(kind, z, p):
     th, om, al = _motion(kind, t)
     a = triad_reading(th, om, al, z, p, np.zeros(3), D, np.zeros(3))
     for estimate_percussion in (False, True):
-        fit = fit_centre_direct(a, om, al, z, percussion_offset_m=D if not estimate_percussion else 0.0,
-                                estimate_percussion=estimate_percussion)
+        fit = fit_centre_direct(
+            a,
+            om,
+            al,
+            z,
+            percussion_offset_m=D if not estimate_percussion else 0.0,
+            estimate_percussion=estimate_percussion,
+        )
         assert np.linalg.norm(fit.point - _nearest(z, p)) < 1e-9
         assert abs(fit.point @ z) < 1e-12
         assert abs(fit.percussion_offset_m - D) < 1e-9
@@ -66,7 +72,9 @@ def test_direct_recovers_bias_change():
 @pytest.mark.parametrize("estimate_percussion", [False, True])
 def test_direct_predicted_std_matches_scatter_over_200_trials(estimate_percussion):
     rng = np.random.default_rng(99)
-    sigma = 0.8e-3 * 10  # 8 mm/s^2 white: QA700 noise plus vibration, order of magnitude (assumption)
+    sigma = (
+        0.8e-3 * 10
+    )  # 8 mm/s^2 white: QA700 noise plus vibration, order of magnitude (assumption)
     t = np.arange(401) / 200.0  # small arrays keep 200 trials fast
     th, om, al = _motion("cosine", t)
     z, p = LINES[3]
@@ -75,9 +83,11 @@ def test_direct_predicted_std_matches_scatter_over_200_trials(estimate_percussio
     err2, var = [], []
     for _ in range(200):
         a = exact + sigma * rng.standard_normal(exact.shape)
-        fit = fit_centre_direct(a, om, al, z, percussion_offset_m=D, estimate_percussion=estimate_percussion)
+        fit = fit_centre_direct(
+            a, om, al, z, percussion_offset_m=D, estimate_percussion=estimate_percussion
+        )
         err2.append(np.sum((fit.point - truth) ** 2))
-        var.append(fit.point_std_m ** 2)
+        var.append(fit.point_std_m**2)
     ratio = np.sqrt(np.mean(err2) / np.mean(var))
     assert 0.7 <= ratio <= 1.4, ratio
 
@@ -97,7 +107,9 @@ def test_paper_methods_noise_free_within_discretisation_error(z, p):
     truth = _nearest(z, p)
     # Circle fit through points each off by <= ex: the centre moves by a
     # few ex over a 150 deg arc (factor 4 taken as the bound, assumption).
-    fit1 = fit_centre_double_integration(t, a, th, z, percussion_offset_m=D, cutoff_hz=None, tolerance_m=1e-12)
+    fit1 = fit_centre_double_integration(
+        t, a, th, z, percussion_offset_m=D, cutoff_hz=None, tolerance_m=1e-12
+    )
     assert np.linalg.norm(fit1.point - truth) <= 4 * ex + 1e-9
     # r = -J v / omega over |omega| >= 0.3 max: error <= E_v / (0.3 max omega).
     fit2 = fit_centre_encoder_velocity(t, a, th, om, z, percussion_offset_m=D, cutoff_hz=None)
@@ -169,7 +181,9 @@ def test_point_covariance_includes_the_direction_uncertainty():
     points = []
     for _ in range(400):
         zz = z + basis @ (sigma * rng.standard_normal(2))
-        points.append(fit_centre_direct(a, om, al, zz / np.linalg.norm(zz), percussion_offset_m=D).point)
+        points.append(
+            fit_centre_direct(a, om, al, zz / np.linalg.norm(zz), percussion_offset_m=D).point
+        )
     sample = np.cov(np.array(points).T)
     r = -_nearest(z, p)
     predicted = point_covariance(np.zeros((3, 3)), r, z, cov_z)
@@ -200,7 +214,7 @@ def test_paper_methods_predicted_std_matches_scatter_over_200_trials(method, lin
         else:
             fit = fit_centre_encoder_velocity(t, a, th, om, z, percussion_offset_m=D)
         err2.append(np.sum((fit.point - truth) ** 2))
-        var.append(fit.point_std_m ** 2)
+        var.append(fit.point_std_m**2)
     ratio = np.sqrt(np.mean(err2) / np.mean(var))
     assert 0.7 <= ratio <= 1.4, ratio
 

@@ -26,10 +26,19 @@ def exact_campaign(tmp_path_factory):
     # negligible, and the dynamic test is a degree-5 polynomial motion that the
     # degree-5 Savitzky-Golay encoder smoothing reproduces exactly, so the
     # direct method receives its model's exact inputs. No ringing after steps.
-    proto = SyntheticProtocol(n_steps=6, move_s=0.2, settle_s=0.3, collect_s=0.5, settle_amplitude_m_s2=0.0,
-                              dynamic="quintic", dynamic_duration_s=2.0, theta_s_deg=150.0)
-    robot, sensor, tests, truth = synthetic_campaign(LINES, f0=F0, bias=[0.01, -0.02, 0.015],
-                                                     counts_per_revolution=2 ** 51, protocol=proto)
+    proto = SyntheticProtocol(
+        n_steps=6,
+        move_s=0.2,
+        settle_s=0.3,
+        collect_s=0.5,
+        settle_amplitude_m_s2=0.0,
+        dynamic="quintic",
+        dynamic_duration_s=2.0,
+        theta_s_deg=150.0,
+    )
+    robot, sensor, tests, truth = synthetic_campaign(
+        LINES, f0=F0, bias=[0.01, -0.02, 0.015], counts_per_revolution=2**51, protocol=proto
+    )
     folder = tmp_path_factory.mktemp("exact")
     write_campaign(str(folder), robot, sensor, tests, truth)
     return read_campaign(str(folder))
@@ -75,10 +84,16 @@ def test_noisy_cosine_campaign_within_noise_bounds(tmp_path):
     # Reference protocol shape (eq. 11 at 0.5 Hz, 150 deg; 1 deg steps), QA700
     # white noise 0.8 mm/s^2 (Table 1), 400,000 counts/rev (sec. 3.2).
     sigma = 0.8e-3
-    proto = SyntheticProtocol(n_steps=30, settle_s=0.5, collect_s=0.5, settle_amplitude_m_s2=0.05,
-                              settle_time_constant_s=0.1)
-    robot, sensor, tests, truth = synthetic_campaign(LINES[:2], f0=F0, protocol=proto, noise_std_m_s2=sigma,
-                                                     seed=3)
+    proto = SyntheticProtocol(
+        n_steps=30,
+        settle_s=0.5,
+        collect_s=0.5,
+        settle_amplitude_m_s2=0.05,
+        settle_time_constant_s=0.1,
+    )
+    robot, sensor, tests, truth = synthetic_campaign(
+        LINES[:2], f0=F0, protocol=proto, noise_std_m_s2=sigma, seed=3
+    )
     write_campaign(str(tmp_path), robot, sensor, tests, truth)
     cam = read_campaign(str(tmp_path))
     for method in METHODS:
@@ -110,10 +125,19 @@ def test_direct_estimates_triad_lag(tmp_path):
     # encoder rates between 1 kHz samples (error <= h^2/8 max|d2 alpha/dt2|
     # ~ 1e-7 rad/s^2 here) limits the answer; 1e-6 m / 1e-6 s are far above it.
     lag = 0.0025
-    proto = SyntheticProtocol(n_steps=6, move_s=0.2, settle_s=0.3, collect_s=0.5, settle_amplitude_m_s2=0.0,
-                              dynamic="quintic", dynamic_duration_s=2.0, theta_s_deg=150.0)
-    robot, sensor, tests, truth = synthetic_campaign(LINES[:1], f0=F0, counts_per_revolution=2 ** 51,
-                                                     protocol=proto)
+    proto = SyntheticProtocol(
+        n_steps=6,
+        move_s=0.2,
+        settle_s=0.3,
+        collect_s=0.5,
+        settle_amplitude_m_s2=0.0,
+        dynamic="quintic",
+        dynamic_duration_s=2.0,
+        theta_s_deg=150.0,
+    )
+    robot, sensor, tests, truth = synthetic_campaign(
+        LINES[:1], f0=F0, counts_per_revolution=2**51, protocol=proto
+    )
     tests[1].t_accel = tests[1].t_accel + lag
     write_campaign(str(tmp_path), robot, sensor, tests, truth)
     cam = read_campaign(str(tmp_path))

@@ -50,7 +50,9 @@ def test_fk_matches_hand_written_two_link_planar_arm():
     y = l1 * np.sin(q[:, 0]) + l2 * np.sin(q.sum(1))
     np.testing.assert_allclose(T[:, 0, 3], x, atol=1e-12)
     np.testing.assert_allclose(T[:, 1, 3], y, atol=1e-12)
-    np.testing.assert_allclose(np.arctan2(T[:, 1, 0], T[:, 0, 0]), np.angle(np.exp(1j * q.sum(1))), atol=1e-12)
+    np.testing.assert_allclose(
+        np.arctan2(T[:, 1, 0], T[:, 0, 0]), np.angle(np.exp(1j * q.sum(1))), atol=1e-12
+    )
 
 
 def test_product_of_exponentials_from_lines_reproduces_relative_transform():
@@ -71,8 +73,12 @@ def test_reference_configuration_meets_its_stated_conditions():
     lines_s0 = joint_lines_in_s0(model, q_ref)
     for i, line in enumerate(lines_s0, start=1):
         direction_world = R_W0 @ T_0S[:3, :3] @ line.direction
-        assert angle_between(direction_world, [0, 0, 1]) > np.radians(30), f"joint {i} too near vertical"
-        assert angle_between(direction_world, [0, 0, -1]) > np.radians(30), f"joint {i} too near vertical"
+        assert angle_between(direction_world, [0, 0, 1]) > np.radians(30), (
+            f"joint {i} too near vertical"
+        )
+        assert angle_between(direction_world, [0, 0, -1]) > np.radians(30), (
+            f"joint {i} too near vertical"
+        )
         # S0's origin is the triad.
         assert line.distance_to_point(np.zeros(3)) >= 0.4, f"triad too near axis {i}"
     assert np.all(q_ref > model.ranges[:, 0]) and np.all(q_ref < model.ranges[:, 1])
@@ -138,7 +144,9 @@ def test_true_robot_generator_is_seeded():
     da = np.array([j.a - n.a for j, n in zip(a.joints, nominal.joints)])
     assert np.all(np.abs(da) < 5 * DHErrors().a_std_m) and np.any(da != 0.0)
     zero = true_robot(seed=1, errors=DHErrors(0, 0, 0, 0, 0, 0))
-    assert [dataclasses.astuple(j) for j in zero.joints] == [dataclasses.astuple(j) for j in nominal.joints]
+    assert [dataclasses.astuple(j) for j in zero.joints] == [
+        dataclasses.astuple(j) for j in nominal.joints
+    ]
 
 
 def test_model_yaml_round_trip(tmp_path):
@@ -157,7 +165,10 @@ def test_model_yaml_round_trip(tmp_path):
         (lambda d: d["joints"][0].update(lenght=1.0), r"joints\[1\]: unknown key 'lenght'"),
         (lambda d: d["joints"][1].update(d="x"), r"joints\[2\]\.d: expected a number"),
         (lambda d: d["joints"][1].update(range=[1.0, -1.0]), r"joints\[2\]\.range: min"),
-        (lambda d: d["joints"][4].update(counts_per_revolution=0), r"joints\[5\]\.counts_per_revolution"),
+        (
+            lambda d: d["joints"][4].update(counts_per_revolution=0),
+            r"joints\[5\]\.counts_per_revolution",
+        ),
         (lambda d: d.pop("tool"), r"missing key 'tool'"),
         (lambda d: d.update(tool=[[1, 0], [0, 1]]), r"tool: expected a finite 4x4"),
         (lambda d: d.update(format="dh/0"), r"key 'format'"),

@@ -17,12 +17,28 @@ from identification.lines_to_dh import (
 from kinematics.dh import DHJoint, DHModel
 from kinematics.lines import Line, joint_lines_in_s0
 from kinematics.sarcos import nominal_model, reference_counts, true_robot
-from kinematics.transforms import inverse_transform, rot_x, rot_z, rotation_about, rotation_angle, trans
+from kinematics.transforms import (
+    inverse_transform,
+    rot_x,
+    rot_z,
+    rotation_about,
+    rotation_angle,
+    trans,
+)
 
 TOL = 1e-9  # m and rad
 
 # Kinds of neighbour pairs (joint i and i+1) and the (a, alpha) that make them.
-KINDS = ("skew", "intersecting", "parallel", "antiparallel", "coincident", "near-1e-7", "near-3e-6", "near-1e-4")
+KINDS = (
+    "skew",
+    "intersecting",
+    "parallel",
+    "antiparallel",
+    "coincident",
+    "near-1e-7",
+    "near-3e-6",
+    "near-1e-4",
+)
 
 
 def _pair(kind, rng):
@@ -73,7 +89,10 @@ def random_chain(seed, kinds=None, n=None):
         )
     model = DHModel(f"random-{seed}", tuple(joints), tool=_random_tool(rng))
     counts = np.array(
-        [int(rng.integers(-j.counts_per_revolution // 4, j.counts_per_revolution // 4)) for j in joints]
+        [
+            int(rng.integers(-j.counts_per_revolution // 4, j.counts_per_revolution // 4))
+            for j in joints
+        ]
     )
     return model, counts, list(kinds)
 
@@ -106,12 +125,16 @@ def wrapped(angle):
 
 
 def expected_convention(kind):
-    return {"skew": SKEW, "intersecting": INTERSECTING, "near-3e-6": SKEW, "near-1e-4": SKEW}.get(kind, PARALLEL)
+    return {"skew": SKEW, "intersecting": INTERSECTING, "near-3e-6": SKEW, "near-1e-4": SKEW}.get(
+        kind, PARALLEL
+    )
 
 
 def identify(model, counts, **kwargs):
     lines = joint_lines_in_s0(model, model.counts_to_angles(counts))
-    return lines, lines_to_dh(lines, counts, model.counts_per_revolution, ranges=model.ranges, **kwargs)
+    return lines, lines_to_dh(
+        lines, counts, model.counts_per_revolution, ranges=model.ranges, **kwargs
+    )
 
 
 @pytest.mark.parametrize("seed", range(40))
@@ -132,7 +155,9 @@ def test_random_chain_round_trip(seed):
 def test_every_kind_between_skew_neighbours_with_sign_hint_recovers_the_table(kind):
     # Joints 1-2 skew, 2-3 of the kind, 3-4 skew, 4-5 skew; the sign hint is
     # the original, so a and alpha come back with their signs.
-    model, counts, kinds = random_chain(100 + KINDS.index(kind), kinds=["skew", kind, "skew", "skew"])
+    model, counts, kinds = random_chain(
+        100 + KINDS.index(kind), kinds=["skew", kind, "skew", "skew"]
+    )
     _, result = identify(model, counts, sign_hint=model)
     assert_same_motion(model, result.model, counts)
     got = result.model.joints
@@ -144,13 +169,20 @@ def test_every_kind_between_skew_neighbours_with_sign_hint_recovers_the_table(ki
     assert abs(wrapped(got[3].theta_offset - model.joints[3].theta_offset)) < 1e-8
     if kind == "coincident":
         # Lines 2 and 3 coincide: only the sums of the offsets and of the d's are fixed.
-        total = got[1].theta_offset + got[2].theta_offset - model.joints[1].theta_offset - model.joints[2].theta_offset
+        total = (
+            got[1].theta_offset
+            + got[2].theta_offset
+            - model.joints[1].theta_offset
+            - model.joints[2].theta_offset
+        )
         assert abs(wrapped(total)) < 1e-9
     else:
         # The turns about lines 2 and 3 are fixed by the normals' directions
         # (to first order in the angle for nearly parallel lines).
         for i in (1, 2):
-            assert abs(wrapped(got[i].theta_offset - model.joints[i].theta_offset)) < 1e-6, f"theta_offset_{i + 1}"
+            assert abs(wrapped(got[i].theta_offset - model.joints[i].theta_offset)) < 1e-6, (
+                f"theta_offset_{i + 1}"
+            )
     if kind in ("skew", "intersecting", "near-3e-6", "near-1e-4"):
         # Joints 2 and 3 also sit between non-parallel pairs. (The rounded
         # lines fix the foot of a common normal only to about
@@ -180,7 +212,9 @@ def test_base_and_last_frame_conventions():
     B = result.base_in_s0
     np.testing.assert_allclose(B[:3, 2], lines[0].direction, atol=1e-12)
     assert lines[0].distance_to_point(B[:3, 3]) < 1e-12
-    np.testing.assert_allclose(B @ got.forward_kinematics(got.counts_to_angles(counts)), np.eye(4), atol=1e-12)
+    np.testing.assert_allclose(
+        B @ got.forward_kinematics(got.counts_to_angles(counts)), np.eye(4), atol=1e-12
+    )
     # Last frame: a_n = alpha_n = 0, and the tool puts the sensor on x_n at
     # its distance from axis n, computed here from the original's frames.
     assert got.joints[-1].a == 0.0 and got.joints[-1].alpha == 0.0
@@ -248,7 +282,12 @@ def test_covariance_propagation_matches_monte_carlo():
         for line in lines:
             u = line.direction
             P = np.eye(3) - np.outer(u, u)
-            noisy.append(Line(u + P @ rng.normal(0, direction_std, 3), line.point + P @ rng.normal(0, point_std, 3)))
+            noisy.append(
+                Line(
+                    u + P @ rng.normal(0, direction_std, 3),
+                    line.point + P @ rng.normal(0, point_std, 3),
+                )
+            )
         got = lines_to_dh(noisy, counts, truth.counts_per_revolution).model
         samples.append([[j.a, j.alpha, j.d, j.theta_offset] for j in got.joints])
     samples = np.array(samples)

@@ -6,6 +6,7 @@ import os
 import numpy as np
 import pytest
 from matplotlib.image import imread
+from trapezoid_bounds import trapezoid_bounds
 
 from identification import plots
 from identification.axis_direction import rotation_about, tangent_basis
@@ -13,9 +14,13 @@ from identification.campaign import Campaign
 from identification.centre_double_integration import REST_GUARD_S
 from identification.identify import identify_campaign
 from identification.still_windows import still_windows_of_test
-from identification.synthetic import SyntheticProtocol, cosine_move, quintic_move, synthetic_campaign
+from identification.synthetic import (
+    SyntheticProtocol,
+    cosine_move,
+    quintic_move,
+    synthetic_campaign,
+)
 from identification.validation import ValidationResult
-from trapezoid_bounds import trapezoid_bounds
 
 G = 9.80665
 F0 = G * np.array([0.15, -0.25, 1.0]) / np.linalg.norm([0.15, -0.25, 1.0])
@@ -26,9 +31,11 @@ LINES = [
 # The paper's dynamic test (eq. 11: f0 0.5 Hz, 150 deg, triad 500 Hz,
 # encoder 1 kHz), a short static test (8 steps of 5 deg) with ringing after
 # each step.
-COSINE = SyntheticProtocol(n_steps=8, step_deg=5.0, move_s=0.2, settle_s=0.6, collect_s=0.5, rest_s=0.5)
+COSINE = SyntheticProtocol(
+    n_steps=8, step_deg=5.0, move_s=0.2, settle_s=0.6, collect_s=0.5, rest_s=0.5
+)
 # Fine encoders (2^40 counts/rev, 6e-12 rad): quantisation out of the way.
-CPR = 2 ** 40
+CPR = 2**40
 # Vibration added to ax of the dynamic tests (the paper's 100 mm/s^2
 # tangential vibration, here larger and at one known frequency).
 VIB_HZ, VIB_M_S2 = 30.0, 0.3
@@ -40,9 +47,15 @@ SHAPE = (round(plots.FIGURE_SIZE_IN[1] * plots.DPI), round(plots.FIGURE_SIZE_IN[
 
 
 def _campaign(protocol, lines, noise=0.0, seed=None):
-    robot, sensor, tests, truth = synthetic_campaign(lines, f0=F0, bias=[0.01, -0.02, 0.015],
-                                                     counts_per_revolution=CPR, protocol=protocol,
-                                                     noise_std_m_s2=noise, seed=seed)
+    robot, sensor, tests, truth = synthetic_campaign(
+        lines,
+        f0=F0,
+        bias=[0.01, -0.02, 0.015],
+        counts_per_revolution=CPR,
+        protocol=protocol,
+        noise_std_m_s2=noise,
+        seed=seed,
+    )
     return Campaign(path="synthetic", robot=robot, sensor=sensor, tests=tests, truth=truth, raw={})
 
 
@@ -71,15 +84,21 @@ def _validation(nominal=True, m=300):
     rng = np.random.default_rng(5)
     return ValidationResult(
         counts=np.zeros((m, 2), dtype=np.int64),
-        position_error_mm=rng.gamma(2.0, 0.2, m), orientation_error_mrad=rng.gamma(2.0, 0.1, m),
+        position_error_mm=rng.gamma(2.0, 0.2, m),
+        orientation_error_mrad=rng.gamma(2.0, 0.1, m),
         nominal_position_error_mm=rng.gamma(2.0, 20.0, m) if nominal else None,
-        nominal_orientation_error_mrad=rng.gamma(2.0, 5.0, m) if nominal else None)
+        nominal_orientation_error_mrad=rng.gamma(2.0, 5.0, m) if nominal else None,
+    )
 
 
 def test_write_all_plots_writes_every_png_at_its_size(cosine, tmp_path):
     cam, est, _ = cosine
     paths = plots.write_all_plots(cam, est, str(tmp_path / "figs"), validation=_validation())
-    names = [f"joint{j}_{k}.png" for j in (1, 2) for k in ("static", "spectrum", "dynamic", "trajectory", "velocity")]
+    names = [
+        f"joint{j}_{k}.png"
+        for j in (1, 2)
+        for k in ("static", "spectrum", "dynamic", "trajectory", "velocity")
+    ]
     names += ["errors.png", "validation.png"]
     assert [os.path.basename(p) for p in paths] == names
     # Atomic writes leave no temporary files behind.
@@ -91,8 +110,9 @@ def test_write_all_plots_writes_every_png_at_its_size(cosine, tmp_path):
 def test_write_all_plots_without_truth_or_validation(cosine, tmp_path):
     cam, est, _ = cosine
     paths = plots.write_all_plots(dataclasses.replace(cam, truth=None), est[1:], str(tmp_path))
-    assert [os.path.basename(p) for p in paths] == [f"joint2_{k}.png" for k in
-                                                    ("static", "spectrum", "dynamic", "trajectory", "velocity")]
+    assert [os.path.basename(p) for p in paths] == [
+        f"joint2_{k}.png" for k in ("static", "spectrum", "dynamic", "trajectory", "velocity")
+    ]
 
 
 def test_static_plot_marks_the_windows_the_estimator_used(cosine):
@@ -111,7 +131,9 @@ def test_static_plot_marks_the_windows_the_estimator_used(cosine):
             inside = (rec.t_accel >= ta) & (rec.t_accel <= tb)
             np.testing.assert_allclose(mean, rec.accel[inside].mean(axis=0), rtol=0, atol=1e-12)
             assert ang == w.angle
-        np.testing.assert_allclose(d.residual, d.window_mean - e.static_model.predict(d.window_angle), atol=1e-12)
+        np.testing.assert_allclose(
+            d.residual, d.window_mean - e.static_model.predict(d.window_angle), atol=1e-12
+        )
         # A still window holds no ringing: its spread is near the 1e-3 m/s^2 noise
         # (ringing after a step is 50e-3 m/s^2).
         for ta, tb in d.windows:
@@ -140,7 +162,9 @@ def test_motion_fundamental_of_eq_11(cosine):
     cam, _, _ = cosine
     for j in (1, 2):
         rec = cam.test(j, "dynamic")
-        f0 = plots.motion_fundamental_hz(rec.t_joints, cam.robot.counts_to_angles(rec.counts[:, j - 1], joint=j))
+        f0 = plots.motion_fundamental_hz(
+            rec.t_joints, cam.robot.counts_to_angles(rec.counts[:, j - 1], joint=j)
+        )
         # Half-span crossings interpolated between 1 ms samples of a 2 s period.
         assert f0 == pytest.approx(COSINE.f0_hz, rel=1e-5)
     t = np.linspace(0.0, 2.0, 2001)
@@ -159,17 +183,25 @@ def test_spectrum_shows_the_vibration_with_its_power(cosine):
     assert abs(d.frequency[k] - VIB_HZ) <= df
     # A sinusoid of amplitude A carries A^2 / 2 of power, all within a few
     # bins of its frequency (Hann window main lobe: +-2 bins).
-    power = np.sum(d.psd[k - 4:k + 5, 0]) * df
-    assert power == pytest.approx(VIB_M_S2 ** 2 / 2, rel=0.1)
+    power = np.sum(d.psd[k - 4 : k + 5, 0]) * df
+    assert power == pytest.approx(VIB_M_S2**2 / 2, rel=0.1)
     # y carries no vibration: orders of magnitude less there.
-    assert np.sum(d.psd[k - 4:k + 5, 1]) * df < 1e-3 * power
+    assert np.sum(d.psd[k - 4 : k + 5, 1]) * df < 1e-3 * power
 
 
 def test_dynamic_output_filter_gain(cosine):
     cam, _, clean = cosine
     t, filtered = plots.dynamic_output(cam, 1)
-    t2, filtered_clean = plots.dynamic_output(dataclasses.replace(cam, tests=[
-        dataclasses.replace(r, accel=clean[1]) if (r.joint, r.kind) == (1, "dynamic") else r for r in cam.tests]), 1)
+    t2, filtered_clean = plots.dynamic_output(
+        dataclasses.replace(
+            cam,
+            tests=[
+                dataclasses.replace(r, accel=clean[1]) if (r.joint, r.kind) == (1, "dynamic") else r
+                for r in cam.tests
+            ],
+        ),
+        1,
+    )
     np.testing.assert_array_equal(t, t2)
     # The filter is linear: what is left of the 30 Hz vibration has the
     # zero-phase 4th-order Butterworth gain 1 / (1 + (f / fc)^8) at 20 Hz.
@@ -183,7 +215,9 @@ def test_encoder_velocity_against_eq_11(cosine):
     t, om, om_sg, t_sg = plots.encoder_velocity(cam, 1)
     _, om_true, _ = cosine_move(t, COSINE.rest_s, COSINE.f0_hz, 0.0, np.deg2rad(COSINE.theta_s_deg))
     w0 = 2 * np.pi * COSINE.f0_hz
-    jump = np.deg2rad(COSINE.theta_s_deg) * w0 ** 2 / 2  # alpha jumps by this at start and end, rad/s^2
+    jump = (
+        np.deg2rad(COSINE.theta_s_deg) * w0**2 / 2
+    )  # alpha jumps by this at start and end, rad/s^2
     # A zero-phase low-pass of corner fc smears a step of the derivative over
     # ~ 1 / (2 pi fc): near the two kinks the rate is off by less than
     # jump / (2 pi fc); away from them only by the filter's gain error.
@@ -193,7 +227,9 @@ def test_encoder_velocity_against_eq_11(cosine):
     far = np.min(np.abs(t[:, None] - kinks[None, :]), axis=1) > 0.2
     assert np.max(err[far]) < 1e-3 * np.max(np.abs(om_true))
     # The Savitzky-Golay rate of the identification, on its own grid.
-    _, om_sg_true, _ = cosine_move(t_sg, COSINE.rest_s, COSINE.f0_hz, 0.0, np.deg2rad(COSINE.theta_s_deg))
+    _, om_sg_true, _ = cosine_move(
+        t_sg, COSINE.rest_s, COSINE.f0_hz, 0.0, np.deg2rad(COSINE.theta_s_deg)
+    )
     far_sg = np.min(np.abs(t_sg[:, None] - kinks[None, :]), axis=1) > 0.2
     assert np.max(np.abs(om_sg - om_sg_true)[far_sg]) < 1e-3 * np.max(np.abs(om_true))
 
@@ -202,7 +238,9 @@ def test_encoder_velocity_filter_gain(cosine):
     cam, _, _ = cosine
     rec = cam.test(1, "dynamic")
     amp_rad = 1e-4
-    ripple = np.round(amp_rad * np.sin(2 * np.pi * VIB_HZ * rec.t_joints) * CPR / (2 * np.pi)).astype(np.int64)
+    ripple = np.round(
+        amp_rad * np.sin(2 * np.pi * VIB_HZ * rec.t_joints) * CPR / (2 * np.pi)
+    ).astype(np.int64)
     counts = rec.counts.copy()
     counts[:, 0] += ripple
     rippled = dataclasses.replace(cam, tests=[dataclasses.replace(rec, counts=counts)])
@@ -237,14 +275,24 @@ def test_trajectory_is_the_double_integration_estimate(cosine):
 
 def _discretisation_bound(z, p, t):
     """Trapezoid bound (m) of double integration under the quintic motion."""
-    return trapezoid_bounds(z, p, t, lambda tf: quintic_move(tf, 0.0, 2.0, 0.0, np.deg2rad(150.0)))[1]
+    return trapezoid_bounds(z, p, t, lambda tf: quintic_move(tf, 0.0, 2.0, 0.0, np.deg2rad(150.0)))[
+        1
+    ]
 
 
 def test_reconstructed_trajectory_against_the_known_circle():
     # Noise-free, smooth (degree-5) rest-to-rest motion of 150 deg over 2 s:
     # only the integration's discretisation and the 20 Hz filter remain.
-    proto = SyntheticProtocol(n_steps=6, move_s=0.2, settle_s=0.3, collect_s=0.5, settle_amplitude_m_s2=0.0,
-                              dynamic="quintic", dynamic_duration_s=2.0, theta_s_deg=150.0)
+    proto = SyntheticProtocol(
+        n_steps=6,
+        move_s=0.2,
+        settle_s=0.3,
+        collect_s=0.5,
+        settle_amplitude_m_s2=0.0,
+        dynamic="quintic",
+        dynamic_duration_s=2.0,
+        theta_s_deg=150.0,
+    )
     cam = _campaign(proto, LINES[1:])
     # The move starts at once: no rest to re-zero on, integrated as the paper.
     with pytest.warns(RuntimeWarning, match="rest before the motion"):
@@ -280,8 +328,15 @@ def test_joint_errors_against_known_perturbation(cosine, tmp_path):
         perp = tangent_basis(tj.axis_direction)[:, 0]
         z = rotation_about(perp, np.array([angle]))[0] @ tj.axis_direction
         other = np.cross(tj.axis_direction, perp)
-        perturbed.append(dataclasses.replace(e, direction=z, point=tj.axis_point + shift * other,
-                                             direction_std_rad=1e-3, point_std_m=2e-3))
+        perturbed.append(
+            dataclasses.replace(
+                e,
+                direction=z,
+                point=tj.axis_point + shift * other,
+                direction_std_rad=1e-3,
+                point_std_m=2e-3,
+            )
+        )
     d = plots.joint_errors(perturbed, cam.truth)
     np.testing.assert_array_equal(d.joints, [1, 2])
     np.testing.assert_allclose(d.axis_error_rad, [2e-3, 0.5e-3], rtol=1e-9)

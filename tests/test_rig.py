@@ -30,10 +30,19 @@ def _simulate(joint, kind, triad_params):
     spec = next(s for s in specs if s.kind == kind)
     servo = servo_params_for_campaign(model, q_start, specs, scenario.plant_time_step_s)
     rig = make_calibration_rig(
-        true_model=model, servo_params=servo, triad_params=triad_params, ad_config=scenario.ad,
-        joint_sensor_config=scenario.joint_sensors, q_start=q_start, joint_index=joint - 1,
-        motion=spec.motion, time_step=scenario.plant_time_step_s, log_analog=True, log_state=True,
-        triad_kinematics=TRIAD_KINEMATICS[kind])
+        true_model=model,
+        servo_params=servo,
+        triad_params=triad_params,
+        ad_config=scenario.ad,
+        joint_sensor_config=scenario.joint_sensors,
+        q_start=q_start,
+        joint_index=joint - 1,
+        motion=spec.motion,
+        time_step=scenario.plant_time_step_s,
+        log_analog=True,
+        log_state=True,
+        triad_kinematics=TRIAD_KINEMATICS[kind],
+    )
     return model, q_start, spec, simulate_rig(rig, q_start=q_start, seed=3)
 
 
@@ -46,8 +55,10 @@ def test_ideal_triad_matches_specific_force_from_fk_during_dynamic_test():
     # The analog readings on the joint samples' stamps.
     shift = int(round((logs.t_joints[0] - logs.t_analog[0]) / h))
     assert shift >= 0
-    analog = logs.analog[shift:shift + len(logs.t_joints)]
-    np.testing.assert_allclose(logs.t_analog[shift:shift + len(analog)], logs.t_joints[:len(analog)], atol=1e-12)
+    analog = logs.analog[shift : shift + len(logs.t_joints)]
+    np.testing.assert_allclose(
+        logs.t_analog[shift : shift + len(analog)], logs.t_joints[: len(analog)], atol=1e-12
+    )
     T_WS = model.base_matrix @ model.forward_kinematics(logs.q_true)
     R = T_WS[:, :3, :3]
     g_W = np.array([0.0, 0.0, -STANDARD_GRAVITY_M_S2])
@@ -64,8 +75,8 @@ def test_ideal_triad_matches_specific_force_from_fk_during_dynamic_test():
         a = (p[2:] - 2.0 * p[1:-1] + p[:-2]) / h**2  # centred at samples 1..N-2
         expected[1:-1, k] = np.einsum("tij,ti->tj", R[1:-1], a - g_W)[:, k]
     moving = (logs.t_joints > 0.5) & (logs.t_joints < spec.motion.duration_s - 0.2)
-    moving[len(analog):] = False
-    err = np.abs(analog[moving[:len(analog)]] - expected[moving])
+    moving[len(analog) :] = False
+    err = np.abs(analog[moving[: len(analog)]] - expected[moving])
     # The motion is real: several m/s^2 of dynamic specific force.
     assert np.ptp(expected[moving], axis=0).max() > 5.0
     # Rounding only: positions of ~1 m differenced at h = 1 ms lose
@@ -93,7 +104,9 @@ def test_ad_samples_are_the_filtered_analog_readings_at_their_stamps():
     zi = lfilter_zi(num, den)
     filtered = np.column_stack([lfilter(num, den, u, zi=zi * u[0])[0] for u in logs.analog.T])
     at = {int(round(t / h)): i for i, t in enumerate(logs.t_analog)}
-    rows = [(j, at[int(round(t / h))]) for j, t in enumerate(logs.t_accel) if int(round(t / h)) in at]
+    rows = [
+        (j, at[int(round(t / h))]) for j, t in enumerate(logs.t_accel) if int(round(t / h)) in at
+    ]
     assert len(rows) > 0.9 * len(logs.t_accel)
     j, i = np.array(rows).T
     lsb = 2 * scenario.ad.accel_range_m_s2 / 2**scenario.ad.accel_bits

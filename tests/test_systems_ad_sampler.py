@@ -18,20 +18,24 @@ def _one(cutoff, lo=-1.0, hi=1.0, bits=8):
 
 
 def test_saturates_and_rounds_to_the_configured_codes():
-    params = ADSamplerParams(channels=[_one(250.0), _one(250.0), _one(250.0),
-                                       _one(250.0, lo=0.0, hi=100.0, bits=10)])
+    params = ADSamplerParams(
+        channels=[_one(250.0), _one(250.0), _one(250.0), _one(250.0, lo=0.0, hi=100.0, bits=10)]
+    )
     ad = ADSampler(params=params)
     ctx = ad.CreateDefaultContext()
     v = np.array([0.3, 5.0, -5.0, 37.0])
     ad.analog_input.FixValue(ctx, v)
     sim = Simulator(ad, ctx)
-    sim.AdvanceTo(0.0101)           # filter settled (FIR at 250 Hz / 1 kHz)
+    sim.AdvanceTo(0.0101)  # filter settled (FIR at 250 Hz / 1 kHz)
     # 8 bits over [-1, 1]: lsb 1/128; 0.3 -> 166.4 lsb above -1 -> code 166.
     # 10 bits over [0, 100]: lsb 100/1024; 37 -> 378.88 -> code 379.
     codes = ad.codes_output.Eval(ctx)
     np.testing.assert_array_equal(codes, [166.0, 255.0, 0.0, 379.0])
-    np.testing.assert_allclose(ad.sampled_output.Eval(ctx),
-                               [-1 + 166 / 128, 1 - 1 / 128, -1.0, 379 * 100 / 1024], rtol=1e-12)
+    np.testing.assert_allclose(
+        ad.sampled_output.Eval(ctx),
+        [-1 + 166 / 128, 1 - 1 / 128, -1.0, 379 * 100 / 1024],
+        rtol=1e-12,
+    )
     np.testing.assert_allclose(ad.lsb, [1 / 128] * 3 + [100 / 1024])
 
 
@@ -47,20 +51,23 @@ def test_steady_start_avoids_the_slow_temperature_transient():
 
 
 def _amplitude(t, y, f):
-    A = np.column_stack([np.sin(2 * math.pi * f * t), np.cos(2 * math.pi * f * t),
-                         np.ones_like(t)])
+    A = np.column_stack([np.sin(2 * math.pi * f * t), np.cos(2 * math.pi * f * t), np.ones_like(t)])
     c = np.linalg.lstsq(A, y, rcond=None)[0]
     return math.hypot(c[0], c[1])
 
 
 @pytest.mark.parametrize("fc, fs", [(250.0, 500.0), (1.0, 500.0), (20.0, 500.0)])
 def test_minus_3db_at_the_configured_corner(fc, fs):
-    params = ADSamplerParams(channels=[_one(fc, -2.0, 2.0, 24), _one(fc, -2.0, 2.0, 24)],
-                             sample_period=1 / fs, filter_period=1e-3)
+    params = ADSamplerParams(
+        channels=[_one(fc, -2.0, 2.0, 24), _one(fc, -2.0, 2.0, 24)],
+        sample_period=1 / fs,
+        filter_period=1e-3,
+    )
     builder = DiagramBuilder()
     # Channel 0 at the corner, channel 1 at a tenth of it (gain ~0.995).
-    sine = builder.AddSystem(Sine(np.ones(2), 2 * math.pi * np.array([fc, fc / 10]),
-                                  np.array([0.3, 0.3])))
+    sine = builder.AddSystem(
+        Sine(np.ones(2), 2 * math.pi * np.array([fc, fc / 10]), np.array([0.3, 0.3]))
+    )
     ad = builder.AddSystem(ADSampler(params=params))
     builder.Connect(sine.get_output_port(0), ad.analog_input)
     lf = LogVectorOutput(ad.filtered_output, builder, publish_period=1e-3)
@@ -75,13 +82,13 @@ def test_minus_3db_at_the_configured_corner(fc, fs):
     assert _amplitude(t[keep], y[0, keep], fc) == pytest.approx(1 / math.sqrt(2), rel=1e-3)
     # A decade below: the first-order value 1/sqrt(1.01) (frequency warping
     # of the bilinear map is negligible there).
-    assert _amplitude(t[keep], y[1, keep], fc / 10) == pytest.approx(
-        1 / math.sqrt(1.01), rel=2e-3)
+    assert _amplitude(t[keep], y[1, keep], fc / 10) == pytest.approx(1 / math.sqrt(1.01), rel=2e-3)
 
 
 def test_converter_samples_at_the_configured_rate():
-    params = ADSamplerParams(channels=[_one(250.0, -10.0, 10.0, 16)],
-                             sample_period=0.004, filter_period=0.001)
+    params = ADSamplerParams(
+        channels=[_one(250.0, -10.0, 10.0, 16)], sample_period=0.004, filter_period=0.001
+    )
     ramp = PiecewisePolynomial.FirstOrderHold([0.0, 1.0], np.array([[0.0, 1.0]]))
     builder = DiagramBuilder()
     src = builder.AddSystem(TrajectorySource(ramp))
@@ -92,14 +99,14 @@ def test_converter_samples_at_the_configured_rate():
     sim = Simulator(diagram)
     sim.AdvanceTo(0.1)
     c = log.FindLog(sim.get_context()).data()[0]
-    changes = np.flatnonzero(np.diff(c)) + 1       # log indices (ms) of new codes
+    changes = np.flatnonzero(np.diff(c)) + 1  # log indices (ms) of new codes
     assert changes.size > 10
-    assert np.all(changes % 4 == 1)                # seen 1 ms after each 4 ms sample
+    assert np.all(changes % 4 == 1)  # seen 1 ms after each 4 ms sample
 
 
 def test_rejects_bad_configuration():
     with pytest.raises(ValueError):
-        ADSampler(params=ADSamplerParams(channels=[_one(600.0)]))       # above Nyquist
+        ADSampler(params=ADSamplerParams(channels=[_one(600.0)]))  # above Nyquist
     with pytest.raises(ValueError):
         ADSampler(params=ADSamplerParams(channels=[_one(10.0)], sample_period=0.0025))
     with pytest.raises(ValueError):

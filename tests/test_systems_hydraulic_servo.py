@@ -14,8 +14,12 @@ from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, Tr
 from pydrake.trajectories import PiecewisePolynomial
 
 from systems.hydraulic_servo import HydraulicServo, coupled_loop_poles
-from systems.hydraulic_servo_params import (HydraulicServoParams, oil_spring_frequency_hz,
-                                            servo_params_for_inertia, static_stiffness)
+from systems.hydraulic_servo_params import (
+    HydraulicServoParams,
+    oil_spring_frequency_hz,
+    servo_params_for_inertia,
+    static_stiffness,
+)
 
 DT = 1e-3
 
@@ -27,23 +31,37 @@ def closed_loop_matrix(p: HydraulicServoParams, J: float) -> np.ndarray:
     Kq, Dm = p.flow_gain[0], p.displacement[0]
     Kce = p.flow_pressure_coefficient[0] + p.leakage_coefficient[0]
     Ch = p.volume[0] / (4 * p.bulk_modulus[0])
-    return np.array([
-        [0, 1, 0, 0],
-        [0, 0, 0, Dm / J],
-        [-Kp / tau, -Kd / tau, -1 / tau, 0],
-        [0, -Dm / Ch, Kq / Ch, -Kce / Ch],
-    ])
+    return np.array(
+        [
+            [0, 1, 0, 0],
+            [0, 0, 0, Dm / J],
+            [-Kp / tau, -Kd / tau, -1 / tau, 0],
+            [0, -Dm / Ch, Kq / Ch, -Kce / Ch],
+        ]
+    )
 
 
 @pytest.mark.parametrize("J", [0.03, 1.5, 6.0])
 def test_sizing_places_the_closed_loop_poles(J):
-    p = servo_params_for_inertia([J], bandwidth_hz=7.0, hydraulic_frequency_hz=30.0,
-                                 decay_rate_per_s=10.0, spool_bandwidth_hz=120.0)
+    p = servo_params_for_inertia(
+        [J],
+        bandwidth_hz=7.0,
+        hydraulic_frequency_hz=30.0,
+        decay_rate_per_s=10.0,
+        spool_bandwidth_hz=120.0,
+    )
     ev = np.sort_complex(np.linalg.eigvals(closed_loop_matrix(p, J)))
     W = 2 * math.pi * 30.0
-    want = np.sort_complex(np.array([
-        -2 * math.pi * 7.0, -2 * math.pi * 120.0,
-        complex(-10.0, math.sqrt(W**2 - 100.0)), complex(-10.0, -math.sqrt(W**2 - 100.0))]))
+    want = np.sort_complex(
+        np.array(
+            [
+                -2 * math.pi * 7.0,
+                -2 * math.pi * 120.0,
+                complex(-10.0, math.sqrt(W**2 - 100.0)),
+                complex(-10.0, -math.sqrt(W**2 - 100.0)),
+            ]
+        )
+    )
     np.testing.assert_allclose(ev, want, rtol=1e-8)
     # The oil spring against J alone is a mode of tens of Hz.
     assert 25.0 < oil_spring_frequency_hz(p, [J])[0] < 35.0
@@ -61,8 +79,9 @@ def test_sampled_loop_correction_reaches_the_target_decay():
 
 def _servo_alone(params, desired, measured, feedforward=None, t_end=0.05):
     builder = DiagramBuilder()
-    servo = builder.AddSystem(HydraulicServo(params=params, time_step=DT,
-                                             with_feedforward=feedforward is not None))
+    servo = builder.AddSystem(
+        HydraulicServo(params=params, time_step=DT, with_feedforward=feedforward is not None)
+    )
     log = LogVectorOutput(servo.torque_output, builder, publish_period=DT)
     diagram = builder.Build()
     sim = Simulator(diagram)
@@ -84,14 +103,16 @@ def test_fixed_error_gives_the_closed_form_pressure_rise():
     assert u < p.spool_limit[0]
     servo, ctx, t, tau = _servo_alone(p, [e, 0.0], [0.0, 0.0])
     lam = (p.flow_pressure_coefficient[0] + p.leakage_coefficient[0]) / (
-        p.volume[0] / (4 * p.bulk_modulus[0]))
+        p.volume[0] / (4 * p.bulk_modulus[0])
+    )
     mu = 1 / p.spool_time_constant[0]
     Ch = p.volume[0] / (4 * p.bulk_modulus[0])
     # The sample at t = k DT is the state after k updates (zero-order hold
     # of u over each step, so the discrete solution is exact at t_k).
     ts = t
-    P = (p.flow_gain[0] * u / Ch) * ((1 - np.exp(-lam * ts)) / lam
-                                    - (np.exp(-mu * ts) - np.exp(-lam * ts)) / (lam - mu))
+    P = (p.flow_gain[0] * u / Ch) * (
+        (1 - np.exp(-lam * ts)) / lam - (np.exp(-mu * ts) - np.exp(-lam * ts)) / (lam - mu)
+    )
     np.testing.assert_allclose(tau[0], p.displacement[0] * P, rtol=1e-9, atol=1e-9)
 
 
@@ -116,9 +137,11 @@ def test_feedforward_and_holding_torque():
     servo = builder.AddSystem(HydraulicServo(params=p, time_step=DT, with_feedforward=True))
     diagram = builder.Build()
     ctx = diagram.CreateDefaultContext()
-    for port, v in ((servo.desired_state_input, np.zeros(4)),
-                    (servo.measured_state_input, np.zeros(4)),
-                    (servo.feedforward_torque_input, tau_ff)):
+    for port, v in (
+        (servo.desired_state_input, np.zeros(4)),
+        (servo.measured_state_input, np.zeros(4)),
+        (servo.feedforward_torque_input, tau_ff),
+    ):
         port.FixValue(servo.GetMyMutableContextFromRoot(ctx), v)
     servo.set_holding_torque(ctx, tau_ff)
     sctx = servo.GetMyContextFromRoot(ctx)
@@ -136,17 +159,21 @@ def _pendulum(J, *, sampled, step_deg=1.0, t_step=1.0, t_end=4.5, L=1.0):
     builder = DiagramBuilder()
     plant = builder.AddSystem(MultibodyPlant(DT))
     plant.SetUseSampledOutputPorts(sampled)
-    body = plant.AddRigidBody("link", SpatialInertia.MakeFromCentralInertia(
-        m, [L, 0, 0], RotationalInertia(1e-9, 1e-9, 1e-9)))
-    joint = plant.AddJoint(RevoluteJoint("pin", plant.world_frame(), body.body_frame(),
-                                         [0, 1, 0], damping=0.0))
+    body = plant.AddRigidBody(
+        "link",
+        SpatialInertia.MakeFromCentralInertia(m, [L, 0, 0], RotationalInertia(1e-9, 1e-9, 1e-9)),
+    )
+    joint = plant.AddJoint(
+        RevoluteJoint("pin", plant.world_frame(), body.body_frame(), [0, 1, 0], damping=0.0)
+    )
     plant.AddJointActuator("actuator", joint)
     plant.Finalize()
     p = servo_params_for_inertia([J], time_step=DT, plant_first=sampled)
     servo = builder.AddSystem(HydraulicServo(params=p, time_step=DT))
     th1 = math.radians(step_deg)
     traj = PiecewisePolynomial.ZeroOrderHold(
-        [0.0, t_step, 100.0], np.array([[0.0, th1, th1], [0.0, 0.0, 0.0]]))
+        [0.0, t_step, 100.0], np.array([[0.0, th1, th1], [0.0, 0.0, 0.0]])
+    )
     src = builder.AddSystem(TrajectorySource(traj))
     builder.Connect(src.get_output_port(), servo.desired_state_input)
     builder.Connect(plant.get_state_output_port(), servo.measured_state_input)
@@ -213,8 +240,11 @@ def test_seven_joint_arm_steps_settle_without_blow_up():
     # Every joint steps by 1 degree at t = 0.2 s (harder than one at a time).
     q1 = q_ref + math.radians(1.0)
     traj = PiecewisePolynomial.ZeroOrderHold(
-        [0.0, 0.2, 100.0], np.column_stack([np.r_[q_ref, np.zeros(n)],
-                                            np.r_[q1, np.zeros(n)], np.r_[q1, np.zeros(n)]]))
+        [0.0, 0.2, 100.0],
+        np.column_stack(
+            [np.r_[q_ref, np.zeros(n)], np.r_[q1, np.zeros(n)], np.r_[q1, np.zeros(n)]]
+        ),
+    )
     src = builder.AddSystem(TrajectorySource(traj))
     ff = builder.AddSystem(ConstantVectorSource(tau_g))
     builder.Connect(src.get_output_port(), servo.desired_state_input)

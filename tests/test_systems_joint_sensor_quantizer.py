@@ -10,8 +10,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from systems.joint_sensor_quantizer import (JointSensorParams, JointSensorQuantizer,
-                                            angles_to_counts)
+from systems.joint_sensor_quantizer import JointSensorParams, JointSensorQuantizer, angles_to_counts
 
 
 def _counts_after_one_sample(quantizer, value):
@@ -24,20 +23,21 @@ def _counts_after_one_sample(quantizer, value):
 
 def test_counts_step_by_one_per_resolution_and_floor():
     cpr = [400000.0, 4096.0]
-    q = JointSensorQuantizer(params=JointSensorParams(
-        counts_per_revolution=cpr, zero_angle=[0.0, 0.0]), positions_only=True)
+    q = JointSensorQuantizer(
+        params=JointSensorParams(counts_per_revolution=cpr, zero_angle=[0.0, 0.0]),
+        positions_only=True,
+    )
     lsb = 2 * math.pi / np.array(cpr)
     for k in (-3, 0, 1, 12345):
-        inside = (k + 0.5) * lsb          # middle of count k
+        inside = (k + 0.5) * lsb  # middle of count k
         np.testing.assert_array_equal(_counts_after_one_sample(q, inside), [k, k])
-        below = (k - 0.25) * lsb          # just below the next-lower edge
+        below = (k - 0.25) * lsb  # just below the next-lower edge
         np.testing.assert_array_equal(_counts_after_one_sample(q, below), [k - 1, k - 1])
 
 
 def test_zero_angle_and_state_input():
-    params = JointSensorParams(counts_per_revolution=[400000.0, 400000.0],
-                               zero_angle=[0.1, -0.2])
-    q = JointSensorQuantizer(params=params)     # takes the 2n plant state
+    params = JointSensorParams(counts_per_revolution=[400000.0, 400000.0], zero_angle=[0.1, -0.2])
+    q = JointSensorQuantizer(params=params)  # takes the 2n plant state
     theta = np.array([0.1 + math.radians(90.0), -0.2 - math.radians(45.0) + 1e-9])
     c = _counts_after_one_sample(q, np.r_[theta, 5.0, -5.0])
     np.testing.assert_array_equal(c, [100000.0, -50000.0])
@@ -51,8 +51,11 @@ def test_samples_at_1khz_and_holds():
     traj = PiecewisePolynomial.FirstOrderHold([0.0, 1.0], np.array([[0.0, rate]]))
     builder = DiagramBuilder()
     src = builder.AddSystem(TrajectorySource(traj))
-    q = builder.AddSystem(JointSensorQuantizer(
-        params=JointSensorParams.uniform(1, counts_per_revolution=cpr), positions_only=True))
+    q = builder.AddSystem(
+        JointSensorQuantizer(
+            params=JointSensorParams.uniform(1, counts_per_revolution=cpr), positions_only=True
+        )
+    )
     builder.Connect(src.get_output_port(), q.joint_state_input)
     log = LogVectorOutput(q.counts_output, builder, publish_period=2.5e-4)
     diagram = builder.Build()
@@ -71,11 +74,13 @@ def test_samples_at_1khz_and_holds():
 
 def test_rejects_bad_parameters():
     with pytest.raises(ValueError):
-        JointSensorQuantizer(params=JointSensorParams(counts_per_revolution=[0.0],
-                                                      zero_angle=[0.0]))
+        JointSensorQuantizer(
+            params=JointSensorParams(counts_per_revolution=[0.0], zero_angle=[0.0])
+        )
     with pytest.raises(ValueError):
-        JointSensorQuantizer(params=JointSensorParams(counts_per_revolution=[1.0, 2.0],
-                                                      zero_angle=[0.0]))
+        JointSensorQuantizer(
+            params=JointSensorParams(counts_per_revolution=[1.0, 2.0], zero_angle=[0.0])
+        )
 
 
 def test_params_round_trip_through_yaml():

@@ -16,11 +16,22 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
-from systems.triaxial_accelerometer import (KINEMATICS, add_triaxial_accelerometer, apply_sensor_errors,
-                                            misaligned_axes, vibration_basis)
-from systems.triaxial_accelerometer_params import (QA700_BIAS_MAX, QA700_TRIAD_MISALIGNMENT_MAX,
-                                                   TriadParams, ideal, qa700, qa3000,
-                                                   with_paper_vibration)
+from systems.triaxial_accelerometer import (
+    KINEMATICS,
+    add_triaxial_accelerometer,
+    apply_sensor_errors,
+    misaligned_axes,
+    vibration_basis,
+)
+from systems.triaxial_accelerometer_params import (
+    QA700_BIAS_MAX,
+    QA700_TRIAD_MISALIGNMENT_MAX,
+    TriadParams,
+    ideal,
+    qa700,
+    qa3000,
+    with_paper_vibration,
+)
 
 DT = 1e-3
 G = 9.81
@@ -34,23 +45,27 @@ def test_ideal_error_model_is_the_identity():
 
 def test_error_terms_follow_the_model():
     dT = 4.0
-    p = dc.replace(ideal(), scale_factor_error=[1e-3, 0.0, 0.0],
-                   scale_factor_thermal=[2e-4, 1e-5, 1e-6] + [0.0] * 6,
-                   bias=[0.0, 0.05, 0.0], bias_thermal=[0.0] * 3 + [7e-4, 2e-5, 3e-6] + [0.0] * 3,
-                   second_order_nonlinearity=[0.0, 0.0, 4.8e-6],
-                   misalignment=[0.0] * 4 + [2e-3, 0.0], output_range=300.0)
+    p = dc.replace(
+        ideal(),
+        scale_factor_error=[1e-3, 0.0, 0.0],
+        scale_factor_thermal=[2e-4, 1e-5, 1e-6] + [0.0] * 6,
+        bias=[0.0, 0.05, 0.0],
+        bias_thermal=[0.0] * 3 + [7e-4, 2e-5, 3e-6] + [0.0] * 3,
+        second_order_nonlinearity=[0.0, 0.0, 4.8e-6],
+        misalignment=[0.0] * 4 + [2e-3, 0.0],
+        output_range=300.0,
+    )
     f = np.array([[9.0, 1.0, 2.0], [3.0, -4.0, 5.0], [6.0, 7.0, 8.0]])
-    y = apply_sensor_errors(p, f, 25.0 + dT, noise=[1e-4, 2e-4, 3e-4],
-                            vibration=[0.01, 0.02, 0.03])
+    y = apply_sensor_errors(p, f, 25.0 + dT, noise=[1e-4, 2e-4, 3e-4], vibration=[0.01, 0.02, 0.03])
     sx = 1 + 1e-3 + 2e-4 * dT + 1e-5 * dT**2 + 1e-6 * dT**3
     by = 0.05 + 7e-4 * dT + 2e-5 * dT**2 + 3e-6 * dT**3
-    az = (8.0 + 2e-3 * 6.0) / math.sqrt(1 + 4e-6)   # z tilted toward x by 2 mrad
-    want = [sx * 9.0 + 1e-4 + 0.01, -4.0 + by + 2e-4 + 0.02,
-            az + 4.8e-6 * az**2 + 3e-4 + 0.03]
+    az = (8.0 + 2e-3 * 6.0) / math.sqrt(1 + 4e-6)  # z tilted toward x by 2 mrad
+    want = [sx * 9.0 + 1e-4 + 0.01, -4.0 + by + 2e-4 + 0.02, az + 4.8e-6 * az**2 + 3e-4 + 0.03]
     np.testing.assert_allclose(y, want, rtol=1e-13)
     # Clipping at the output range.
-    big = apply_sensor_errors(dc.replace(ideal(), output_range=300.0),
-                              np.diag([400.0, -500.0, 1.0]), 25.0)
+    big = apply_sensor_errors(
+        dc.replace(ideal(), output_range=300.0), np.diag([400.0, -500.0, 1.0]), 25.0
+    )
     np.testing.assert_array_equal(big, [300.0, -300.0, 1.0])
 
 
@@ -72,15 +87,20 @@ def _rig(params, *, spin=None, gravity=True, X_WB=None, X_BS=None, kinematics="s
         plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, 0.0])
     else:
         plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -G])
-    body = plant.AddRigidBody("triad", SpatialInertia.MakeFromCentralInertia(
-        0.67, [0, 0, 0], RotationalInertia(1e-3, 1e-3, 1e-3)))
+    body = plant.AddRigidBody(
+        "triad",
+        SpatialInertia.MakeFromCentralInertia(0.67, [0, 0, 0], RotationalInertia(1e-3, 1e-3, 1e-3)),
+    )
     if spin is None:
         plant.WeldFrames(plant.world_frame(), body.body_frame(), X_WB)
     else:
-        plant.AddJoint(RevoluteJoint("pin", plant.world_frame(), body.body_frame(),
-                                     [0, 0, 1], damping=0.0))
+        plant.AddJoint(
+            RevoluteJoint("pin", plant.world_frame(), body.body_frame(), [0, 0, 1], damping=0.0)
+        )
     plant.Finalize()
-    triad = add_triaxial_accelerometer(builder, plant, body, X_BS, params=params, kinematics=kinematics)
+    triad = add_triaxial_accelerometer(
+        builder, plant, body, X_BS, params=params, kinematics=kinematics
+    )
     return builder, plant, triad
 
 
@@ -105,8 +125,9 @@ def test_spinning_triad_reads_centripetal_terms_at_the_percussion_points(kinemat
     w = 3.0  # rad/s about world z through the origin, no gravity
     d = 0.0182
     X_BS = RigidTransform(RotationMatrix(RollPitchYaw(0.4, -0.3, 0.8)), [0.5, 0.1, 0.2])
-    builder, plant, triad = _rig(ideal(percussion_offset=d), spin=w, gravity=False, X_BS=X_BS,
-                                 kinematics=kinematics)
+    builder, plant, triad = _rig(
+        ideal(percussion_offset=d), spin=w, gravity=False, X_BS=X_BS, kinematics=kinematics
+    )
     diagram = builder.Build()
     sim = Simulator(diagram)
     ctx = sim.get_mutable_context()
@@ -129,13 +150,12 @@ def test_spinning_triad_reads_centripetal_terms_at_the_percussion_points(kinemat
         w2 = w**2
     for k in range(3):
         p = p_WS + R_WS @ (d * np.eye(3)[k])
-        a_W = -w2 * np.array([p[0], p[1], 0.0])      # centripetal, toward the axis
+        a_W = -w2 * np.array([p[0], p[1], 0.0])  # centripetal, toward the axis
         assert got[k] == pytest.approx((R_WS.T @ a_W)[k], abs=1e-9)
     # d matters: at d = 0 the reading differs by w^2 d |e_k x z|^2 (paper eq. 9-10).
     z_S = R_WS.T @ np.array([0, 0, 1.0])
     at_origin = R_WS.T @ (-w2 * np.array([p_WS[0], p_WS[1], 0.0]))
-    np.testing.assert_allclose(got - at_origin,
-                               -w2 * d * (1 - z_S**2), atol=1e-9)
+    np.testing.assert_allclose(got - at_origin, -w2 * d * (1 - z_S**2), atol=1e-9)
 
 
 def _simulate_at_rest(params, seed, t_end=0.3, X_BS=None):
@@ -167,7 +187,7 @@ def test_white_noise_has_the_density_of_the_parameters():
     p = dc.replace(ideal(), noise_density=[density, 2 * density, 0.0])
     t, y, _, _ = _simulate_at_rest(p, 5, t_end=4.0)
     y = y[:, t > 0.0]
-    sigma = density * math.sqrt(0.5 / DT)      # per 1 ms sample, one-sided density
+    sigma = density * math.sqrt(0.5 / DT)  # per 1 ms sample, one-sided density
     np.testing.assert_allclose(np.std(y[0]), sigma, rtol=0.05)
     np.testing.assert_allclose(np.std(y[1]), 2 * sigma, rtol=0.05)
     np.testing.assert_allclose(y[2], G, rtol=0, atol=1e-12)
@@ -177,14 +197,23 @@ def test_white_noise_has_the_density_of_the_parameters():
 
 
 def test_vibration_and_temperature_drift():
-    p = dc.replace(ideal(), vibration_amplitude=[0.1, 0.01, 0.01],
-                   vibration_frequency_hz=[9.0, 14.0, 21.0], vibration_phase=[0.1, 0.2, 0.3],
-                   vibration_tangential_direction=[0.0, 1.0, 1.0],
-                   initial_temperature=22.0, temperature_drift_rate=0.01)
+    p = dc.replace(
+        ideal(),
+        vibration_amplitude=[0.1, 0.01, 0.01],
+        vibration_frequency_hz=[9.0, 14.0, 21.0],
+        vibration_phase=[0.1, 0.2, 0.3],
+        vibration_tangential_direction=[0.0, 1.0, 1.0],
+        initial_temperature=22.0,
+        temperature_drift_rate=0.01,
+    )
     t, y, tt, T = _simulate_at_rest(p, 1, t_end=1.0)
     B = vibration_basis([0.0, 1.0, 1.0])
-    s = np.array([A * np.sin(2 * math.pi * f * t + ph) for A, f, ph in
-                  zip([0.1, 0.01, 0.01], [9.0, 14.0, 21.0], [0.1, 0.2, 0.3])])
+    s = np.array(
+        [
+            A * np.sin(2 * math.pi * f * t + ph)
+            for A, f, ph in zip([0.1, 0.01, 0.01], [9.0, 14.0, 21.0], [0.1, 0.2, 0.3])
+        ]
+    )
     np.testing.assert_allclose(y - np.array([[0.0], [0.0], [G]]), B @ s, atol=1e-12)
     # The drift, updated every 0.1 s from t = 0: a logger at t = k 0.1 s has
     # seen the k updates at 0, ..., (k - 1) 0.1 s.
@@ -199,7 +228,10 @@ def test_presets_are_seeded_bounded_and_load_from_yaml():
     assert np.all(np.linalg.norm(tilt, axis=1) <= QA700_TRIAD_MISALIGNMENT_MAX)
     assert abs(a.percussion_offset - 0.0182) < 4 * 0.00025
     hi = qa3000(seed=2)
-    assert np.all(np.linalg.norm(np.asarray(hi.misalignment).reshape(3, 2), axis=1) <= QA700_TRIAD_MISALIGNMENT_MAX)
+    assert np.all(
+        np.linalg.norm(np.asarray(hi.misalignment).reshape(3, 2), axis=1)
+        <= QA700_TRIAD_MISALIGNMENT_MAX
+    )
     assert hi.noise_density[0] < a.noise_density[0]
     text = yaml_dump_typed(a)
     assert yaml_load_typed(schema=TriadParams, data=text) == a
@@ -229,15 +261,19 @@ def test_on_the_arms_triad_body_at_rest():
 
     builder = Builder()
     arm = build_arm_plant(builder, sarcos.nominal_model(), time_step=DT)
-    triad = add_triaxial_accelerometer(builder, arm.plant, arm.triad_body, RigidTransform(),
-                                       params=ideal())
+    triad = add_triaxial_accelerometer(
+        builder, arm.plant, arm.triad_body, RigidTransform(), params=ideal()
+    )
     diagram = builder.Build()
     ctx = diagram.CreateDefaultContext()
     pctx = arm.plant.GetMyMutableContextFromRoot(ctx)
     arm.plant.SetPositions(pctx, sarcos.reference_configuration())
     triad.set_at_rest(ctx)
-    R_WS = arm.plant.CalcRelativeTransform(pctx, arm.plant.world_frame(),
-                                           arm.sensor_frame).rotation().matrix()
+    R_WS = (
+        arm.plant.CalcRelativeTransform(pctx, arm.plant.world_frame(), arm.sensor_frame)
+        .rotation()
+        .matrix()
+    )
     g = -arm.plant.gravity_field().gravity_vector()
     got = triad.ideal_specific_force_output.Eval(triad.GetMyContextFromRoot(ctx))
     np.testing.assert_allclose(got, R_WS.T @ g, atol=1e-9)
@@ -251,7 +287,7 @@ def test_the_system_applies_the_same_error_model_as_the_function():
     ctx = diagram.CreateDefaultContext()
     triad.set_at_rest(ctx)
     tctx = triad.GetMyContextFromRoot(ctx)
-    f = X_WB.rotation().matrix().T @ np.array([0.0, 0.0, G])   # every p_k at rest
+    f = X_WB.rotation().matrix().T @ np.array([0.0, 0.0, G])  # every p_k at rest
     want = apply_sensor_errors(p, np.tile(f, (3, 1)), 31.0)
     np.testing.assert_allclose(triad.specific_force_output.Eval(tctx), want, rtol=1e-14)
-    assert np.max(np.abs(want - f)) > 1e-3        # the errors are really there
+    assert np.max(np.abs(want - f)) > 1e-3  # the errors are really there

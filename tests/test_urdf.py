@@ -37,7 +37,9 @@ def awkward_model():
     return DHModel("awkward", joints, tool=trans(0.1, -0.2, 0.3) @ rot_y(np.pi / 2) @ rot_z(0.4))
 
 
-@pytest.mark.parametrize("model", [true_robot(3), nominal_model(), awkward_model()], ids=lambda m: m.name)
+@pytest.mark.parametrize(
+    "model", [true_robot(3), nominal_model(), awkward_model()], ids=lambda m: m.name
+)
 def test_drake_loads_urdf_and_triad_pose_equals_dh_fk(model):
     plant = load(model_to_urdf(model))
     base = plant.GetBodyByName("link0")
@@ -67,7 +69,9 @@ def test_attach_to_world_places_frame0_at_the_base():
     context = plant.CreateDefaultContext()
     q = random_configurations(model, 1, seed=2)[0]
     plant.SetPositions(context, q)
-    X = plant.CalcRelativeTransform(context, plant.world_frame(), plant.GetFrameByName("triad")).GetAsMatrix4()
+    X = plant.CalcRelativeTransform(
+        context, plant.world_frame(), plant.GetFrameByName("triad")
+    ).GetAsMatrix4()
     np.testing.assert_allclose(X, model.base_matrix @ model.forward_kinematics(q), atol=1e-9)
 
 
@@ -93,12 +97,18 @@ def test_urdf_text_structure_and_full_precision():
     revolute = [j for j in root.findall("joint") if j.get("type") == "revolute"]
     assert [j.get("name") for j in revolute] == [f"joint{i}" for i in range(1, 8)]
     fixed = [j for j in root.findall("joint") if j.get("type") == "fixed"]
-    assert [(j.get("name"), j.find("child").get("link")) for j in fixed] == [("triad_mount", "triad")]
+    assert [(j.get("name"), j.find("child").get("link")) for j in fixed] == [
+        ("triad_mount", "triad")
+    ]
     # Joint 1's origin is Rot_z(theta_offset_1): its yaw, written with repr precision.
     yaw = float(revolute[0].find("origin").get("rpy").split()[2])
-    assert yaw == pytest.approx(model.joints[0].theta_offset, abs=1e-15)  # not rounded to a few digits
+    assert yaw == pytest.approx(
+        model.joints[0].theta_offset, abs=1e-15
+    )  # not rounded to a few digits
     assert float(revolute[2].find("limit").get("upper")) == model.joints[2].q_max
-    assert all(link.find("inertial/mass").get("value") == "2.0" for link in root.findall("link")[:-1])
+    assert all(
+        link.find("inertial/mass").get("value") == "2.0" for link in root.findall("link")[:-1]
+    )
     with pytest.raises(ValueError, match="link masses"):
         model_to_urdf(model, link_masses_kg=[1.0] * 7)
 

@@ -47,7 +47,9 @@ def test_base_placement_along_and_about_axis_1_does_not_matter():
     # Changing d_1 and theta_offset_1 moves only frame 0 (Rot_z and Trans_z
     # commute with joint 1's rotation), so T(q_ref)^-1 T(q) is unchanged.
     truth = true_robot(4)
-    moved = truth.replace_joint(0, d=truth.joints[0].d + 0.3, theta_offset=truth.joints[0].theta_offset - 1.2)
+    moved = truth.replace_joint(
+        0, d=truth.joints[0].d + 0.3, theta_offset=truth.joints[0].theta_offset - 1.2
+    )
     moved = dataclasses.replace(moved, base=trans(1.0, 2.0, 3.0))
     result = validate(moved, truth, reference_counts(), count=1000, seed=1)
     assert result.position.max < 1e-9 and result.orientation.max < 1e-9
@@ -100,7 +102,10 @@ def test_twist_error_on_a_seven_joint_arm_matches_direct_construction():
     qs = truth.counts_to_angles(result.counts)
     tilt = rot_x(DELTA)
     expected_p, expected_r = [], []
-    Tw_ref, Tt_ref = pose(truth.link_transforms, q_ref, tilt), pose(truth.link_transforms, q_ref, np.eye(4))
+    Tw_ref, Tt_ref = (
+        pose(truth.link_transforms, q_ref, tilt),
+        pose(truth.link_transforms, q_ref, np.eye(4)),
+    )
     for q in qs:
         Mw = np.linalg.solve(Tw_ref, pose(truth.link_transforms, q, tilt))
         Mt = np.linalg.solve(Tt_ref, pose(truth.link_transforms, q, np.eye(4)))
@@ -137,7 +142,12 @@ def test_table_lists_every_row_with_its_numbers():
     text = format_validation_table(result)
     rows = [line for line in text.splitlines() if line.startswith("| ") and "---" not in line]
     assert rows[0] == "| model | error | rms | median | max |"
-    assert [r.split("|")[1].strip() for r in rows[1:]] == ["identified", "identified", "nominal", "nominal"]
+    assert [r.split("|")[1].strip() for r in rows[1:]] == [
+        "identified",
+        "identified",
+        "nominal",
+        "nominal",
+    ]
     s = result.position
     assert f"| {s.rms:.4g} | {s.median:.4g} | {s.max:.4g} |" in rows[1]
     assert "1000 configurations" in text

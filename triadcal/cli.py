@@ -13,10 +13,18 @@ import sys
 
 # (name, module, one-line help)
 SUBCOMMANDS = (
-    ("demo", "triadcal.demo_command", "simulate the default scenario, identify it and print the accuracy"),
+    (
+        "demo",
+        "triadcal.demo_command",
+        "simulate the default scenario, identify it and print the accuracy",
+    ),
     ("model", "triadcal.model_command", "print the nominal and a seeded true robot's DH tables"),
     ("simulate", "triadcal.simulate_command", "simulate a scenario and write a campaign folder"),
-    ("identify", "triadcal.identify_command", "identify a campaign and write calibration.json and a report"),
+    (
+        "identify",
+        "triadcal.identify_command",
+        "identify a campaign and write calibration.json and a report",
+    ),
 )
 
 

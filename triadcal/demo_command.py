@@ -22,13 +22,23 @@ def fresh_folder(base: str) -> str:
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("--scenario", default="default",
-                        help=f"scenario to simulate ({', '.join(scenario_names())} or a YAML file)")
-    parser.add_argument("--out", default="triadcal-demo",
-                        help="base name of the demo folder; a fresh one is made beside it (default triadcal-demo)")
-    parser.add_argument("--method", choices=METHODS, default="direct", help="centre-of-rotation method")
+    parser.add_argument(
+        "--scenario",
+        default="default",
+        help=f"scenario to simulate ({', '.join(scenario_names())} or a YAML file)",
+    )
+    parser.add_argument(
+        "--out",
+        default="triadcal-demo",
+        help="base name of the demo folder; a fresh one is made beside it (default triadcal-demo)",
+    )
+    parser.add_argument(
+        "--method", choices=METHODS, default="direct", help="centre-of-rotation method"
+    )
     parser.add_argument("--seed", type=int, help="noise seed (default: the scenario's)")
-    parser.add_argument("--jobs", type=int, help="parallel simulation processes (default: all cores)")
+    parser.add_argument(
+        "--jobs", type=int, help="parallel simulation processes (default: all cores)"
+    )
 
 
 def run(args) -> int:
@@ -43,7 +53,9 @@ def run(args) -> int:
     calibration_dir = os.path.join(folder, "calibration")
     print(f"triadcal demo: simulating the '{scenario.name}' scenario into {campaign_dir}")
     summary = run_campaign(scenario, campaign_dir, jobs=args.jobs)
-    print(f"  {len(summary.tests)} tests, {summary.simulated_s:.0f} simulated s in {summary.wall_s:.0f} s")
+    print(
+        f"  {len(summary.tests)} tests, {summary.simulated_s:.0f} simulated s in {summary.wall_s:.0f} s"
+    )
     print(f"identifying with the '{args.method}' method")
     result = calibrate(campaign_dir, method=args.method)
     write_calibration_folder(result, calibration_dir)

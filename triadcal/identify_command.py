@@ -13,25 +13,48 @@ from kinematics.dh import ModelFormatError
 
 def add_arguments(parser) -> None:
     parser.add_argument("campaign", help="campaign folder (format triadcal-campaign/1)")
-    parser.add_argument("--out", required=True, help="folder for calibration.json, the URDF, report.md, figures")
-    parser.add_argument("--method", choices=METHODS, default="direct", help="centre-of-rotation method")
-    parser.add_argument("--nominal", help="DH model YAML of the uncalibrated arm (joint ranges, validation)")
-    parser.add_argument("--correct-triad", action="store_true",
-                        help="first self-calibrate the triad's gain and bias from the still windows")
+    parser.add_argument(
+        "--out", required=True, help="folder for calibration.json, the URDF, report.md, figures"
+    )
+    parser.add_argument(
+        "--method", choices=METHODS, default="direct", help="centre-of-rotation method"
+    )
+    parser.add_argument(
+        "--nominal", help="DH model YAML of the uncalibrated arm (joint ranges, validation)"
+    )
+    parser.add_argument(
+        "--correct-triad",
+        action="store_true",
+        help="first self-calibrate the triad's gain and bias from the still windows",
+    )
     parser.add_argument("--no-plots", action="store_true", help="skip the figures")
     parser.add_argument("--force", action="store_true", help="replace a non-empty --out folder")
 
 
 def run(args) -> int:
     try:
-        result = calibrate(args.campaign, method=args.method, nominal=args.nominal,
-                           correct_triad=args.correct_triad)
-        written = write_calibration_folder(result, args.out, force=args.force, plots=not args.no_plots)
-    except (CampaignFormatError, ModelFormatError, OutputExistsError, FileNotFoundError, ValueError) as exc:
+        result = calibrate(
+            args.campaign,
+            method=args.method,
+            nominal=args.nominal,
+            correct_triad=args.correct_triad,
+        )
+        written = write_calibration_folder(
+            result, args.out, force=args.force, plots=not args.no_plots
+        )
+    except (
+        CampaignFormatError,
+        ModelFormatError,
+        OutputExistsError,
+        FileNotFoundError,
+        ValueError,
+    ) as exc:
         print(f"triadcal identify: {exc}", file=sys.stderr)
         return 2
     print_summary(result)
-    print(f"\nwrote {', '.join(written[:3])}{' and figures' if len(written) > 3 else ''} to {args.out}")
+    print(
+        f"\nwrote {', '.join(written[:3])}{' and figures' if len(written) > 3 else ''} to {args.out}"
+    )
     return 0
 
 

@@ -29,7 +29,9 @@ def format_dh_table(model: DHModel) -> str:
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("--seed", type=int, default=1, help="seed of the simulated true robot (default 1)")
+    parser.add_argument(
+        "--seed", type=int, default=1, help="seed of the simulated true robot (default 1)"
+    )
     parser.add_argument("--file", help="print this model YAML instead of the Sarcos-like pair")
     parser.add_argument("--save-true", metavar="PATH", help="also write the true robot as YAML")
 

@@ -12,23 +12,33 @@ def parse_joints(text: str) -> list:
     try:
         joints = [int(x) for x in text.split(",") if x.strip()]
     except ValueError:
-        raise ValueError(f"--joints expects comma-separated joint numbers like 1,2; got {text!r}") from None
+        raise ValueError(
+            f"--joints expects comma-separated joint numbers like 1,2; got {text!r}"
+        ) from None
     if not joints:
         raise ValueError("--joints is empty")
     return joints
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("--scenario", default="default",
-                        help=f"shipped scenario name ({', '.join(scenario_names())}) or a scenario YAML file")
-    parser.add_argument("--out", required=True, help="campaign folder to write (must not exist or be empty)")
+    parser.add_argument(
+        "--scenario",
+        default="default",
+        help=f"shipped scenario name ({', '.join(scenario_names())}) or a scenario YAML file",
+    )
+    parser.add_argument(
+        "--out", required=True, help="campaign folder to write (must not exist or be empty)"
+    )
     parser.add_argument("--seed", type=int, help="noise seed (default: the scenario's)")
     parser.add_argument("--joints", help="joints to test, e.g. 1,2 (default: all)")
     parser.add_argument("--jobs", type=int, help="parallel processes (default: all cores)")
     parser.add_argument("--force", action="store_true", help="replace a non-empty --out folder")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
-    parser.add_argument("--meshcat", action="store_true",
-                        help="watch the arm in Drake's Meshcat (a local web page; tests run one at a time)")
+    parser.add_argument(
+        "--meshcat",
+        action="store_true",
+        help="watch the arm in Drake's Meshcat (a local web page; tests run one at a time)",
+    )
 
 
 def run(args) -> int:
@@ -42,11 +52,20 @@ def run(args) -> int:
             from pydrake.geometry import StartMeshcat
 
             meshcat = StartMeshcat()
-        summary = run_campaign(scenario, args.out, joints=joints, jobs=args.jobs, force=args.force,
-                               progress=not args.quiet, meshcat=meshcat)
+        summary = run_campaign(
+            scenario,
+            args.out,
+            joints=joints,
+            jobs=args.jobs,
+            force=args.force,
+            progress=not args.quiet,
+            meshcat=meshcat,
+        )
     except (ScenarioError, OutputExistsError, ValueError) as exc:
         print(f"triadcal simulate: {exc}", file=sys.stderr)
         return 2
-    print(f"campaign written to {summary.folder}: {len(summary.tests)} tests, "
-          f"{summary.simulated_s:.0f} simulated s in {summary.wall_s:.1f} s wall on {summary.jobs} processes")
+    print(
+        f"campaign written to {summary.folder}: {len(summary.tests)} tests, "
+        f"{summary.simulated_s:.0f} simulated s in {summary.wall_s:.1f} s wall on {summary.jobs} processes"
+    )
     return 0
