@@ -25,7 +25,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from identification.campaign import read_campaign, write_campaign  # noqa: E402
+from formats.campaign import EXACT_PRECISION, read_campaign, write_campaign  # noqa: E402
 from identification.identify import METHODS, identify_campaign  # noqa: E402
 from identification.triad_calibration import corrected_campaign, triad_correction_from_campaign  # noqa: E402
 
@@ -34,7 +34,7 @@ def _angle(a, b):
     return float(np.arctan2(np.linalg.norm(np.cross(a, b)), a @ b))
 
 
-def write_synthetic(folder, seed=0, steps=60):
+def write_synthetic(folder, seed=0, steps=60, force=False):
     """A 7-joint closed-form campaign (QA700-like white noise, eq. 11 motion)."""
     from identification.synthetic import SyntheticProtocol, synthetic_campaign
 
@@ -53,7 +53,7 @@ def write_synthetic(folder, seed=0, steps=60):
     robot, sensor, tests, truth = synthetic_campaign(
         lines, f0=f0, protocol=proto, noise_std_m_s2=0.8e-3, seed=seed
     )
-    write_campaign(folder, robot, sensor, tests, truth)
+    write_campaign(folder, robot, sensor, tests, truth, force=force, precision=EXACT_PRECISION)
 
 
 def main(argv=None):
@@ -78,7 +78,7 @@ def main(argv=None):
     )
     args = ap.parse_args(argv)
     if args.synthetic:
-        write_synthetic(args.campaign, steps=args.steps)
+        write_synthetic(args.campaign, steps=args.steps, force=True)
     t0 = time.perf_counter()
     checks = {}
     if args.max_other_joint_motion_counts is not None:

@@ -21,11 +21,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from diagrams.calibration_rig import make_calibration_rig, simulate_rig
-from diagrams.campaign_writer import campaign_dict, truth_dict, write_test_files, write_yaml
 from diagrams.scenario import Scenario, ScenarioError
 from diagrams.test_plan import JointMotion, dynamic_motion, static_motion
-from kinematics.atomic_io import check_output_folder, install_folder, temporary_folder_beside
-from kinematics.dh import load_model
+from formats.atomic import check_output_folder, install_folder, temporary_folder_beside
+from formats.campaign import (
+    RobotInfo,
+    SensorInfo,
+    TestRecord,
+    write_campaign_yaml,
+    write_test_files,
+)
+from formats.dh_model import load_model
+from formats.truth import TRUTH_FILE, Truth, TruthJoint, write_truth
 from kinematics.lines import joint_lines_in_s0
 from kinematics.sarcos import DHErrors, reference_counts, true_robot
 from systems.arm_plant import STANDARD_GRAVITY_M_S2, build_arm_plant
@@ -145,6 +152,20 @@ def servo_params_for_campaign(model, q_start, specs, time_step) -> HydraulicServ
     return servo_params_for_inertia(np.sqrt(lo * hi), time_step=time_step, plant_first=True)
 
 
+def campaign_truth(true_model, q_ref, percussion_offset_m) -> Truth:
+    """The truth of a simulated campaign: each joint's line in S0 of
+    ``true_model`` at its true reference angles ``q_ref`` (rad), and the true
+    percussion offset (m)."""
+    lines = joint_lines_in_s0(true_model, q_ref)
+    return Truth(
+        joints=[
+            TruthJoint(joint=i, axis_direction=line.direction, axis_point=line.point)
+            for i, line in enumerate(lines, start=1)
+        ],
+        percussion_offset_m=float(percussion_offset_m),
+    )
+
+
 def _tangential_direction(model, q_start, joint: int) -> list:
     """Direction of the triad's motion in S (unit) when ``joint`` turns: z x (0 - p)."""
     line = joint_lines_in_s0(model, q_start)[joint - 1]
@@ -183,12 +204,16 @@ def _run_test(args):
     wall = time.perf_counter() - t0
     write_test_files(
         folder,
-        spec.name,
-        t_accel=logs.t_accel,
-        accel=logs.accel,
-        temperature=logs.temperature,
-        t_joints=logs.t_joints,
-        counts=logs.counts,
+        TestRecord(
+            name=spec.name,
+            joint=spec.joint,
+            kind=spec.kind,
+            t_accel=logs.t_accel,
+            accel=logs.accel,
+            temperature=logs.temperature,
+            t_joints=logs.t_joints,
+            counts=logs.counts,
+        ),
     )
     return spec.name, spec.motion.duration_s, wall
 
@@ -281,30 +306,33 @@ def run_campaign(
                     name, sim_s, wall = future.result()
                     results[name] = (sim_s, wall)
                     bar.step(name)
-        write_yaml(
-            os.path.join(tmp, "truth.yaml"), truth_dict(model, q_start, triad.percussion_offset)
+        write_truth(
+            os.path.join(tmp, TRUTH_FILE), campaign_truth(model, q_start, triad.percussion_offset)
         )
         # campaign.yaml last: a folder without it is no campaign.
-        write_yaml(
-            os.path.join(tmp, "campaign.yaml"),
-            campaign_dict(
-                robot_name=model.name,
+        write_campaign_yaml(
+            tmp,
+            RobotInfo(
+                name=model.name,
+                joints=len(ref),
                 counts_per_revolution=model.counts_per_revolution,
-                reference_counts=ref,
-                sensor_name=triad.name,
+                reference_counts=np.asarray(ref),
+            ),
+            SensorInfo(
+                name=triad.name,
                 percussion_offset_m=PERCUSSION_OFFSET,
                 percussion_offset_std_m=PERCUSSION_OFFSET_STD,
                 local_gravity_m_s2=STANDARD_GRAVITY_M_S2,
-                tests=[(s.name, s.joint, s.kind) for s in specs],
-                extra={
-                    "simulation": {
-                        "scenario": scenario.name,
-                        "seed": int(scenario.seed),
-                        "true_robot": model.name,
-                        "triad_preset": scenario.triad.preset,
-                    }
-                },
             ),
+            specs,
+            extra={
+                "simulation": {
+                    "scenario": scenario.name,
+                    "seed": int(scenario.seed),
+                    "true_robot": model.name,
+                    "triad_preset": scenario.triad.preset,
+                }
+            },
         )
         install_folder(tmp, out_dir)
     except BaseException:

@@ -16,18 +16,24 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from identification.calibration_io import write_calibration
-from identification.campaign import CampaignWarning, read_campaign
+from formats.atomic import (
+    check_output_folder,
+    install_folder,
+    temporary_folder_beside,
+    write_text_atomic,
+)
+from formats.calibration import write_calibration
+from formats.campaign import CampaignWarning, read_campaign
+from formats.dh_model import load_model
 from identification.identify import identify_campaign
 from identification.lines_to_dh import DHFromLines, isotropic_line_covariance, lines_to_dh
 from identification.report import report_markdown
 from identification.triad_calibration import corrected_campaign, triad_correction_from_campaign
 from identification.validation import ValidationResult, validate
-from kinematics.atomic_io import check_output_folder, install_folder, temporary_folder_beside
-from kinematics.dh import DHModel, load_model
+from kinematics.dh import DHModel
 from kinematics.lines import Line, angle_between
 from kinematics.sarcos import nominal_model
-from kinematics.urdf import save_urdf
+from kinematics.urdf import model_to_urdf
 
 #: Configurations of the validation (at least 1,000, the project's brief).
 VALIDATION_CONFIGURATIONS = 1000
@@ -214,10 +220,8 @@ def write_calibration_folder(
                 percussion_offset_m=float(np.mean([e.percussion_offset_m for e in est])),
                 model=result.dh.model,
             )
-            save_urdf(result.dh.model, os.path.join(tmp, "calibrated.urdf"))
+            write_text_atomic(os.path.join(tmp, "calibrated.urdf"), model_to_urdf(result.dh.model))
             written += ["calibration.json", "calibrated.urdf"]
-        from kinematics.atomic_io import write_text_atomic
-
         write_text_atomic(os.path.join(tmp, "report.md"), report_markdown(result, figures))
         written += ["report.md"] + figures
         install_folder(tmp, out_dir)

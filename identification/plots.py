@@ -50,6 +50,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from scipy.signal import welch
 
+from formats.atomic import write_bytes_atomic
 from identification.axis_direction import tangent_basis
 from identification.centre_double_integration import (
     CUTOFF_HZ,
@@ -61,7 +62,6 @@ from identification.centre_double_integration import (
     rot2,
 )
 from identification.joint_motion import prepare_dynamic, smooth_joint_angle
-from kinematics.atomic_io import write_bytes_atomic
 
 #: Size of every figure, inches (width, height).
 FIGURE_SIZE_IN = (8.0, 6.0)

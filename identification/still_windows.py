@@ -214,7 +214,7 @@ def find_still_windows(
 
 
 def still_windows_of_test(campaign, record, **options):
-    """Still windows of a static :class:`~identification.campaign.TestRecord`.
+    """Still windows of a static :class:`~formats.campaign.TestRecord`.
 
     Parameters
     ----------

@@ -23,8 +23,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from formats.campaign import RobotInfo, SensorInfo, TestRecord
+from formats.truth import Truth, TruthJoint
 from identification.axis_direction import rotation_about
-from identification.campaign import RobotInfo, SensorInfo, TestRecord, Truth, TruthJoint
 
 
 def quintic_move(t, t0, duration, theta0, dtheta):

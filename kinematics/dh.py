@@ -1,6 +1,6 @@
 """Serial-chain model in standard Denavit-Hartenberg form.
 
-Convention (the one ``shared`` calibration format uses):
+Convention (the one every file format of the project uses):
 
     A_i(q_i) = Rot_z(theta_offset_i + q_i) . Trans_z(d_i) . Trans_x(a_i) . Rot_x(alpha_i)
     T_0S(q)  = A_1 . ... . A_n . tool
@@ -11,27 +11,19 @@ where frame 0 sits in the world (gravity along world -z); it does not enter
 ``forward_kinematics``, which is relative to frame 0.
 
 Joint angle q_i (rad) = 2 pi counts_i / counts_per_revolution_i, measured
-from the joint's zero. Lengths in m, angles in rad.
+from the joint's zero. Lengths in m, angles in rad. The model's YAML file
+(format ``triadcal-dh/1``) is read and written by ``formats.dh_model``.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-import os
 from dataclasses import dataclass
 
 import numpy as np
-import yaml
 
-from kinematics.atomic_io import write_text_atomic
 from kinematics.transforms import rot_z
-
-MODEL_FORMAT = "triadcal-dh/1"
-
-
-class ModelFormatError(ValueError):
-    """A kinematic-model file or dict is malformed; the message names the key."""
 
 
 @dataclass(frozen=True)
@@ -157,140 +149,3 @@ class DHModel:
         joints = list(self.joints)
         joints[index] = dataclasses.replace(joints[index], **changes)
         return dataclasses.replace(self, joints=tuple(joints))
-
-
-# --- YAML ------------------------------------------------------------------
-
-_JOINT_KEYS = ("a", "alpha", "d", "theta_offset", "range", "counts_per_revolution")
-
-
-def model_to_dict(model: DHModel) -> dict:
-    """Plain dict (YAML-ready) of a model, format ``triadcal-dh/1``."""
-    return {
-        "format": MODEL_FORMAT,
-        "name": model.name,
-        "base": [[float(x) for x in r] for r in model.base],
-        "tool": [[float(x) for x in r] for r in model.tool],
-        "joints": [
-            {
-                "a": float(j.a),
-                "alpha": float(j.alpha),
-                "d": float(j.d),
-                "theta_offset": float(j.theta_offset),
-                "range": [float(j.range[0]), float(j.range[1])],
-                "counts_per_revolution": int(j.counts_per_revolution),
-            }
-            for j in model.joints
-        ],
-    }
-
-
-def _number(value, where: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ModelFormatError(f"{where}: expected a number, got {value!r}")
-    if not math.isfinite(value):
-        raise ModelFormatError(f"{where}: expected a finite number, got {value!r}")
-    return float(value)
-
-
-def _matrix(value, where: str) -> np.ndarray:
-    try:
-        T = np.array(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ModelFormatError(f"{where}: expected a 4x4 list of numbers ({exc})") from None
-    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
-        raise ModelFormatError(
-            f"{where}: expected a finite 4x4 homogeneous transform, got shape {T.shape}"
-        )
-    R = T[:3, :3]
-    if (
-        not np.allclose(R.T @ R, np.eye(3), atol=1e-6)
-        or np.linalg.det(R) < 0
-        or not np.allclose(T[3], [0, 0, 0, 1])
-    ):
-        raise ModelFormatError(
-            f"{where}: not a rigid transform (rotation not orthonormal or last row not 0 0 0 1)"
-        )
-    return T
-
-
-def model_from_dict(data, source: str = "model") -> DHModel:
-    """Model from a dict as written by ``model_to_dict``; raises
-    ``ModelFormatError`` naming the bad key."""
-    if not isinstance(data, dict):
-        raise ModelFormatError(f"{source}: expected a mapping at top level")
-    known = {"format", "name", "base", "tool", "joints"}
-    for key in data:
-        if key not in known:
-            raise ModelFormatError(f"{source}: unknown key {key!r} (expected {sorted(known)})")
-    for key in ("format", "name", "tool", "joints"):
-        if key not in data:
-            raise ModelFormatError(f"{source}: missing key {key!r}")
-    if data["format"] != MODEL_FORMAT:
-        raise ModelFormatError(
-            f"{source}: key 'format' is {data['format']!r}, expected {MODEL_FORMAT!r}"
-        )
-    if not isinstance(data["joints"], list) or not data["joints"]:
-        raise ModelFormatError(f"{source}: key 'joints' must be a non-empty list")
-    joints = []
-    for i, entry in enumerate(data["joints"], start=1):
-        where = f"{source}: joints[{i}]"
-        if not isinstance(entry, dict):
-            raise ModelFormatError(f"{where}: expected a mapping with keys {list(_JOINT_KEYS)}")
-        for key in entry:
-            if key not in _JOINT_KEYS:
-                raise ModelFormatError(
-                    f"{where}: unknown key {key!r} (expected {list(_JOINT_KEYS)})"
-                )
-        for key in _JOINT_KEYS:
-            if key not in entry:
-                raise ModelFormatError(f"{where}: missing key {key!r}")
-        rng = entry["range"]
-        if not isinstance(rng, list) or len(rng) != 2:
-            raise ModelFormatError(f"{where}.range: expected [min, max] in rad, got {rng!r}")
-        lo, hi = _number(rng[0], f"{where}.range[0]"), _number(rng[1], f"{where}.range[1]")
-        if not lo < hi:
-            raise ModelFormatError(f"{where}.range: min {lo} is not below max {hi}")
-        cpr = entry["counts_per_revolution"]
-        if isinstance(cpr, bool) or not isinstance(cpr, int) or cpr <= 0:
-            raise ModelFormatError(
-                f"{where}.counts_per_revolution: expected a positive integer, got {cpr!r}"
-            )
-        joints.append(
-            DHJoint(
-                a=_number(entry["a"], f"{where}.a"),
-                alpha=_number(entry["alpha"], f"{where}.alpha"),
-                d=_number(entry["d"], f"{where}.d"),
-                theta_offset=_number(entry["theta_offset"], f"{where}.theta_offset"),
-                range=(lo, hi),
-                counts_per_revolution=cpr,
-            )
-        )
-    base = _matrix(data["base"], f"{source}: base") if "base" in data else np.eye(4)
-    return DHModel(
-        name=str(data["name"]),
-        joints=tuple(joints),
-        tool=_matrix(data["tool"], f"{source}: tool"),
-        base=base,
-    )
-
-
-def load_model(path) -> DHModel:
-    """Load a model from a YAML file (format ``triadcal-dh/1``)."""
-    path = os.fspath(path)
-    with open(path, encoding="utf-8") as f:
-        try:
-            data = yaml.safe_load(f)
-        except yaml.YAMLError as exc:
-            raise ModelFormatError(f"{path}: not valid YAML ({exc})") from None
-    return model_from_dict(data, source=path)
-
-
-def model_to_yaml(model: DHModel) -> str:
-    """YAML text of a model; floats written with full (repr) precision."""
-    return yaml.safe_dump(model_to_dict(model), sort_keys=False, default_flow_style=None)
-
-
-def save_model(model: DHModel, path) -> None:
-    """Save a model as YAML (atomically)."""
-    write_text_atomic(path, model_to_yaml(model))

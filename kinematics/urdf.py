@@ -33,7 +33,6 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from kinematics.atomic_io import write_text_atomic
 from kinematics.dh import DHModel
 from kinematics.transforms import rot_x, rot_z, trans
 
@@ -157,9 +156,3 @@ def model_to_urdf(
     out.append(_link("triad", triad_mass_kg, np.zeros(3)))
     out.append("</robot>\n")
     return "".join(out)
-
-
-def save_urdf(model: DHModel, path, **options) -> None:
-    """Write :func:`model_to_urdf` text of ``model`` to ``path`` atomically;
-    ``options`` are those of :func:`model_to_urdf`."""
-    write_text_atomic(path, model_to_urdf(model, **options))

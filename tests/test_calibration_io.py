@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from identification.calibration_io import (
+from formats.calibration import (
     CalibrationFormatError,
     calibration_to_dict,
     read_calibration,

@@ -190,7 +190,7 @@ def test_onset_correction_through_the_pipeline(tmp_path):
     # sample (rest_s = 1 s at 500 Hz), the phase the trapezoid rule handles
     # worst. The prepared angle is the smoothed encoder, so the onset fit
     # starts a smoothing window after the departure (centre_double_integration).
-    from identification.campaign import read_campaign, write_campaign
+    from formats.campaign import EXACT_PRECISION, read_campaign, write_campaign
     from identification.identify import identify_joint
     from identification.joint_motion import prepare_dynamic
     from identification.synthetic import SyntheticProtocol, synthetic_campaign
@@ -213,7 +213,7 @@ def test_onset_correction_through_the_pipeline(tmp_path):
     robot, sensor, tests, truth = synthetic_campaign(
         lines, f0=rest_force, protocol=proto, noise_std_m_s2=0.8e-3, seed=3
     )
-    write_campaign(str(tmp_path), robot, sensor, tests, truth)
+    write_campaign(str(tmp_path), robot, sensor, tests, truth, precision=EXACT_PRECISION)
     cam = read_campaign(str(tmp_path))
     # The data have no lag: given as such, so that the double integration's
     # own lag search does not trade the onset error for a lag.

@@ -15,9 +15,9 @@ import pytest
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
+from formats.calibration import read_calibration
+from formats.campaign import read_campaign
 from identification.calibrate import calibrate, write_calibration_folder
-from identification.calibration_io import read_calibration
-from identification.campaign import read_campaign
 from identification.identify import identify_campaign
 
 G = 9.80665

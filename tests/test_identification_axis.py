@@ -3,13 +3,13 @@
 import numpy as np
 import pytest
 
+from formats.campaign import RobotInfo
 from identification.axis_direction import (
     eigen_axis,
     fit_axis_unit_norm,
     fit_static_model,
     rotation_about,
 )
-from identification.campaign import RobotInfo
 from identification.still_windows import find_plateaus, find_still_windows
 from identification.synthetic import SyntheticProtocol, joint_tests, static_motion
 

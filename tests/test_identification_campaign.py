@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 import yaml
 
-from identification.campaign import (
+from formats.campaign import (
+    EXACT_PRECISION,
     CampaignFormatError,
     CampaignWarning,
     read_campaign,
@@ -41,7 +42,15 @@ def folder(tmp_path):
     robot, sensor, tests, truth = synthetic_campaign(
         LINES, f0=F0, protocol=PROTOCOL, noise_std_m_s2=1e-3, seed=7
     )
-    write_campaign(str(tmp_path), robot, sensor, tests, truth, extra={"operator": "test bench"})
+    write_campaign(
+        str(tmp_path),
+        robot,
+        sensor,
+        tests,
+        truth,
+        extra={"operator": "test bench"},
+        precision=EXACT_PRECISION,
+    )
     return str(tmp_path), (robot, sensor, tests, truth)
 
 
@@ -111,7 +120,7 @@ def test_missing_key(folder):
     path, _ = folder
     _edit(
         os.path.join(path, "campaign.yaml"),
-        lambda t: re.sub(r"\n  percussion_offset_m:[^\n]*", "", t),
+        lambda t: re.sub(r"(?<![_a-z])percussion_offset_m: [^,}]*, ", "", t),
     )
     msg = _raises(path, r"campaign\.yaml", r"sensor\.percussion_offset_m", r"missing")
     assert re.search(r"line \d+", msg)
@@ -250,7 +259,7 @@ def test_axis_invisible_to_gravity(tmp_path):
     robot, sensor, tests, truth = synthetic_campaign(
         lines, f0=F0, protocol=PROTOCOL, noise_std_m_s2=1e-3, seed=1
     )
-    write_campaign(str(tmp_path), robot, sensor, tests, truth)
+    write_campaign(str(tmp_path), robot, sensor, tests, truth, precision=EXACT_PRECISION)
     _raises(
         str(tmp_path),
         r"joint1_static\.accel\.csv",
@@ -308,7 +317,7 @@ def test_optional_temperature_column(tmp_path):
         LINES[:1], f0=F0, protocol=PROTOCOL, noise_std_m_s2=1e-3, seed=2
     )
     tests[0].temperature = 25.0 + 0.01 * np.arange(tests[0].t_accel.size)
-    write_campaign(str(tmp_path), robot, sensor, tests, truth)
+    write_campaign(str(tmp_path), robot, sensor, tests, truth, precision=EXACT_PRECISION)
     cam = read_campaign(str(tmp_path))
     np.testing.assert_array_equal(cam.tests[0].temperature, tests[0].temperature)
     assert cam.tests[1].temperature is None

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from identification.campaign import read_campaign, write_campaign
+from formats.campaign import EXACT_PRECISION, read_campaign, write_campaign
 from identification.identify import METHODS, identify_campaign, identify_joint
 from identification.synthetic import SyntheticProtocol, synthetic_campaign
 
@@ -40,7 +40,7 @@ def exact_campaign(tmp_path_factory):
         LINES, f0=F0, bias=[0.01, -0.02, 0.015], counts_per_revolution=2**51, protocol=proto
     )
     folder = tmp_path_factory.mktemp("exact")
-    write_campaign(str(folder), robot, sensor, tests, truth)
+    write_campaign(str(folder), robot, sensor, tests, truth, precision=EXACT_PRECISION)
     return read_campaign(str(folder))
 
 
@@ -94,7 +94,7 @@ def test_noisy_cosine_campaign_within_noise_bounds(tmp_path):
     robot, sensor, tests, truth = synthetic_campaign(
         LINES[:2], f0=F0, protocol=proto, noise_std_m_s2=sigma, seed=3
     )
-    write_campaign(str(tmp_path), robot, sensor, tests, truth)
+    write_campaign(str(tmp_path), robot, sensor, tests, truth, precision=EXACT_PRECISION)
     cam = read_campaign(str(tmp_path))
     for method in METHODS:
         for e in identify_campaign(cam, method):
@@ -139,7 +139,7 @@ def test_direct_estimates_triad_lag(tmp_path):
         LINES[:1], f0=F0, counts_per_revolution=2**51, protocol=proto
     )
     tests[1].t_accel = tests[1].t_accel + lag
-    write_campaign(str(tmp_path), robot, sensor, tests, truth)
+    write_campaign(str(tmp_path), robot, sensor, tests, truth, precision=EXACT_PRECISION)
     cam = read_campaign(str(tmp_path))
     e = identify_joint(cam, 1, "direct")
     assert abs(e.centre.delay_s - lag) < 1e-6

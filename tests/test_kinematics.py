@@ -6,7 +6,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from kinematics.dh import DHModel, ModelFormatError, load_model, model_to_dict, save_model
+from formats.dh_model import ModelFormatError, load_model, model_to_dict, save_model
+from kinematics.dh import DHModel
 from kinematics.lines import Line, angle_between, common_normal, joint_lines_in_s0, line_distance
 from kinematics.poe import relative_transform_from_lines
 from kinematics.sarcos import (

@@ -8,9 +8,9 @@ import pytest
 from matplotlib.image import imread
 from trapezoid_bounds import trapezoid_bounds
 
+from formats.campaign import Campaign
 from identification import plots
 from identification.axis_direction import rotation_about, tangent_basis
-from identification.campaign import Campaign
 from identification.centre_double_integration import REST_GUARD_S
 from identification.identify import identify_campaign
 from identification.still_windows import still_windows_of_test

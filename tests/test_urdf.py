@@ -8,10 +8,11 @@ import pytest
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
+from formats.atomic import write_text_atomic
 from kinematics.dh import DHJoint, DHModel
 from kinematics.sarcos import nominal_model, true_robot
 from kinematics.transforms import rot_x, rot_y, rot_z, rotation_angle, trans
-from kinematics.urdf import model_to_urdf, roll_pitch_yaw, save_urdf
+from kinematics.urdf import model_to_urdf, roll_pitch_yaw
 
 
 def load(text):
@@ -113,10 +114,10 @@ def test_urdf_text_structure_and_full_precision():
         model_to_urdf(model, link_masses_kg=[1.0] * 7)
 
 
-def test_save_urdf_writes_a_file_drake_loads(tmp_path):
+def test_urdf_written_to_a_file_loads_in_drake(tmp_path):
     model = true_robot(5)
     path = tmp_path / "arm.urdf"
-    save_urdf(model, path, attach_to_world=True)
+    write_text_atomic(path, model_to_urdf(model, attach_to_world=True))
     assert path.read_text() == model_to_urdf(model, attach_to_world=True)
     plant = MultibodyPlant(0.0)
     Parser(plant).AddModels(str(path))

@@ -2,13 +2,13 @@
 
 import sys
 
+from formats.atomic import OutputExistsError
+from formats.campaign import CampaignFormatError
+from formats.dh_model import ModelFormatError
 from identification.calibrate import calibrate, write_calibration_folder
-from identification.campaign import CampaignFormatError
 from identification.identify import METHODS
 from identification.report import joint_table
 from identification.validation import format_validation_table
-from kinematics.atomic_io import OutputExistsError
-from kinematics.dh import ModelFormatError
 
 
 def add_arguments(parser) -> None:

@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from kinematics.dh import DHModel, load_model, save_model
+from formats.dh_model import load_model, save_model
+from kinematics.dh import DHModel
 from kinematics.sarcos import nominal_model, reference_counts, true_robot
 
 

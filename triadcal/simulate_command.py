@@ -4,7 +4,7 @@ import sys
 
 from diagrams.campaign_runner import run_campaign
 from diagrams.scenario import ScenarioError, load_scenario, scenario_names, with_overrides
-from kinematics.atomic_io import OutputExistsError
+from formats.atomic import OutputExistsError
 
 
 def parse_joints(text: str) -> list:

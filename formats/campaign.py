@@ -20,16 +20,25 @@ samples that look clipped) raise a :class:`CampaignWarning`.
 
 from __future__ import annotations
 
-import math
 import os
+import shutil
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
-import yaml
+
+from formats import yaml_lines as yl
+from formats.atomic import (
+    check_output_folder,
+    install_folder,
+    temporary_folder_beside,
+    write_text_atomic,
+)
+from formats.truth import TRUTH_FILE, Truth, TruthFormatError, write_truth
+from formats.truth import read_truth as read_truth_file
 
 FORMAT = "triadcal-campaign/1"
-TRUTH_FORMAT = "triadcal-truth/1"
+CAMPAIGN_FILE = "campaign.yaml"
 
 #: Largest lasting excursion (counts) of a joint that is not under test:
 #: its readings, after a running median over HELD_JOINT_MEDIAN_S, may stray
@@ -173,50 +182,6 @@ class TestRecord:
 
 
 @dataclass
-class TruthJoint:
-    """Truth of one joint's line, in S0.
-
-    Attributes
-    ----------
-    joint : int
-    axis_direction : ndarray, shape (3,)
-        Unit vector in S0; positive counts turn the distal links
-        right-handedly about it.
-    axis_point : ndarray, shape (3,)
-        Point of the axis nearest the S0 origin (m, in S0).
-    """
-
-    joint: int
-    axis_direction: np.ndarray
-    axis_point: np.ndarray
-
-
-@dataclass
-class Truth:
-    """Contents of ``truth.yaml`` (simulated campaigns only).
-
-    Attributes
-    ----------
-    joints : list of TruthJoint
-    percussion_offset_m : float or None
-        The triad's true percussion offset d (m).
-    raw : dict
-        The whole YAML document.
-    """
-
-    joints: list
-    percussion_offset_m: float | None
-    raw: dict = field(default_factory=dict)
-
-    def joint(self, j):
-        """The :class:`TruthJoint` of 1-based joint ``j``."""
-        for tj in self.joints:
-            if tj.joint == j:
-                return tj
-        raise KeyError(f"truth.yaml has no joint {j}")
-
-
-@dataclass
 class Campaign:
     """A campaign folder read into memory.
 
@@ -262,86 +227,6 @@ class Campaign:
 # --------------------------------------------------------------------------
 # YAML reading
 # --------------------------------------------------------------------------
-
-
-def _yaml_line(node_map, key):
-    """1-based line of ``key`` in a composed YAML mapping node, or None."""
-    if node_map is None:
-        return None
-    for k, _ in node_map.value:
-        if getattr(k, "value", None) == key:
-            return k.start_mark.line + 1
-    return None
-
-
-def _read_text(path):
-    """The text of a campaign file; a missing one is a CampaignFormatError."""
-    try:
-        with open(path, encoding="utf-8") as f:
-            return f.read()
-    except FileNotFoundError:
-        raise CampaignFormatError(
-            f"{os.path.basename(path)}: file not found in {os.path.dirname(path) or '.'}"
-        ) from None
-
-
-def _load_yaml(path):
-    fname = os.path.basename(path)
-    text = _read_text(path)
-    try:
-        doc = yaml.safe_load(text)
-        node = yaml.compose(text)
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "unknown line"
-        raise CampaignFormatError(f"{fname}: {where}: not valid YAML ({e})") from None
-    if not isinstance(doc, dict):
-        raise CampaignFormatError(f"{fname}: line 1: expected a YAML mapping at the top level")
-    return doc, node
-
-
-def _child_node(node, key):
-    if node is None or not isinstance(node, yaml.MappingNode):
-        return None
-    for k, v in node.value:
-        if getattr(k, "value", None) == key:
-            return v
-    return None
-
-
-def _require(mapping, key, fname, where, node):
-    if not isinstance(mapping, dict) or key not in mapping:
-        line = getattr(getattr(node, "start_mark", None), "line", None)
-        at = f"line {line + 1}: " if line is not None else ""
-        raise CampaignFormatError(f"{fname}: {at}missing required key '{where}{key}'")
-    return mapping[key]
-
-
-def _key_error(fname, node, key, msg):
-    line = _yaml_line(node, key)
-    at = f"line {line}: " if line is not None else ""
-    return CampaignFormatError(f"{fname}: {at}{msg}")
-
-
-def _int_list(value, n, fname, node, key, dotted):
-    if not isinstance(value, list) or len(value) != n:
-        raise _key_error(
-            fname, node, key, f"'{dotted}' must be a list of {n} integers (robot.joints = {n})"
-        )
-    out = []
-    for v in value:
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or float(v) != int(v):
-            raise _key_error(fname, node, key, f"'{dotted}' must hold integers, got {v!r}")
-        out.append(int(v))
-    return np.array(out, dtype=np.int64)
-
-
-def _float(value, fname, node, key, dotted, positive=False):
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise _key_error(fname, node, key, f"'{dotted}' must be a finite number, got {value!r}")
-    if positive and value <= 0:
-        raise _key_error(fname, node, key, f"'{dotted}' must be positive, got {value!r}")
-    return float(value)
 
 
 # --------------------------------------------------------------------------
@@ -398,7 +283,7 @@ def read_csv_table(path, required, optional=()):
         names the file, line (header = line 1) and column.
     """
     fname = os.path.basename(path)
-    text = _read_text(path)
+    text = yl.read_text(path, CampaignFormatError)
     nl = text.find("\n")
     header_line = (text if nl < 0 else text[:nl]).rstrip("\r")
     header = [h.strip() for h in header_line.split(",")]
@@ -635,36 +520,137 @@ def read_test(
     )
 
 
-def _read_truth(folder):
-    path = os.path.join(folder, "truth.yaml")
-    if not os.path.exists(path):
-        return None
-    doc, node = _load_yaml(path)
-    fname = "truth.yaml"
-    fmt = _require(doc, "format", fname, "", node)
-    if fmt != TRUTH_FORMAT:
-        raise _key_error(
-            fname, node, "format", f"unknown format {fmt!r}, expected '{TRUTH_FORMAT}'"
+@dataclass
+class TestEntry:
+    """One entry of ``campaign.yaml``'s ``tests`` list.
+
+    Attributes
+    ----------
+    name : str
+        File stem of the test's two files.
+    joint : int
+        1-based joint under test.
+    kind : str
+        ``"static"`` or ``"dynamic"``.
+    """
+
+    __test__ = False  # not a pytest test class
+
+    name: str
+    joint: int
+    kind: str
+
+
+@dataclass
+class CampaignHeader:
+    """``campaign.yaml`` read and checked, without the tests' data files.
+
+    Attributes
+    ----------
+    robot : RobotInfo
+    sensor : SensorInfo
+    tests : list of TestEntry
+    raw : dict
+        The whole document (extra keys are kept).
+    """
+
+    robot: RobotInfo
+    sensor: SensorInfo
+    tests: list
+    raw: dict
+
+
+def read_campaign_header(folder) -> CampaignHeader:
+    """Read and check ``campaign.yaml`` of the campaign folder ``folder``.
+
+    Raises
+    ------
+    CampaignFormatError
+        Missing file or key, a value of the wrong type or out of range; the
+        message names the file, the line and the key.
+    """
+    err = CampaignFormatError
+    fname = CAMPAIGN_FILE
+    doc, node = yl.load_yaml(os.path.join(folder, fname), err)
+    fmt = yl.require(doc, "format", fname, "", node, err)
+    if fmt != FORMAT:
+        raise yl.key_error(
+            fname, node, "format", f"unknown format {fmt!r}, expected '{FORMAT}'", err
         )
-    jl = _require(doc, "joints", fname, "", node)
-    jnode = _child_node(node, "joints")
-    if not isinstance(jl, list):
-        raise _key_error(fname, node, "joints", "'joints' must be a list")
-    joints = []
-    for k, entry in enumerate(jl):
-        enode = jnode.value[k] if isinstance(jnode, yaml.SequenceNode) else None
-        j = _require(entry, "joint", fname, f"joints[{k}].", enode)
-        vals = {}
-        for key in ("axis_direction", "axis_point"):
-            v = _require(entry, key, fname, f"joints[{k}].", enode)
-            if not isinstance(v, list) or len(v) != 3:
-                raise _key_error(
-                    fname, enode, key, f"'joints[{k}].{key}' must be a list of 3 numbers"
-                )
-            vals[key] = np.array([float(x) for x in v])
-        joints.append(TruthJoint(joint=int(j), **vals))
-    d = doc.get("percussion_offset_m")
-    return Truth(joints=joints, percussion_offset_m=None if d is None else float(d), raw=doc)
+
+    rob = yl.require(doc, "robot", fname, "", node, err)
+    rnode = yl.child_node(node, "robot")
+    n = yl.require(rob, "joints", fname, "robot.", rnode, err)
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise yl.key_error(
+            fname, rnode, "joints", f"'robot.joints' must be a positive integer, got {n!r}", err
+        )
+    cpr, ref = (
+        yl.int_list(
+            yl.require(rob, key, fname, "robot.", rnode, err),
+            n,
+            fname,
+            rnode,
+            key,
+            f"robot.{key}",
+            err,
+        )
+        for key in ("counts_per_revolution", "reference_counts")
+    )
+    if np.any(cpr <= 0):
+        raise yl.key_error(
+            fname,
+            rnode,
+            "counts_per_revolution",
+            "'robot.counts_per_revolution' must be positive",
+            err,
+        )
+    robot = RobotInfo(
+        name=str(rob.get("name", "")), joints=n, counts_per_revolution=cpr, reference_counts=ref
+    )
+
+    sen = yl.require(doc, "sensor", fname, "", node, err)
+    snode = yl.child_node(node, "sensor")
+
+    def sensor_float(key, positive=False):
+        value = yl.require(sen, key, fname, "sensor.", snode, err)
+        return yl.finite_float(value, fname, snode, key, f"sensor.{key}", err, positive=positive)
+
+    sensor = SensorInfo(
+        name=str(sen.get("name", "")),
+        percussion_offset_m=sensor_float("percussion_offset_m"),
+        percussion_offset_std_m=sensor_float("percussion_offset_std_m"),
+        local_gravity_m_s2=sensor_float("local_gravity_m_s2", positive=True),
+    )
+
+    tl = yl.require(doc, "tests", fname, "", node, err)
+    tnode = yl.child_node(node, "tests")
+    if not isinstance(tl, list) or not tl:
+        raise yl.key_error(fname, node, "tests", "'tests' must be a non-empty list", err)
+    tests = []
+    for k, entry in enumerate(tl):
+        enode = yl.item_node(tnode, k)
+        name = yl.require(entry, "name", fname, f"tests[{k}].", enode, err)
+        joint = yl.require(entry, "joint", fname, f"tests[{k}].", enode, err)
+        kind = yl.require(entry, "kind", fname, f"tests[{k}].", enode, err)
+        if isinstance(joint, bool) or not isinstance(joint, int) or not 1 <= joint <= n:
+            raise yl.key_error(
+                fname,
+                enode,
+                "joint",
+                f"'tests[{k}].joint' must be an integer in 1..{n}, got {joint!r}",
+                err,
+            )
+        if kind not in ("static", "dynamic"):
+            raise yl.key_error(
+                fname,
+                enode,
+                "kind",
+                f"'tests[{k}].kind' must be 'static' or 'dynamic', got {kind!r}",
+                err,
+            )
+        tests.append(TestEntry(str(name), joint, kind))
+    return CampaignHeader(robot=robot, sensor=sensor, tests=tests, raw=doc)
 
 
 def read_campaign(folder, *, read_truth=True, **test_checks):
@@ -689,124 +675,165 @@ def read_campaign(folder, *, read_truth=True, **test_checks):
     Raises
     ------
     CampaignFormatError
-        On any departure from the format; the message names file, line and/or
-        column and what was expected.
+        On any departure from the format (``truth.yaml`` included); the
+        message names file, line and/or column and what was expected.
     """
-    fname = "campaign.yaml"
-    doc, node = _load_yaml(os.path.join(folder, fname))
-    fmt = _require(doc, "format", fname, "", node)
-    if fmt != FORMAT:
-        raise _key_error(fname, node, "format", f"unknown format {fmt!r}, expected '{FORMAT}'")
-
-    rob = _require(doc, "robot", fname, "", node)
-    rnode = _child_node(node, "robot")
-    n = _require(rob, "joints", fname, "robot.", rnode)
-    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-        raise _key_error(
-            fname, rnode, "joints", f"'robot.joints' must be a positive integer, got {n!r}"
-        )
-    cpr = _int_list(
-        _require(rob, "counts_per_revolution", fname, "robot.", rnode),
-        n,
-        fname,
-        rnode,
-        "counts_per_revolution",
-        "robot.counts_per_revolution",
-    )
-    if np.any(cpr <= 0):
-        raise _key_error(
-            fname, rnode, "counts_per_revolution", "'robot.counts_per_revolution' must be positive"
-        )
-    ref = _int_list(
-        _require(rob, "reference_counts", fname, "robot.", rnode),
-        n,
-        fname,
-        rnode,
-        "reference_counts",
-        "robot.reference_counts",
-    )
-    robot = RobotInfo(
-        name=str(rob.get("name", "")), joints=n, counts_per_revolution=cpr, reference_counts=ref
+    header = read_campaign_header(folder)
+    tests = [
+        read_test(folder, e.name, e.joint, e.kind, header.robot, **test_checks)
+        for e in header.tests
+    ]
+    truth = None
+    truth_path = os.path.join(folder, TRUTH_FILE)
+    if read_truth and os.path.exists(truth_path):
+        try:
+            truth = read_truth_file(truth_path)
+        except TruthFormatError as exc:
+            raise CampaignFormatError(str(exc)) from None
+    return Campaign(
+        path=str(folder),
+        robot=header.robot,
+        sensor=header.sensor,
+        tests=tests,
+        truth=truth,
+        raw=header.raw,
     )
 
-    sen = _require(doc, "sensor", fname, "", node)
-    snode = _child_node(node, "sensor")
-    sensor = SensorInfo(
-        name=str(sen.get("name", "")),
-        percussion_offset_m=_float(
-            _require(sen, "percussion_offset_m", fname, "sensor.", snode),
-            fname,
-            snode,
-            "percussion_offset_m",
-            "sensor.percussion_offset_m",
-        ),
-        percussion_offset_std_m=_float(
-            _require(sen, "percussion_offset_std_m", fname, "sensor.", snode),
-            fname,
-            snode,
-            "percussion_offset_std_m",
-            "sensor.percussion_offset_std_m",
-        ),
-        local_gravity_m_s2=_float(
-            _require(sen, "local_gravity_m_s2", fname, "sensor.", snode),
-            fname,
-            snode,
-            "local_gravity_m_s2",
-            "sensor.local_gravity_m_s2",
-            positive=True,
-        ),
+
+# --------------------------------------------------------------------------
+# Writing
+# --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class CsvPrecision:
+    """Decimals written per column of the CSV files.
+
+    Attributes
+    ----------
+    time_decimals : int or None
+        Decimals of the time columns (s).
+    accel_decimals : int or None
+        Decimals of the specific force (m/s^2).
+    temperature_decimals : int or None
+        Decimals of the temperature (deg C).
+
+    None writes 17 significant digits: every float64 reads back bit for bit.
+    """
+
+    time_decimals: int | None
+    accel_decimals: int | None
+    temperature_decimals: int | None
+
+
+#: What the simulator writes (the default): times to 1 ms, the resolution of
+#: its sample stamps (1 kHz encoders, 500 Hz triad); specific force to
+#: 1 um/s^2, far below a 16-bit A/D step over +-50 m/s^2 (1.5 mm/s^2);
+#: temperature to 0.1 mdeg C.
+SIMULATOR_PRECISION = CsvPrecision(time_decimals=3, accel_decimals=6, temperature_decimals=4)
+#: Every value read back exactly (synthetic campaigns with sub-millisecond
+#: stamps, conversions of other logs).
+EXACT_PRECISION = CsvPrecision(time_decimals=None, accel_decimals=None, temperature_decimals=None)
+
+
+def _column_format(decimals) -> str:
+    """printf format of a column: fixed ``decimals``, or 17 significant
+    digits (every float64 read back exactly) when ``decimals`` is None."""
+    return "%.17g" if decimals is None else f"%.{int(decimals)}f"
+
+
+def accel_csv_text(t, accel, temperature=None, *, precision=SIMULATOR_PRECISION) -> str:
+    """CSV text of a triad log.
+
+    Parameters
+    ----------
+    t : array_like, shape (N,)
+        Sample times (s): the instant each sample describes.
+    accel : array_like, shape (N, 3)
+        Specific force (m/s^2) along the axes of S.
+    temperature : array_like, shape (N,), optional
+        Triad temperature (deg C); adds the ``temperature`` column.
+    precision : CsvPrecision
+        Decimals per column.
+    """
+    t = np.asarray(t, dtype=float)
+    accel = np.asarray(accel, dtype=float)
+    ft = _column_format(precision.time_decimals)
+    fa = _column_format(precision.accel_decimals)
+    if temperature is None:
+        header, fmt = "t,ax,ay,az\n", f"{ft},{fa},{fa},{fa}\n"
+        rows = np.column_stack([t, accel])
+    else:
+        fc = _column_format(precision.temperature_decimals)
+        header, fmt = "t,ax,ay,az,temperature\n", f"{ft},{fa},{fa},{fa},{fc}\n"
+        rows = np.column_stack([t, accel, np.asarray(temperature, dtype=float)])
+    return header + "".join([fmt % tuple(r) for r in rows.tolist()])
+
+
+def joints_csv_text(t, counts, *, precision=SIMULATOR_PRECISION) -> str:
+    """CSV text of a joint-sensor log: t (s), then q1..qn as integer counts.
+
+    Parameters
+    ----------
+    t : array_like, shape (M,)
+        Sample times (s): the instant each reading describes.
+    counts : array_like of int, shape (M, n)
+        Encoder readings (counts) of all joints.
+    precision : CsvPrecision
+        Its ``time_decimals`` are used.
+    """
+    counts = np.asarray(counts)
+    if not np.issubdtype(counts.dtype, np.integer):
+        raise TypeError("joint counts must be integers")
+    n = counts.shape[1]
+    header = "t," + ",".join(f"q{i}" for i in range(1, n + 1)) + "\n"
+    fmt = _column_format(precision.time_decimals) + ",%d" * n + "\n"
+    return header + "".join(
+        [fmt % (a, *r) for a, r in zip(np.asarray(t, float).tolist(), counts.tolist())]
     )
 
-    tl = _require(doc, "tests", fname, "", node)
-    tnode = _child_node(node, "tests")
-    if not isinstance(tl, list) or not tl:
-        raise _key_error(fname, node, "tests", "'tests' must be a non-empty list")
-    tests = []
-    for k, entry in enumerate(tl):
-        enode = tnode.value[k] if isinstance(tnode, yaml.SequenceNode) else None
-        name = _require(entry, "name", fname, f"tests[{k}].", enode)
-        joint = _require(entry, "joint", fname, f"tests[{k}].", enode)
-        kind = _require(entry, "kind", fname, f"tests[{k}].", enode)
-        if isinstance(joint, bool) or not isinstance(joint, int) or not 1 <= joint <= n:
-            raise _key_error(
-                fname,
-                enode,
-                "joint",
-                f"'tests[{k}].joint' must be an integer in 1..{n}, got {joint!r}",
-            )
-        if kind not in ("static", "dynamic"):
-            raise _key_error(
-                fname,
-                enode,
-                "kind",
-                f"'tests[{k}].kind' must be 'static' or 'dynamic', got {kind!r}",
-            )
-        tests.append(read_test(folder, str(name), joint, kind, robot, **test_checks))
 
-    truth = _read_truth(folder) if read_truth else None
-    return Campaign(path=str(folder), robot=robot, sensor=sensor, tests=tests, truth=truth, raw=doc)
-
-
-def write_campaign(folder, robot, sensor, tests, truth=None, extra=None):
-    """Write a campaign folder of format ``triadcal-campaign/1``.
-
-    Intended for synthetic data and for converting a real acquisition; the
-    simulator has its own writer.
+def write_test_files(folder, record, *, precision=SIMULATOR_PRECISION) -> None:
+    """Write ``<name>.accel.csv`` and ``<name>.joints.csv`` of one test into
+    ``folder``, each atomically (temporary file, then rename).
 
     Parameters
     ----------
     folder : str
-        Created if missing.
+        An existing folder.
+    record : TestRecord
+        Its ``name``, times (s), specific force (m/s^2, S), temperature
+        (deg C or None) and integer counts are written.
+    precision : CsvPrecision
+        Decimals per column; the default is the simulator's.
+    """
+    write_text_atomic(
+        os.path.join(folder, f"{record.name}.accel.csv"),
+        accel_csv_text(
+            record.t_accel,
+            record.accel,
+            record.temperature,
+            precision=precision,
+        ),
+    )
+    write_text_atomic(
+        os.path.join(folder, f"{record.name}.joints.csv"),
+        joints_csv_text(record.t_joints, record.counts, precision=precision),
+    )
+
+
+def campaign_to_dict(robot, sensor, tests, extra=None) -> dict:
+    """The ``campaign.yaml`` document (YAML-ready).
+
+    Parameters
+    ----------
     robot : RobotInfo
     sensor : SensorInfo
-    tests : list of TestRecord
-        Times in s, specific force in m/s^2 in S, counts int.
-    truth : Truth, optional
-        Written as ``truth.yaml``.
+    tests : list of TestRecord or TestEntry
+        Their ``name``, ``joint`` and ``kind``, in order.
     extra : dict, optional
-        Extra top-level keys for ``campaign.yaml``.
+        Extra top-level keys (kept by the reader in ``Campaign.raw``).
     """
-    os.makedirs(folder, exist_ok=True)
     doc = {
         "format": FORMAT,
         "robot": {
@@ -825,45 +852,70 @@ def write_campaign(folder, robot, sensor, tests, truth=None, extra=None):
     }
     if extra:
         doc.update(extra)
-    with open(os.path.join(folder, "campaign.yaml"), "w", encoding="utf-8") as f:
-        yaml.safe_dump(doc, f, sort_keys=False)
-    for r in tests:
-        cols = [r.t_accel, r.accel[:, 0], r.accel[:, 1], r.accel[:, 2]]
-        header = "t,ax,ay,az"
-        if r.temperature is not None:
-            cols.append(r.temperature)
-            header += ",temperature"
-        np.savetxt(
-            os.path.join(folder, f"{r.name}.accel.csv"),
-            np.column_stack(cols),
-            delimiter=",",
-            header=header,
-            comments="",
-            fmt="%.17g",
-        )
-        n = r.counts.shape[1]
-        table = np.column_stack([r.t_joints, r.counts.astype(np.float64)])
-        np.savetxt(
-            os.path.join(folder, f"{r.name}.joints.csv"),
-            table,
-            delimiter=",",
-            header="t," + ",".join(f"q{i}" for i in range(1, n + 1)),
-            comments="",
-            fmt=["%.17g"] + ["%d"] * n,
-        )
-    if truth is not None:
-        tdoc = {
-            "format": TRUTH_FORMAT,
-            "joints": [
-                {
-                    "joint": int(tj.joint),
-                    "axis_direction": [float(x) for x in tj.axis_direction],
-                    "axis_point": [float(x) for x in tj.axis_point],
-                }
-                for tj in truth.joints
-            ],
-        }
-        if truth.percussion_offset_m is not None:
-            tdoc["percussion_offset_m"] = float(truth.percussion_offset_m)
-        with open(os.path.join(folder, "truth.yaml"), "w", encoding="utf-8") as f:
-            yaml.safe_dump(tdoc, f, sort_keys=False)
+    return doc
+
+
+def write_campaign_yaml(folder, robot, sensor, tests, extra=None) -> None:
+    """Write ``campaign.yaml`` into ``folder`` atomically; arguments as
+    :func:`campaign_to_dict`. Write it after the tests' files: a folder
+    without it is no campaign."""
+    write_text_atomic(
+        os.path.join(folder, CAMPAIGN_FILE),
+        yl.dump_yaml(campaign_to_dict(robot, sensor, tests, extra)),
+    )
+
+
+def write_campaign(
+    folder,
+    robot,
+    sensor,
+    tests,
+    truth=None,
+    extra=None,
+    *,
+    force=False,
+    precision=SIMULATOR_PRECISION,
+):
+    """Write a whole campaign folder of format ``triadcal-campaign/1``.
+
+    The folder is built under a temporary name beside ``folder`` and renamed
+    when complete, so an interrupted write leaves no half-written campaign.
+
+    Parameters
+    ----------
+    folder : str
+        The campaign folder; refused if it exists and is not empty, unless
+        ``force`` (it is then replaced).
+    robot : RobotInfo
+    sensor : SensorInfo
+    tests : list of TestRecord
+        Times in s, specific force in m/s^2 in S, counts int.
+    truth : Truth, optional
+        Written as ``truth.yaml``.
+    extra : dict, optional
+        Extra top-level keys for ``campaign.yaml``.
+    force : bool
+        Replace a non-empty ``folder``.
+    precision : CsvPrecision
+        Decimals per column. The default, ``SIMULATOR_PRECISION``, is what the
+        simulator writes (times to 1 ms); ``EXACT_PRECISION`` writes 17
+        significant digits, for stamps that need sub-millisecond resolution
+        or values that must read back bit for bit.
+
+    Raises
+    ------
+    OutputExistsError
+        ``folder`` is a file, or a non-empty folder without ``force``.
+    """
+    check_output_folder(folder, force)
+    tmp = temporary_folder_beside(folder)
+    try:
+        for r in tests:
+            write_test_files(tmp, r, precision=precision)
+        if truth is not None:
+            write_truth(os.path.join(tmp, TRUTH_FILE), truth)
+        write_campaign_yaml(tmp, robot, sensor, tests, extra)
+        install_folder(tmp, folder)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise

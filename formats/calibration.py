@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from kinematics.atomic_io import write_text_atomic
+from formats.atomic import write_text_atomic
 from kinematics.dh import DHJoint, DHModel
 from kinematics.lines import Line
 
