@@ -28,10 +28,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 from formats.campaign import EXACT_PRECISION, read_campaign, write_campaign  # noqa: E402
 from identification.identify import METHODS, identify_campaign  # noqa: E402
 from identification.triad_calibration import corrected_campaign, triad_correction_from_campaign  # noqa: E402
-
-
-def _angle(a, b):
-    return float(np.arctan2(np.linalg.norm(np.cross(a, b)), a @ b))
+from kinematics.transforms import angle_between  # noqa: E402
 
 
 def write_synthetic(folder, seed=0, steps=60, force=False):
@@ -111,7 +108,7 @@ def main(argv=None):
         for e in estimates:
             tj = cam.truth.joint(e.joint)
             print(
-                f"{e.joint:>5} {label:>22} {1e3 * _angle(e.direction, tj.axis_direction):>10.4f} "
+                f"{e.joint:>5} {label:>22} {1e3 * angle_between(e.direction, tj.axis_direction):>10.4f} "
                 f"{1e3 * e.direction_std_rad:>9.4f} {1e3 * np.linalg.norm(e.point - tj.axis_point):>9.4f} "
                 f"{1e3 * e.point_std_m:>8.4f} {1e3 * e.centre.delay_s:>7.2f} {e.wall_time_s:>7.3f}"
             )

@@ -36,6 +36,8 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.solvers import MathematicalProgram, SnoptSolver, SolverOptions
 
+from kinematics.transforms import angle_between, rotation_about
+
 #: Eigen-solution and program may disagree by this much (rad) before a
 #: warning (assumption: far above solver tolerance, far below any noise).
 AGREEMENT_TOL_RAD = 1e-6
@@ -53,26 +55,6 @@ def tangent_basis(z):
     x = e - (e @ z) * z
     x /= np.linalg.norm(x)
     return np.column_stack([x, np.cross(z, x)])
-
-
-def rotation_about(axis, angle):
-    """Rotation matrices Rot(axis, angle), Rodrigues' formula.
-
-    Parameters
-    ----------
-    axis : array_like, shape (3,)
-        Unit vector.
-    angle : float or ndarray, shape (K,)
-        rad, right-handed about ``axis``.
-
-    Returns
-    -------
-    ndarray, shape (3, 3) or (K, 3, 3)
-    """
-    k = np.asarray(axis, dtype=float)
-    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    a = np.asarray(angle, dtype=float)[..., None, None]
-    return np.eye(3) + np.sin(a) * kx + (1.0 - np.cos(a)) * (kx @ kx)
 
 
 def eigen_axis(s):
@@ -189,10 +171,6 @@ def _snopt_options():
     return opts
 
 
-def _angle(a, b):
-    return float(np.arctan2(np.linalg.norm(np.cross(a, b)), a @ b))
-
-
 def fit_axis_unit_norm(s, theta=None):
     """The paper's axis fit: min sum (z.s_i - c)^2 s.t. z.z = 1.
 
@@ -254,7 +232,7 @@ def fit_axis_unit_norm(s, theta=None):
     if zs @ z0 < 0:
         zs = -zs
     cs = float(result.GetSolution(c)[0]) + float(zs @ mean)
-    dis = _angle(zs, z0)
+    dis = angle_between(zs, z0)
     if dis > AGREEMENT_TOL_RAD:
         warnings.warn(
             f"unit-norm program and eigen-solution disagree by {dis:.3g} rad", stacklevel=2

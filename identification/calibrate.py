@@ -31,8 +31,9 @@ from identification.report import report_markdown
 from identification.triad_calibration import corrected_campaign, triad_correction_from_campaign
 from identification.validation import ValidationResult, validate
 from kinematics.dh import DHModel
-from kinematics.lines import Line, angle_between
+from kinematics.lines import Line
 from kinematics.sarcos import nominal_model
+from kinematics.transforms import angle_between
 from kinematics.urdf import model_to_urdf
 
 #: Configurations of the validation (at least 1,000, the project's brief).

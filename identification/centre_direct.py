@@ -31,6 +31,7 @@ import numpy as np
 from pydrake.solvers import MathematicalProgram, Solve
 
 from identification.axis_direction import tangent_basis
+from kinematics.transforms import skew
 
 
 @dataclass
@@ -90,7 +91,7 @@ def percussion_weights(z):
 def direct_regressors(z, omega, alpha):
     """Per-sample regressor of r: (alpha [z]x + omega^2 (z z^T - I)), shape (N, 3, 3)."""
     z = np.asarray(z, dtype=float)
-    zx = np.array([[0.0, -z[2], z[1]], [z[2], 0.0, -z[0]], [-z[1], z[0], 0.0]])
+    zx = skew(z)
     zz = np.outer(z, z) - np.eye(3)
     return alpha[:, None, None] * zx + (omega**2)[:, None, None] * zz
 

@@ -43,6 +43,7 @@ from identification.centre_encoder_velocity import centre_encoder_velocity
 from identification.joint_motion import prepare_dynamic
 from identification.still_windows import still_windows_of_test
 from identification.triad_calibration import corrected_campaign, triad_correction_from_campaign
+from kinematics.transforms import angle_between
 
 METHODS = ("direct", "double-integration", "encoder-velocity")
 
@@ -110,8 +111,7 @@ class JointEstimate:
     @property
     def unit_norm_disagreement_rad(self):
         """Angle between the paper's fit and the encoder-angle fit, rad."""
-        a, b = self.axis_fit.direction, self.direction
-        return float(np.arctan2(np.linalg.norm(np.cross(a, b)), a @ b))
+        return angle_between(self.axis_fit.direction, self.direction)
 
 
 #: Search range of the triad-to-encoder lag, s (assumption: a few times the

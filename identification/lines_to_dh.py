@@ -61,8 +61,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from kinematics.dh import DHJoint, DHModel
-from kinematics.lines import Line, angle_between, joint_lines_in_s0
-from kinematics.transforms import inverse_transform, rotation_about
+from kinematics.lines import Line, joint_lines_in_s0
+from kinematics.transforms import angle_between, dh_transform, inverse_transform, rotation_about
 
 #: Below this |sin| of the angle between neighbouring lines they are treated
 #: as parallel (d_i = 0 convention). Assumption: the approximation error is
@@ -150,18 +150,6 @@ def _wrap(angle: float) -> float:
     """Angle wrapped to (-pi, pi]."""
     wrapped = float(np.arctan2(np.sin(angle), np.cos(angle)))
     return np.pi if wrapped == -np.pi else wrapped
-
-
-def _dh_transform(theta: float, d: float, a: float, alpha: float) -> np.ndarray:
-    ct, st, ca, sa = np.cos(theta), np.sin(theta), np.cos(alpha), np.sin(alpha)
-    return np.array(
-        [
-            [ct, -st * ca, st * sa, a * ct],
-            [st, ct * ca, -ct * sa, a * st],
-            [0.0, sa, ca, d],
-            [0.0, 0.0, 0.0, 1.0],
-        ]
-    )
 
 
 def _foot_on_first(o, u1, line2: Line) -> float:
@@ -282,7 +270,7 @@ def _extract(
     # Joint 1: d_1 and theta_offset_1 are the chosen base placement.
     params[0] = (a, alpha, base_d, _wrap(base_theta_offset))
     conventions.append(convention)
-    F = F @ _dh_transform(theta1, base_d, a, alpha)
+    F = F @ dh_transform(theta1, base_d, a, alpha)
     # Joints 2..n, each placed from the model's own frame i-1 (so any
     # approximation stays local to its joint).
     for i in range(2, n + 1):
@@ -295,7 +283,7 @@ def _extract(
         d = float((foot - o) @ z)
         params[i - 1] = (a, alpha, d, _wrap(theta - q_ref[i - 1]))
         conventions.append(convention)
-        F = F @ _dh_transform(theta, d, a, alpha)
+        F = F @ dh_transform(theta, d, a, alpha)
 
     tool = inverse_transform(F)
     return params, tool, base_in_s0, tuple(conventions)

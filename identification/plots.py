@@ -62,6 +62,7 @@ from identification.centre_double_integration import (
     rot2,
 )
 from identification.joint_motion import prepare_dynamic, smooth_joint_angle
+from kinematics.transforms import angle_between
 
 #: Size of every figure, inches (width, height).
 FIGURE_SIZE_IN = (8.0, 6.0)
@@ -880,10 +881,8 @@ def joint_errors(estimates, truth):
     js, ae, astd, pe, pstd = [], [], [], [], []
     for e in estimates:
         tj = truth.joint(e.joint)
-        a, b = np.asarray(e.direction, dtype=float), np.asarray(tj.axis_direction, dtype=float)
-        a, b = a / np.linalg.norm(a), b / np.linalg.norm(b)
         js.append(e.joint)
-        ae.append(float(np.arctan2(np.linalg.norm(np.cross(a, b)), a @ b)))
+        ae.append(angle_between(e.direction, tj.axis_direction))
         astd.append(float(e.direction_std_rad))
         pe.append(
             float(

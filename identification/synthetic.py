@@ -25,7 +25,7 @@ import numpy as np
 
 from formats.campaign import RobotInfo, SensorInfo, TestRecord
 from formats.truth import Truth, TruthJoint
-from identification.axis_direction import rotation_about
+from kinematics.transforms import rotation_about, skew
 
 
 def quintic_move(t, t0, duration, theta0, dtheta):
@@ -78,7 +78,7 @@ def triad_reading(theta, omega, alpha, direction, point, f0, percussion_offset_m
     """
     z = np.asarray(direction, dtype=float)
     p = np.asarray(point, dtype=float)
-    zx = np.array([[0.0, -z[2], z[1]], [z[2], 0.0, -z[0]], [-z[1], z[0], 0.0]])
+    zx = skew(z)
     zz = np.outer(z, z) - np.eye(3)
     out = np.empty((len(theta), 3))
     for k in range(3):

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from kinematics.transforms import rot_z
+from kinematics.transforms import dh_link_offset, rot_z
 
 
 @dataclass(frozen=True)
@@ -113,19 +113,7 @@ class DHModel:
         alpha = np.array([j.alpha for j in self.joints])
         d = np.array([j.d for j in self.joints])
         offset = np.array([j.theta_offset for j in self.joints])
-        A = rot_z(q + offset)
-        # Rot_z(th) Trans_z(d) Trans_x(a) Rot_x(alpha), written out.
-        ca, sa = np.cos(alpha), np.sin(alpha)
-        B = np.zeros((self.n, 4, 4))
-        B[:, 0, 0] = 1.0
-        B[:, 0, 3] = a
-        B[:, 1, 1] = ca
-        B[:, 1, 2] = -sa
-        B[:, 2, 1] = sa
-        B[:, 2, 2] = ca
-        B[:, 2, 3] = d
-        B[:, 3, 3] = 1.0
-        return A @ B
+        return rot_z(q + offset) @ dh_link_offset(d, a, alpha)
 
     def joint_frames(self, q) -> np.ndarray:
         """Frames 0..n in frame 0: (..., n + 1, 4, 4); frame i is fixed in link i."""

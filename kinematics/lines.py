@@ -64,13 +64,6 @@ class CommonNormal:
     kind: str
 
 
-def angle_between(u, v) -> float:
-    """Angle (rad, in [0, pi]) between directions ``u`` and ``v``."""
-    u = np.asarray(u, dtype=float)
-    v = np.asarray(v, dtype=float)
-    return float(np.arctan2(np.linalg.norm(np.cross(u, v)), u @ v))
-
-
 def common_normal(
     line1: Line,
     line2: Line,

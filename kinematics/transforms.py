@@ -52,15 +52,48 @@ def trans(x, y, z):
     return T
 
 
+def dh_link_offset(d, a, alpha):
+    """Trans_z(d) Trans_x(a) Rot_x(alpha): the part of a standard DH link
+    transform after the joint's rotation, (..., 4, 4) for ``d``, ``a`` (m) and
+    ``alpha`` (rad) that broadcast together."""
+    d, a, alpha = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (d, a, alpha)))
+    ca, sa = np.cos(alpha), np.sin(alpha)
+    T = np.zeros(alpha.shape + (4, 4))
+    T[..., 0, 0] = 1.0
+    T[..., 0, 3] = a
+    T[..., 1, 1] = ca
+    T[..., 1, 2] = -sa
+    T[..., 2, 1] = sa
+    T[..., 2, 2] = ca
+    T[..., 2, 3] = d
+    T[..., 3, 3] = 1.0
+    return T
+
+
+def dh_transform(theta, d, a, alpha):
+    """Standard DH link transform A = Rot_z(theta) Trans_z(d) Trans_x(a) Rot_x(alpha),
+    (..., 4, 4), for ``theta``, ``alpha`` (rad) and ``d``, ``a`` (m) that
+    broadcast together."""
+    return rot_z(theta) @ dh_link_offset(d, a, alpha)
+
+
 def skew(v):
-    """The 3x3 matrix [v]x with [v]x w = v x w."""
+    """The 3x3 matrix [v]x with [v]x w = v x w, for ``v`` (3,) in any units."""
     x, y, z = v
     return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
+def angle_between(u, v) -> float:
+    """Angle (rad, in [0, pi]) between directions ``u`` and ``v`` (3,), any lengths."""
+    u = np.asarray(u, dtype=float)
+    v = np.asarray(v, dtype=float)
+    return float(np.arctan2(np.linalg.norm(np.cross(u, v)), u @ v))
+
+
 def rotation_about(axis, angle):
-    """Rotation matrix (3x3) by ``angle`` rad about the unit vector ``axis``
-    (Rodrigues); ``angle`` may be an array, giving (..., 3, 3)."""
+    """Rotation matrix (3x3) by ``angle`` rad, right-handed, about ``axis``
+    (3,), normalised here (Rodrigues); ``angle`` may be an array, giving
+    (..., 3, 3)."""
     k = np.asarray(axis, dtype=float)
     k = k / np.linalg.norm(k)
     angle = np.asarray(angle, dtype=float)

@@ -34,7 +34,7 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 
 from kinematics.dh import DHModel
-from kinematics.transforms import rot_x, rot_z, trans
+from kinematics.transforms import dh_link_offset, rot_x, rot_z
 
 #: Placeholder link mass (kg) when none is given.
 PLACEHOLDER_LINK_MASS_KG = 1.0
@@ -81,12 +81,6 @@ def _link(name: str, mass: float, centre, indent: str = "  ") -> str:
     )
 
 
-def dh_link_offset(joint) -> np.ndarray:
-    """X_i = Trans_z(d_i) Trans_x(a_i) Rot_x(alpha_i) (4x4, m) of a DHJoint:
-    DH frame i in the frame of URDF link i."""
-    return trans(0.0, 0.0, joint.d) @ trans(joint.a, 0.0, 0.0) @ rot_x(joint.alpha)
-
-
 def model_to_urdf(
     model: DHModel,
     *,
@@ -122,7 +116,8 @@ def model_to_urdf(
     )
     if len(masses) != n + 1:
         raise ValueError(f"{len(masses)} link masses for {n + 1} links (link0..link{n})")
-    offsets = [np.eye(4)] + [dh_link_offset(j) for j in model.joints]
+    # X_i: DH frame i in the frame of URDF link i.
+    offsets = [np.eye(4)] + [dh_link_offset(j.d, j.a, j.alpha) for j in model.joints]
     out = ['<?xml version="1.0"?>\n', f"<robot name={quoteattr(name or model.name)}>\n"]
     if attach_to_world:
         out.append('  <link name="world"/>\n')

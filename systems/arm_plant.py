@@ -34,7 +34,7 @@ from pydrake.multibody.tree import (
 )
 
 from kinematics.dh import DHModel
-from kinematics.transforms import inverse_transform, rot_x, rot_z, trans
+from kinematics.transforms import dh_link_offset, inverse_transform, rot_z
 
 STANDARD_GRAVITY_M_S2 = 9.80665
 
@@ -155,7 +155,7 @@ def build_arm_plant(
     links, joints = [], []
     for i, dh in enumerate(model.joints, start=1):
         # A_i = Rot_z(offset) Rot_z(q) X_CB, with X_CB = Trans_z(d) Trans_x(a) Rot_x(alpha).
-        X_CB = trans(0.0, 0.0, dh.d) @ trans(dh.a, 0.0, 0.0) @ rot_x(dh.alpha)
+        X_CB = dh_link_offset(dh.d, dh.a, dh.alpha)
         X_BC = inverse_transform(X_CB)
         # In the link's own frame i, frame i-1's origin is X_BC applied to 0.
         inertia = _cylinder_between(

@@ -8,10 +8,10 @@ from identification.axis_direction import (
     eigen_axis,
     fit_axis_unit_norm,
     fit_static_model,
-    rotation_about,
 )
 from identification.still_windows import find_plateaus, find_still_windows
 from identification.synthetic import SyntheticProtocol, joint_tests, static_motion
+from kinematics.transforms import angle_between, rotation_about
 
 G = 9.80665
 
@@ -19,10 +19,6 @@ G = 9.80665
 def _unit(v):
     v = np.asarray(v, dtype=float)
     return v / np.linalg.norm(v)
-
-
-def _angle(a, b):
-    return float(np.arctan2(np.linalg.norm(np.cross(a, b)), a @ b))
 
 
 # Axes at several orientations relative to gravity (f0 ~ +z at q_ref): 90, 60
@@ -51,14 +47,14 @@ def test_noise_free_recovers_axis_and_sign(z):
     paper = fit_axis_unit_norm(s, theta)
     model = fit_static_model(s, theta)
     # Exact data: only rounding remains (1e-9 rad is far above it).
-    assert _angle(paper.direction, z) < 1e-9
-    assert _angle(model.direction, z) < 1e-9
+    assert angle_between(paper.direction, z) < 1e-9
+    assert angle_between(model.direction, z) < 1e-9
     assert abs(paper.offset - (z @ (F0 + BIAS))) < 1e-9
     np.testing.assert_allclose(model.predict(theta), s, atol=1e-9)
     np.testing.assert_allclose(model.predict(0.3), _windows(z, np.array([0.3]))[0], atol=1e-9)
     # Turning the joint the other way (negative counts) flips the axis.
     flipped = fit_static_model(_windows(-z, theta), theta)
-    assert _angle(flipped.direction, -z) < 1e-9
+    assert angle_between(flipped.direction, -z) < 1e-9
 
 
 def test_unit_norm_program_agrees_with_eigen_solution():
@@ -70,7 +66,7 @@ def test_unit_norm_program_agrees_with_eigen_solution():
         ze, _ = eigen_axis(s)
         # Same minimiser: agreement to solver precision, far below the 1e-3/g
         # ~ 1e-4 rad noise effect.
-        assert _angle(fit.direction, np.sign(ze @ fit.direction) * ze) < 1e-7
+        assert angle_between(fit.direction, np.sign(ze @ fit.direction) * ze) < 1e-7
         assert fit.eigen_disagreement_rad < 1e-7
         assert fit.solver == "SNOPT"
 
@@ -89,7 +85,7 @@ def test_predicted_std_matches_scatter_over_200_trials(fit_name):
         fit = (
             fit_axis_unit_norm(s, theta) if fit_name == "unit_norm" else fit_static_model(s, theta)
         )
-        err2.append(_angle(fit.direction, z) ** 2)
+        err2.append(angle_between(fit.direction, z) ** 2)
         var.append(fit.std_rad**2)
     ratio = np.sqrt(np.mean(err2) / np.mean(var))
     # 200 trials x 2 tangent dof: the ratio's sampling spread is ~4 %.

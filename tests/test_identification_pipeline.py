@@ -6,6 +6,7 @@ import pytest
 from formats.campaign import EXACT_PRECISION, read_campaign, write_campaign
 from identification.identify import METHODS, identify_campaign, identify_joint
 from identification.synthetic import SyntheticProtocol, synthetic_campaign
+from kinematics.transforms import angle_between
 
 G = 9.80665
 F0 = G * np.array([0.15, -0.25, 1.0]) / np.linalg.norm([0.15, -0.25, 1.0])
@@ -14,10 +15,6 @@ LINES = [
     (np.array([0.2, 0.9, -0.4]), np.array([-0.3, 0.1, 0.6])),
     (np.array([-0.5, 0.4, 0.3]), np.array([0.8, -0.2, 0.2])),
 ]
-
-
-def _angle(a, b):
-    return float(np.arctan2(np.linalg.norm(np.cross(a, b)), a @ b))
 
 
 @pytest.fixture(scope="module")
@@ -56,7 +53,7 @@ def test_direct_recovers_lines_exactly(exact_campaign):
     assert [e.joint for e in estimates] == [1, 2, 3]
     for e in estimates:
         tj = exact_campaign.truth.joint(e.joint)
-        assert _angle(e.direction, tj.axis_direction) < 1e-9
+        assert angle_between(e.direction, tj.axis_direction) < 1e-9
         assert np.linalg.norm(e.point - tj.axis_point) < SMOOTHING_FLOOR_M
         assert e.as_line().distance_to_point(tj.axis_point) < SMOOTHING_FLOOR_M
         assert len(e.windows) == 7
@@ -76,7 +73,7 @@ def test_paper_methods_on_exact_campaign(exact_campaign, method):
         else:
             e = identify_joint(exact_campaign, j, method)
         tj = exact_campaign.truth.joint(j)
-        assert _angle(e.direction, tj.axis_direction) < 1e-9
+        assert angle_between(e.direction, tj.axis_direction) < 1e-9
         assert np.linalg.norm(e.point - tj.axis_point) < 1e-4, (j, e.point - tj.axis_point)
 
 
@@ -103,7 +100,7 @@ def test_noisy_cosine_campaign_within_noise_bounds(tmp_path):
             # gravity |u| >= 0.3 g. The arc's sagitta |u| (1 - cos 15 deg) ~
             # 0.1 m/s^2 fixes the tilt towards the arc's middle to about
             # (sigma / sqrt(6000)) / 0.1 m/s^2 ~ 1e-4 rad; 1e-3 rad is > 5 std.
-            assert _angle(e.direction, tj.axis_direction) < 1e-3
+            assert angle_between(e.direction, tj.axis_direction) < 1e-3
             # Points: the direct fit's noise level is ~ 10 um here; the paper's
             # methods integrate noise and the 150 deg eq. 11 motion's jump in
             # acceleration at its ends (trapezoid error ~ h * jump * T): their

@@ -8,7 +8,7 @@ import pytest
 
 from formats.dh_model import ModelFormatError, load_model, model_to_dict, save_model
 from kinematics.dh import DHModel
-from kinematics.lines import Line, angle_between, common_normal, joint_lines_in_s0, line_distance
+from kinematics.lines import Line, common_normal, joint_lines_in_s0, line_distance
 from kinematics.poe import relative_transform_from_lines
 from kinematics.sarcos import (
     DHErrors,
@@ -17,7 +17,7 @@ from kinematics.sarcos import (
     reference_counts,
     true_robot,
 )
-from kinematics.transforms import inverse_transform, rotation_angle
+from kinematics.transforms import angle_between, inverse_transform, rotation_angle
 from systems.arm_plant import build_arm_plant, sensor_pose_in_frame0
 
 

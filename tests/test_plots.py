@@ -10,7 +10,7 @@ from trapezoid_bounds import trapezoid_bounds
 
 from formats.campaign import Campaign
 from identification import plots
-from identification.axis_direction import rotation_about, tangent_basis
+from identification.axis_direction import tangent_basis
 from identification.centre_double_integration import REST_GUARD_S
 from identification.identify import identify_campaign
 from identification.still_windows import still_windows_of_test
@@ -21,6 +21,7 @@ from identification.synthetic import (
     synthetic_campaign,
 )
 from identification.validation import ValidationResult
+from kinematics.transforms import rotation_about
 
 G = 9.80665
 F0 = G * np.array([0.15, -0.25, 1.0]) / np.linalg.norm([0.15, -0.25, 1.0])

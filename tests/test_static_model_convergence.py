@@ -4,7 +4,7 @@
 import numpy as np
 
 from identification.axis_direction import fit_static_model
-from kinematics.transforms import rotation_about
+from kinematics.transforms import angle_between, rotation_about
 
 
 def test_short_noisy_static_test_converges_and_is_consistent():
@@ -18,10 +18,7 @@ def test_short_noisy_static_test_converges_and_is_consistent():
     for _ in range(20):
         s = np.array([rotation_about(z, -t) @ g0 for t in theta]) + rng.normal(0.0, noise, (6, 3))
         model = fit_static_model(s, theta)
-        errors.append(
-            np.arctan2(np.linalg.norm(np.cross(model.direction, z)), model.direction @ z)
-            / model.std_rad
-        )
+        errors.append(angle_between(model.direction, z) / model.std_rad)
     # Each fit converged (no exception) and its error is of the size of its
     # own standard deviation (a 2-parameter error / its std: rms about 1).
     assert np.sqrt(np.mean(np.square(errors))) < 2.5
