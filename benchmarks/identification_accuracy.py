@@ -26,7 +26,7 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from formats.campaign import EXACT_PRECISION, read_campaign, write_campaign  # noqa: E402
-from identification.identify import METHODS, identify_campaign  # noqa: E402
+from identification.identify import METHODS, IdentifyOptions, identify_campaign  # noqa: E402
 from identification.triad_calibration import corrected_campaign, triad_correction_from_campaign  # noqa: E402
 from kinematics.transforms import angle_between  # noqa: E402
 
@@ -102,7 +102,7 @@ def main(argv=None):
     runs = [(m, None) for m in METHODS] + [(m, 0.0) for m in METHODS if m != "direct"]
     for method, delay in runs:
         t0 = time.perf_counter()
-        estimates = identify_campaign(cam, method, accel_delay_s=delay)
+        estimates = identify_campaign(cam, method, IdentifyOptions(accel_delay_s=delay))
         wall = time.perf_counter() - t0
         label = method + ("-nolag" if delay == 0.0 else "")
         for e in estimates:

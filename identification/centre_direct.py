@@ -31,61 +31,8 @@ import numpy as np
 from pydrake.solvers import MathematicalProgram, Solve
 
 from identification.axis_direction import tangent_basis
+from identification.centre_fit import CentreFit, percussion_weights
 from kinematics.transforms import skew
-
-
-@dataclass
-class CentreFit:
-    """A joint's centre of rotation, common result of the three methods.
-
-    Attributes
-    ----------
-    point : ndarray, shape (3,)
-        Point of the axis nearest the S0 origin, m in S0 (= -offset).
-    cov_point : ndarray, shape (3, 3)
-        Its covariance, m^2 (rank 2: in the plane perpendicular to z; the
-        direction's own uncertainty is not propagated).
-    point_std_m : float
-        sqrt(trace(cov_point)), m: the RMS position error.
-    offset : ndarray, shape (3,)
-        r, the sensor origin's perpendicular offset from the axis at q_ref,
-        m in S0.
-    percussion_offset_m : float
-        d used (or estimated), m.
-    percussion_offset_std_m : float or None
-        Its standard deviation when estimated, m.
-    bias_change : ndarray, shape (3,) or None
-        Estimated constant bias change, m/s^2 in S, when estimated.
-    residual_std : float
-        RMS residual of the fit in its own units (m/s^2 for ``direct``,
-        m for ``double-integration``, m/s for ``encoder-velocity``).
-    n_samples : int
-        Samples used.
-    method : str
-    iterations : int
-        Percussion-correction iterations (paper's methods), 1 otherwise.
-    delay_s : float
-        Lag of the triad behind the encoder used, s.
-    """
-
-    point: np.ndarray
-    cov_point: np.ndarray
-    point_std_m: float
-    offset: np.ndarray
-    percussion_offset_m: float
-    percussion_offset_std_m: float | None
-    bias_change: np.ndarray | None
-    residual_std: float
-    n_samples: int
-    method: str
-    iterations: int = 1
-    delay_s: float = 0.0
-
-
-def percussion_weights(z):
-    """|e_k x z|^2 for k = x, y, z (eq. 9 squared): shape (3,), dimensionless."""
-    z = np.asarray(z, dtype=float)
-    return 1.0 - z * z
 
 
 def direct_regressors(z, omega, alpha):
@@ -96,9 +43,23 @@ def direct_regressors(z, omega, alpha):
     return alpha[:, None, None] * zx + (omega**2)[:, None, None] * zz
 
 
-def fit_centre_direct(
-    a_hat, omega, alpha, z, *, percussion_offset_m, estimate_percussion=False, estimate_bias=True
-):
+@dataclass(frozen=True)
+class DirectOptions:
+    """Options of the direct fit (:func:`fit_centre_direct`).
+
+    Attributes
+    ----------
+    estimate_percussion : bool
+        Make the percussion offset d an unknown.
+    estimate_bias : bool
+        Make a constant bias change b (3,), m/s^2 in S, an unknown.
+    """
+
+    estimate_percussion: bool = False
+    estimate_bias: bool = True
+
+
+def fit_centre_direct(a_hat, omega, alpha, z, *, percussion_offset_m, options=DirectOptions()):
     """Direct least-squares fit of the sensor's offset from a joint axis.
 
     Parameters
@@ -113,10 +74,7 @@ def fit_centre_direct(
         Unit axis direction in S (constant; equals S0 at theta = 0).
     percussion_offset_m : float
         d, m: known value, or initial value when estimated.
-    estimate_percussion : bool
-        Make d an unknown.
-    estimate_bias : bool
-        Make a constant bias change b (3,) an unknown.
+    options : DirectOptions
 
     Returns
     -------
@@ -128,6 +86,7 @@ def fit_centre_direct(
     RuntimeError
         If the program fails.
     """
+    estimate_percussion, estimate_bias = options.estimate_percussion, options.estimate_bias
     a_hat = np.asarray(a_hat, dtype=float)
     omega = np.asarray(omega, dtype=float)
     alpha = np.asarray(alpha, dtype=float)
@@ -188,7 +147,7 @@ def fit_centre_direct(
     )
 
 
-def centre_direct(data, z, *, percussion_offset_m, estimate_percussion=False, estimate_bias=True):
+def centre_direct(data, z, *, percussion_offset_m, options=DirectOptions()):
     """:func:`fit_centre_direct` on a prepared dynamic test.
 
     Parameters
@@ -198,8 +157,9 @@ def centre_direct(data, z, *, percussion_offset_m, estimate_percussion=False, es
         in ``[data.start, data.stop)`` where ``data.smooth`` holds are used.
     z : ndarray, shape (3,)
         Unit axis in S0.
-    percussion_offset_m, estimate_percussion, estimate_bias
-        As in :func:`fit_centre_direct`.
+    percussion_offset_m : float
+        d, m.
+    options : DirectOptions
 
     Returns
     -------
@@ -214,6 +174,5 @@ def centre_direct(data, z, *, percussion_offset_m, estimate_percussion=False, es
         data.alpha[use],
         z,
         percussion_offset_m=percussion_offset_m,
-        estimate_percussion=estimate_percussion,
-        estimate_bias=estimate_bias,
+        options=options,
     )

@@ -19,18 +19,19 @@ The line's point in S0 is -r, r = rho0 on the S0 basis perpendicular to z.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from scipy.integrate import cumulative_trapezoid
 
 from identification.axis_direction import tangent_basis
-from identification.centre_direct import CentreFit, percussion_weights
-from identification.centre_double_integration import (
+from identification.centre_fit import CentreFit, percussion_weights
+from identification.fixed_frame import fixed_frame_acceleration, rot2
+from identification.signal import (
     CUTOFF_HZ,
     FILTER_ORDER,
     correlation_inflation,
-    fixed_frame_acceleration,
     lowpass,
-    rot2,
     trapezoid_adjoint,
     white_noise_covariance,
     white_noise_std,
@@ -41,6 +42,25 @@ from identification.centre_double_integration import (
 MIN_SPEED_FRACTION = 0.3
 
 
+@dataclass(frozen=True)
+class EncoderVelocityOptions:
+    """Options of method 2 (:func:`fit_centre_encoder_velocity`).
+
+    Attributes
+    ----------
+    cutoff_hz : float or None
+        Low-pass corner, Hz; ``None`` disables the filter.
+    order : int
+        Butterworth order.
+    min_speed_fraction : float
+        Use samples with |omega| >= this fraction of max |omega|.
+    """
+
+    cutoff_hz: float | None = CUTOFF_HZ
+    order: int = FILTER_ORDER
+    min_speed_fraction: float = MIN_SPEED_FRACTION
+
+
 def fit_centre_encoder_velocity(
     t,
     a_hat,
@@ -49,11 +69,9 @@ def fit_centre_encoder_velocity(
     z,
     *,
     percussion_offset_m,
-    cutoff_hz=CUTOFF_HZ,
-    order=FILTER_ORDER,
-    min_speed_fraction=MIN_SPEED_FRACTION,
     start=0,
     stop=None,
+    options=EncoderVelocityOptions(),
 ):
     """Paper method 2: one integration, encoder rate, least squares.
 
@@ -71,22 +89,20 @@ def fit_centre_encoder_velocity(
         Unit axis in S0.
     percussion_offset_m : float
         d, m.
-    cutoff_hz, order : float, int
-        Low-pass corner (Hz) and Butterworth order.
-    min_speed_fraction : float
-        Use samples with |omega| >= this fraction of max |omega|.
     start, stop : int
         Integration range; the arm must be at rest at ``start``.
+    options : EncoderVelocityOptions
 
     Returns
     -------
     CentreFit
         ``residual_std`` in m/s. ``cov_point``: the larger (in trace) of
         the triad's white noise (std from
-        :func:`~identification.centre_double_integration.white_noise_std`)
+        :func:`~identification.signal.white_noise_std`)
         propagated to the point and the fit's residual covariance inflated
         for the residuals' correlation.
     """
+    cutoff_hz, order = options.cutoff_hz, options.order
     z = np.asarray(z, dtype=float) / np.linalg.norm(z)
     stop = len(t) if stop is None else stop
     af = lowpass(t, a_hat, cutoff_hz, order)[start:stop]
@@ -94,7 +110,7 @@ def fit_centre_encoder_velocity(
     q = percussion_weights(z)
     a_corr = af + percussion_offset_m * (om**2)[:, None] * q[None, :]
     v = cumulative_trapezoid(fixed_frame_acceleration(a_corr, th, z), tt, axis=0, initial=0.0)
-    use = np.abs(om) >= min_speed_fraction * np.max(np.abs(om))
+    use = np.abs(om) >= options.min_speed_fraction * np.max(np.abs(om))
     jmat = np.array([[0.0, -1.0], [1.0, 0.0]])
     jv = v[use] @ jmat.T
     rt = rot2(-th[use])  # Rot(-theta_i)
@@ -138,7 +154,7 @@ def fit_centre_encoder_velocity(
     )
 
 
-def centre_encoder_velocity(data, z, *, percussion_offset_m, **options):
+def centre_encoder_velocity(data, z, *, percussion_offset_m, options=EncoderVelocityOptions()):
     """:func:`fit_centre_encoder_velocity` on a prepared dynamic test.
 
     Parameters
@@ -149,8 +165,7 @@ def centre_encoder_velocity(data, z, *, percussion_offset_m, **options):
         Unit axis in S0.
     percussion_offset_m : float
         d, m.
-    **options
-        ``cutoff_hz``, ``order``, ``min_speed_fraction``.
+    options : EncoderVelocityOptions
     """
     return fit_centre_encoder_velocity(
         data.t,
@@ -161,5 +176,5 @@ def centre_encoder_velocity(data, z, *, percussion_offset_m, **options):
         percussion_offset_m=percussion_offset_m,
         start=data.start,
         stop=data.stop,
-        **options,
+        options=options,
     )

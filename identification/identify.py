@@ -14,9 +14,8 @@ rotation by one of three methods:
 
 The direct fit also estimates the lag of the triad's samples behind the
 encoder's (the conditioning filter's group delay, a few ms), by minimising its
-residual; the paper's methods run without a lag unless one is given.
-Optionally (``identify_campaign(..., correct_triad=True)``) the triad's
-symmetric gain and bias are first self-calibrated from all static tests.
+residual, and every method uses it. Options are grouped in
+:class:`IdentifyOptions`, which holds each method's own options object.
 
 Results are unit directions and points nearest the S0 origin (m), with
 covariances, for the joint numbering 1..n of the campaign.
@@ -24,6 +23,7 @@ covariances, for the joint numbering 1..n of the campaign.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 
@@ -37,12 +37,15 @@ from identification.axis_direction import (
     fit_gravity_predictor,
     fit_static_model,
 )
-from identification.centre_direct import CentreFit, centre_direct
-from identification.centre_double_integration import centre_double_integration
-from identification.centre_encoder_velocity import centre_encoder_velocity
+from identification.centre_direct import DirectOptions, centre_direct
+from identification.centre_double_integration import (
+    DoubleIntegrationOptions,
+    centre_double_integration,
+)
+from identification.centre_encoder_velocity import EncoderVelocityOptions, centre_encoder_velocity
+from identification.centre_fit import CentreFit
 from identification.joint_motion import prepare_dynamic
-from identification.still_windows import still_windows_of_test
-from identification.triad_calibration import corrected_campaign, triad_correction_from_campaign
+from identification.still_windows import StillWindowOptions, still_windows_of_test
 from kinematics.transforms import angle_between
 
 METHODS = ("direct", "double-integration", "encoder-velocity")
@@ -114,6 +117,14 @@ class JointEstimate:
         return angle_between(self.axis_fit.direction, self.direction)
 
 
+#: Directions a static test gives: the fit that also uses the encoder angles,
+#: or the paper's unit-norm fit.
+AXIS_FITS = ("static-model", "unit-norm")
+
+#: Gravity + bias subtracted from the dynamic test: the free ellipse or the
+#: rotation model of the static test.
+GRAVITY_MODELS = ("ellipse", "rotation")
+
 #: Search range of the triad-to-encoder lag, s (assumption: a few times the
 #: group delay of the 250 Hz conditioning filter, Canepa et al. sec. 3.1,
 #: plus one 500 Hz sample).
@@ -126,6 +137,54 @@ MAX_ACCEL_DELAY_S = 0.01
 #: fit's, and the residual V-shaped about it, ~0.6 mm rms per 0.1 ms).
 DOUBLE_INTEGRATION_DELAY_SPAN_S = 0.0005
 DOUBLE_INTEGRATION_DELAY_STEP_S = 0.00005
+
+
+@dataclass(frozen=True)
+class IdentifyOptions:
+    """Options of :func:`identify_joint`, one object per stage.
+
+    Attributes
+    ----------
+    axis : {"static-model", "unit-norm"}
+        Which fit gives the direction: the one that also uses the encoder
+        angles (default), or the paper's unit-norm fit.
+    gravity_model : {"ellipse", "rotation"}
+        Gravity + bias subtracted from the dynamic test: the free ellipse
+        :class:`~identification.axis_direction.GravityPredictor` (default;
+        absorbs the triad's linear distortions), or the rotation model of
+        :class:`~identification.axis_direction.StaticModel`.
+    accel_delay_s : float or None
+        Lag of the triad behind the encoder, s. ``None``: the lag that
+        minimises the ``direct`` fit's residual (:func:`estimate_accel_delay`);
+        ``double-integration`` then takes the lag within
+        ``DOUBLE_INTEGRATION_DELAY_SPAN_S`` of it that minimises its own
+        circle-fit residual (not in the paper: method 1 drifts with the lag
+        left, and its best lag need not be the direct fit's). The paper ran
+        its methods without a lag (0.0 here); a real triad lags by at least
+        its conditioning filter's group delay.
+    windows : StillWindowOptions
+        Still windows of the static test.
+    direct : DirectOptions
+        The ``direct`` fit, also the one that estimates the lag.
+    double_integration : DoubleIntegrationOptions
+    encoder_velocity : EncoderVelocityOptions
+    """
+
+    axis: str = "static-model"
+    gravity_model: str = "ellipse"
+    accel_delay_s: float | None = None
+    windows: StillWindowOptions = StillWindowOptions()
+    direct: DirectOptions = DirectOptions()
+    double_integration: DoubleIntegrationOptions = DoubleIntegrationOptions()
+    encoder_velocity: EncoderVelocityOptions = EncoderVelocityOptions()
+
+    def __post_init__(self):
+        if self.axis not in AXIS_FITS:
+            raise ValueError(f"unknown axis fit {self.axis!r}; expected one of {AXIS_FITS}")
+        if self.gravity_model not in GRAVITY_MODELS:
+            raise ValueError(
+                f"unknown gravity model {self.gravity_model!r}; expected one of {GRAVITY_MODELS}"
+            )
 
 
 def point_covariance(cov_point, offset, direction, direction_cov):
@@ -186,19 +245,63 @@ def estimate_accel_delay(
     return float(res.x) if res.fun <= vals[k] else float(grid[k])
 
 
-def identify_joint(
-    campaign,
-    joint,
-    method="direct",
-    *,
-    axis="static-model",
-    gravity_model="ellipse",
-    estimate_percussion=False,
-    estimate_bias=True,
-    accel_delay_s=None,
-    window_options=None,
-    centre_options=None,
-):
+def _static_fits(campaign, joint, options):
+    """Still windows, the two axis fits and the gravity model of a joint's
+    static test: (windows, static model, paper's fit, gravity, (z, cov, std))."""
+    static = campaign.test(joint, "static")
+    windows = still_windows_of_test(campaign, static, options.windows)
+    s = np.array([w.specific_force for w in windows])
+    th = np.array([w.angle for w in windows])
+    model = fit_static_model(s, th)
+    paper = fit_axis_unit_norm(s, th)
+    gravity = fit_gravity_predictor(s, th) if options.gravity_model == "ellipse" else model
+    chosen = paper if options.axis == "unit-norm" else model
+    return windows, model, paper, gravity, (chosen.direction, chosen.cov, chosen.std_rad)
+
+
+def _centre_of_rotation(campaign, joint, method, z, gravity, options):
+    """The centre fit of the chosen method at the lag of :class:`IdentifyOptions`
+    (estimated when None), with ``delay_s`` set."""
+    dynamic = campaign.test(joint, "dynamic")
+    d = campaign.sensor.percussion_offset_m
+
+    def prepared(tau):
+        return prepare_dynamic(campaign, dynamic, gravity, accel_delay_s=tau)
+
+    def direct_fit(tau, direct_options):
+        return centre_direct(prepared(tau), z, percussion_offset_m=d, options=direct_options)
+
+    def integration_fit(tau, integration_options):
+        return centre_double_integration(
+            prepared(tau), z, percussion_offset_m=d, options=integration_options
+        )
+
+    delay = options.accel_delay_s
+    if delay is None:
+        delay = estimate_accel_delay(lambda tau: direct_fit(tau, options.direct).residual_std)
+        if method == "double-integration":
+            # The residual alone decides the lag: no covariance in the scan.
+            quick = dataclasses.replace(options.double_integration, noise_covariance=False)
+            delay = estimate_accel_delay(
+                lambda tau: integration_fit(tau, quick).residual_std,
+                DOUBLE_INTEGRATION_DELAY_SPAN_S,
+                around_s=delay,
+                step_s=DOUBLE_INTEGRATION_DELAY_STEP_S,
+            )
+    delay = float(delay)
+    if method == "direct":
+        centre = direct_fit(delay, options.direct)
+    elif method == "double-integration":
+        centre = integration_fit(delay, options.double_integration)
+    else:
+        centre = centre_encoder_velocity(
+            prepared(delay), z, percussion_offset_m=d, options=options.encoder_velocity
+        )
+    centre.delay_s = delay
+    return centre
+
+
+def identify_joint(campaign, joint, method="direct", options=IdentifyOptions()):
     """Identify one joint's line in S0 from its static and dynamic tests.
 
     Parameters
@@ -208,31 +311,7 @@ def identify_joint(
         1-based joint number.
     method : {"direct", "double-integration", "encoder-velocity"}
         Centre-of-rotation method.
-    axis : {"static-model", "unit-norm"}
-        Which fit gives the direction: the one that also uses the encoder
-        angles (default), or the paper's unit-norm fit.
-    gravity_model : {"ellipse", "rotation"}
-        Gravity + bias subtracted from the dynamic test: the free ellipse
-        :class:`~identification.axis_direction.GravityPredictor` (default;
-        absorbs the triad's linear distortions), or the rotation model of
-        :class:`~identification.axis_direction.StaticModel`.
-    estimate_percussion : bool
-        ``direct`` only: make the percussion offset d an unknown.
-    estimate_bias : bool
-        ``direct`` only: make a constant bias change an unknown.
-    accel_delay_s : float or None
-        Lag of the triad behind the encoder, s. ``None``: the lag that
-        minimises the ``direct`` fit's residual (:func:`estimate_accel_delay`);
-        ``double-integration`` then takes the lag within
-        ``DOUBLE_INTEGRATION_DELAY_SPAN_S`` of it that minimises its own
-        circle-fit residual (not in the paper: method 1 drifts by about
-        10 mm per ms of lag left, and its best lag was up to 0.3 ms off the
-        direct fit's). The paper ran its methods without a lag (0.0 here);
-        a real triad lags by at least its conditioning filter's group delay.
-    window_options : dict, optional
-        Forwarded to :func:`identification.still_windows.find_still_windows`.
-    centre_options : dict, optional
-        Forwarded to the centre method's function.
+    options : IdentifyOptions
 
     Returns
     -------
@@ -240,65 +319,9 @@ def identify_joint(
     """
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r}; expected one of {', '.join(METHODS)}")
-    if axis not in ("static-model", "unit-norm"):
-        raise ValueError(f"unknown axis fit {axis!r}; expected 'static-model' or 'unit-norm'")
-    if gravity_model not in ("ellipse", "rotation"):
-        raise ValueError(
-            f"unknown gravity model {gravity_model!r}; expected 'ellipse' or 'rotation'"
-        )
     t0 = time.perf_counter()
-    static = campaign.test(joint, "static")
-    dynamic = campaign.test(joint, "dynamic")
-    windows = still_windows_of_test(campaign, static, **(window_options or {}))
-    s = np.array([w.specific_force for w in windows])
-    th = np.array([w.angle for w in windows])
-    model = fit_static_model(s, th)
-    paper = fit_axis_unit_norm(s, th)
-    gravity = fit_gravity_predictor(s, th) if gravity_model == "ellipse" else model
-    if axis == "unit-norm":
-        z, zcov, zstd = paper.direction, paper.cov, paper.std_rad
-    else:
-        z, zcov, zstd = model.direction, model.cov, model.std_rad
-    d = campaign.sensor.percussion_offset_m
-    opts = dict(centre_options or {})
-
-    def direct_fit(tau, **options):
-        data = prepare_dynamic(campaign, dynamic, gravity, accel_delay_s=tau)
-        return centre_direct(
-            data,
-            z,
-            percussion_offset_m=d,
-            estimate_percussion=estimate_percussion,
-            estimate_bias=estimate_bias,
-            **options,
-        )
-
-    if accel_delay_s is None:
-        scan_options = opts if method == "direct" else {}
-        delay = estimate_accel_delay(lambda tau: direct_fit(tau, **scan_options).residual_std)
-    else:
-        delay = float(accel_delay_s)
-    if method == "direct":
-        centre = direct_fit(delay, **opts)
-    elif method == "double-integration":
-
-        def integration_fit(tau, **options):
-            data = prepare_dynamic(campaign, dynamic, gravity, accel_delay_s=tau)
-            return centre_double_integration(data, z, percussion_offset_m=d, **{**opts, **options})
-
-        if accel_delay_s is None:
-            # The residual alone decides the lag: no covariance in the scan.
-            delay = estimate_accel_delay(
-                lambda tau: integration_fit(tau, noise_covariance=False).residual_std,
-                DOUBLE_INTEGRATION_DELAY_SPAN_S,
-                around_s=delay,
-                step_s=DOUBLE_INTEGRATION_DELAY_STEP_S,
-            )
-        centre = integration_fit(delay)
-    else:
-        data = prepare_dynamic(campaign, dynamic, gravity, accel_delay_s=delay)
-        centre = centre_encoder_velocity(data, z, percussion_offset_m=d, **opts)
-    centre.delay_s = delay
+    windows, model, paper, gravity, (z, zcov, zstd) = _static_fits(campaign, joint, options)
+    centre = _centre_of_rotation(campaign, joint, method, z, gravity, options)
     point_cov = point_covariance(centre.cov_point, centre.offset, z, zcov)
     return JointEstimate(
         joint=joint,
@@ -319,7 +342,7 @@ def identify_joint(
     )
 
 
-def identify_campaign(campaign, method="direct", *, correct_triad=False, **options):
+def identify_campaign(campaign, method="direct", options=IdentifyOptions()):
     """Identify every joint that has a static and a dynamic test.
 
     Parameters
@@ -327,13 +350,7 @@ def identify_campaign(campaign, method="direct", *, correct_triad=False, **optio
     campaign : Campaign
     method : str
         As in :func:`identify_joint`.
-    correct_triad : bool
-        First self-calibrate the triad's symmetric gain and bias from the
-        still windows of all static tests
-        (:mod:`identification.triad_calibration`) and identify on the
-        corrected readings. Not in the paper.
-    **options
-        Forwarded to :func:`identify_joint`.
+    options : IdentifyOptions
 
     Returns
     -------
@@ -343,9 +360,4 @@ def identify_campaign(campaign, method="direct", *, correct_triad=False, **optio
     joints = campaign.joints_tested()
     if not joints:
         raise ValueError(f"{campaign.path}: no joint has both a static and a dynamic test")
-    if correct_triad:
-        correction = triad_correction_from_campaign(
-            campaign, **(options.get("window_options") or {})
-        )
-        campaign = corrected_campaign(campaign, correction)
-    return [identify_joint(campaign, j, method, **options) for j in joints]
+    return [identify_joint(campaign, j, method, options) for j in joints]

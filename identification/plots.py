@@ -22,8 +22,8 @@ position errors of the identified and the nominal model).
 
 Every figure has a function that returns the data it draws (SI units), so the
 values can be checked apart from the rendering. The campaign given with an
-estimate must be the one it was identified from (with
-``identify_campaign(..., correct_triad=True)``, the corrected campaign of
+estimate must be the one it was identified from (after a triad
+self-calibration, the corrected campaign of
 :func:`identification.triad_calibration.corrected_campaign`), since the
 estimate's still windows and gravity model refer to its readings. Figures are drawn on
 :class:`matplotlib.figure.Figure` with the Agg canvas (no pyplot, no global
@@ -53,15 +53,12 @@ from scipy.signal import welch
 from formats.atomic import write_bytes_atomic
 from identification.axis_direction import tangent_basis
 from identification.centre_double_integration import (
-    CUTOFF_HZ,
-    FILTER_ORDER,
-    ITERATIONS,
-    TOLERANCE_M,
+    DoubleIntegrationOptions,
     double_integration_path,
-    lowpass,
-    rot2,
 )
+from identification.fixed_frame import rot2
 from identification.joint_motion import prepare_dynamic, smooth_joint_angle
+from identification.signal import CUTOFF_HZ, FILTER_ORDER, lowpass
 from kinematics.transforms import angle_between
 
 #: Size of every figure, inches (width, height).
@@ -594,16 +591,12 @@ class ReconstructedTrajectory:
     iterations: int
 
 
-def reconstructed_trajectory(
-    campaign,
-    estimate,
-    *,
-    cutoff_hz=CUTOFF_HZ,
-    order=FILTER_ORDER,
-    iterations=ITERATIONS,
-    tolerance_m=TOLERANCE_M,
-    first_excursion=True,
-):
+#: Fig. 9 draws method 1's integration with its default options; the noise
+#: covariance is not drawn.
+TRAJECTORY_OPTIONS = DoubleIntegrationOptions(noise_covariance=False)
+
+
+def reconstructed_trajectory(campaign, estimate, options=TRAJECTORY_OPTIONS):
     """Data of Fig. 9: double integration of the dynamic test (paper method 1).
 
     :func:`~identification.centre_double_integration.double_integration_path`,
@@ -621,8 +614,8 @@ def reconstructed_trajectory(
     estimate : JointEstimate
         Its direction z (joint frame), gravity model, percussion offset d
         and delay are used.
-    cutoff_hz, order, iterations, tolerance_m, first_excursion
-        As in ``fit_centre_double_integration`` (Hz, -, -, m, -).
+    options : DoubleIntegrationOptions
+        As in ``fit_centre_double_integration``.
 
     Returns
     -------
@@ -640,15 +633,10 @@ def reconstructed_trajectory(
         data.theta,
         z,
         percussion_offset_m=float(estimate.percussion_offset_m),
-        cutoff_hz=cutoff_hz,
-        order=order,
-        iterations=iterations,
-        tolerance_m=tolerance_m,
-        first_excursion=first_excursion,
+        omega=data.omega,
         start=data.start,
         stop=data.stop,
-        omega=data.omega,
-        noise_covariance=False,
+        options=options,
     )
     tt, th, x, centre, radius, done = (
         path.t,

@@ -43,6 +43,32 @@ QUIET_FACTOR = 1.5
 END_GUARD_S = 0.01
 
 
+@dataclass(frozen=True)
+class StillWindowOptions:
+    """Detection thresholds of :func:`find_still_windows`.
+
+    Attributes
+    ----------
+    count_tolerance : int
+        Largest spread of the joint's counts inside one plateau, counts.
+    min_window_s : float
+        Shortest plateau and still window kept, s.
+    quiet_window_s : float
+        Moving window of the quietness test, s.
+    quiet_factor : float
+        A sample is quiet while the moving mean square of its deviation from
+        the tail mean is below quiet_factor^2 times the tail's noise power.
+    end_guard_s : float
+        Samples dropped at the end of each plateau, s.
+    """
+
+    count_tolerance: int = COUNT_TOLERANCE
+    min_window_s: float = MIN_WINDOW_S
+    quiet_window_s: float = QUIET_WINDOW_S
+    quiet_factor: float = QUIET_FACTOR
+    end_guard_s: float = END_GUARD_S
+
+
 @dataclass
 class StillWindow:
     """One still window of a static test.
@@ -146,11 +172,7 @@ def find_still_windows(
     *,
     reference_counts,
     counts_per_revolution,
-    count_tolerance=COUNT_TOLERANCE,
-    min_window_s=MIN_WINDOW_S,
-    quiet_window_s=QUIET_WINDOW_S,
-    quiet_factor=QUIET_FACTOR,
-    end_guard_s=END_GUARD_S,
+    options=StillWindowOptions(),
 ):
     """Still windows of a static test, each reduced to its mean.
 
@@ -168,8 +190,8 @@ def find_still_windows(
         The joint's reading at q_ref, counts.
     counts_per_revolution : int
         Encoder resolution, counts per revolution.
-    count_tolerance, min_window_s, quiet_window_s, quiet_factor, end_guard_s
-        Detection thresholds (counts, s, s, -, s); see the module constants.
+    options : StillWindowOptions
+        Detection thresholds.
 
     Returns
     -------
@@ -181,15 +203,21 @@ def find_still_windows(
     joint_counts = np.asarray(joint_counts, dtype=np.int64)
     dt = float(np.median(np.diff(t_accel)))
     windows = []
+    min_window_s = options.min_window_s
     for s, e in find_plateaus(
-        t_joints, joint_counts, count_tolerance=count_tolerance, min_duration_s=min_window_s
+        t_joints,
+        joint_counts,
+        count_tolerance=options.count_tolerance,
+        min_duration_s=min_window_s,
     ):
-        t0, t1 = t_joints[s], t_joints[e - 1] - end_guard_s
+        t0, t1 = t_joints[s], t_joints[e - 1] - options.end_guard_s
         i0, i1 = np.searchsorted(t_accel, [t0, t1], side="left")
         if i1 - i0 < 3 or t_accel[i1 - 1] - t_accel[i0] < min_window_s:
             continue
         seg = accel[i0:i1]
-        q = _quiet_tail(seg, dt, quiet_window_s=quiet_window_s, quiet_factor=quiet_factor)
+        q = _quiet_tail(
+            seg, dt, quiet_window_s=options.quiet_window_s, quiet_factor=options.quiet_factor
+        )
         j0 = i0 + q
         if t_accel[i1 - 1] - t_accel[j0] < min_window_s:
             continue
@@ -213,7 +241,7 @@ def find_still_windows(
     return windows
 
 
-def still_windows_of_test(campaign, record, **options):
+def still_windows_of_test(campaign, record, options=StillWindowOptions()):
     """Still windows of a static :class:`~formats.campaign.TestRecord`.
 
     Parameters
@@ -222,8 +250,8 @@ def still_windows_of_test(campaign, record, **options):
         For the joint's reference counts and resolution.
     record : TestRecord
         A static test.
-    **options
-        Forwarded to :func:`find_still_windows`.
+    options : StillWindowOptions
+        Detection thresholds (:func:`find_still_windows`).
 
     Returns
     -------
@@ -242,7 +270,7 @@ def still_windows_of_test(campaign, record, **options):
         record.counts[:, i],
         reference_counts=int(campaign.robot.reference_counts[i]),
         counts_per_revolution=int(campaign.robot.counts_per_revolution[i]),
-        **options,
+        options=options,
     )
     if len(windows) < 3:
         raise ValueError(

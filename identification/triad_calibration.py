@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from identification.still_windows import still_windows_of_test
+from identification.still_windows import StillWindowOptions, still_windows_of_test
 
 _SYM = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)]
 
@@ -127,14 +127,14 @@ def fit_triad_correction(s, gravity_m_s2, *, iterations=10, max_condition=1e8):
     )
 
 
-def triad_correction_from_campaign(campaign, **window_options):
+def triad_correction_from_campaign(campaign, window_options=StillWindowOptions()):
     """:func:`fit_triad_correction` on the still windows of every static test.
 
     Parameters
     ----------
     campaign : Campaign
-    **window_options
-        Forwarded to :func:`identification.still_windows.find_still_windows`.
+    window_options : StillWindowOptions
+        Still-window detection (:func:`identification.still_windows.find_still_windows`).
 
     Returns
     -------
@@ -144,7 +144,7 @@ def triad_correction_from_campaign(campaign, **window_options):
         w.specific_force
         for rec in campaign.tests
         if rec.kind == "static"
-        for w in still_windows_of_test(campaign, rec, **window_options)
+        for w in still_windows_of_test(campaign, rec, window_options)
     ]
     return fit_triad_correction(np.array(s), campaign.sensor.local_gravity_m_s2)
 

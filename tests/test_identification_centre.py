@@ -4,9 +4,13 @@ import numpy as np
 import pytest
 from trapezoid_bounds import trapezoid_bounds
 
-from identification.centre_direct import fit_centre_direct
+from identification.centre_direct import DirectOptions, fit_centre_direct
+from identification.centre_double_integration import DoubleIntegrationOptions as DI
 from identification.centre_double_integration import fit_centre_double_integration
-from identification.centre_encoder_velocity import fit_centre_encoder_velocity
+from identification.centre_encoder_velocity import (
+    EncoderVelocityOptions,
+    fit_centre_encoder_velocity,
+)
 from identification.synthetic import cosine_move, quintic_move, triad_reading
 
 D = 0.0182  # percussion offset, m (Canepa et al., sec. 3.1: 18.2 +- 0.25 mm)
@@ -50,7 +54,7 @@ def test_direct_noise_free_exact_rates(kind, z, p):
             al,
             z,
             percussion_offset_m=D if not estimate_percussion else 0.0,
-            estimate_percussion=estimate_percussion,
+            options=DirectOptions(estimate_percussion=estimate_percussion),
         )
         assert np.linalg.norm(fit.point - _nearest(z, p)) < 1e-9
         assert abs(fit.point @ z) < 1e-12
@@ -84,7 +88,12 @@ def test_direct_predicted_std_matches_scatter_over_200_trials(estimate_percussio
     for _ in range(200):
         a = exact + sigma * rng.standard_normal(exact.shape)
         fit = fit_centre_direct(
-            a, om, al, z, percussion_offset_m=D, estimate_percussion=estimate_percussion
+            a,
+            om,
+            al,
+            z,
+            percussion_offset_m=D,
+            options=DirectOptions(estimate_percussion=estimate_percussion),
         )
         err2.append(np.sum((fit.point - truth) ** 2))
         var.append(fit.point_std_m**2)
@@ -108,17 +117,23 @@ def test_paper_methods_noise_free_within_discretisation_error(z, p):
     # Circle fit through points each off by <= ex: the centre moves by a
     # few ex over a 150 deg arc (factor 4 taken as the bound, assumption).
     fit1 = fit_centre_double_integration(
-        t, a, th, z, percussion_offset_m=D, cutoff_hz=None, tolerance_m=1e-12
+        t, a, th, z, percussion_offset_m=D, options=DI(cutoff_hz=None, tolerance_m=1e-12)
     )
     assert np.linalg.norm(fit1.point - truth) <= 4 * ex + 1e-9
     # r = -J v / omega over |omega| >= 0.3 max: error <= E_v / (0.3 max omega).
-    fit2 = fit_centre_encoder_velocity(t, a, th, om, z, percussion_offset_m=D, cutoff_hz=None)
+    fit2 = fit_centre_encoder_velocity(
+        t, a, th, om, z, percussion_offset_m=D, options=EncoderVelocityOptions(cutoff_hz=None)
+    )
     assert np.linalg.norm(fit2.point - truth) <= ev / (0.3 * np.max(np.abs(om))) + 1e-9
     # With the paper's 20 Hz zero-phase low-pass (sec. 5) on this 0.5 Hz
     # motion, the filter adds well under 0.1 mm (its gain error at the
     # motion's harmonics is < 1e-6).
-    fit1f = fit_centre_double_integration(t, a, th, z, percussion_offset_m=D, cutoff_hz=20.0)
-    fit2f = fit_centre_encoder_velocity(t, a, th, om, z, percussion_offset_m=D, cutoff_hz=20.0)
+    fit1f = fit_centre_double_integration(
+        t, a, th, z, percussion_offset_m=D, options=DI(cutoff_hz=20.0)
+    )
+    fit2f = fit_centre_encoder_velocity(
+        t, a, th, om, z, percussion_offset_m=D, options=EncoderVelocityOptions(cutoff_hz=20.0)
+    )
     assert np.linalg.norm(fit1f.point - truth) <= 4 * ex + 1e-4
     assert np.linalg.norm(fit2f.point - truth) <= ev / (0.3 * np.max(np.abs(om))) + 1e-4
 
@@ -143,7 +158,9 @@ def test_double_integration_rest_zeroing_removes_a_bias_change_and_a_vibration()
     a = triad_reading(th, om, al, z, p, np.zeros(3), D, b) + vib
     truth = _nearest(z, p)
     _, ex = trapezoid_bounds(z, p, t, lambda tf: quintic_move(tf, 1.0, 2.0, 0.0, np.deg2rad(150.0)))
-    paper = fit_centre_double_integration(t, a, th, z, percussion_offset_m=D, rest_zeroing=False)
+    paper = fit_centre_double_integration(
+        t, a, th, z, percussion_offset_m=D, options=DI(rest_zeroing=False)
+    )
     zeroed = fit_centre_double_integration(t, a, th, z, percussion_offset_m=D)
     assert np.linalg.norm(paper.point - truth) > 1e-3
     assert np.linalg.norm(zeroed.point - truth) <= 4 * ex + 1e-4
@@ -159,7 +176,9 @@ def test_double_integration_warns_without_rest_before_the_motion():
     with pytest.warns(RuntimeWarning, match="rest before the motion"):
         fit = fit_centre_double_integration(t, a, th, z, percussion_offset_m=D)
     assert fit.bias_change is None
-    plain = fit_centre_double_integration(t, a, th, z, percussion_offset_m=D, rest_zeroing=False)
+    plain = fit_centre_double_integration(
+        t, a, th, z, percussion_offset_m=D, options=DI(rest_zeroing=False)
+    )
     np.testing.assert_allclose(fit.point, plain.point, rtol=0, atol=1e-15)
 
 

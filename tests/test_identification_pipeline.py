@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from formats.campaign import EXACT_PRECISION, read_campaign, write_campaign
-from identification.identify import METHODS, identify_campaign, identify_joint
+from identification.identify import METHODS, IdentifyOptions, identify_campaign, identify_joint
 from identification.synthetic import SyntheticProtocol, synthetic_campaign
 from kinematics.transforms import angle_between
 
@@ -141,7 +141,7 @@ def test_direct_estimates_triad_lag(tmp_path):
     e = identify_joint(cam, 1, "direct")
     assert abs(e.centre.delay_s - lag) < 1e-6
     assert np.linalg.norm(e.point - cam.truth.joint(1).axis_point) < 1e-6
-    fixed = identify_joint(cam, 1, "direct", accel_delay_s=0.0)
+    fixed = identify_joint(cam, 1, "direct", IdentifyOptions(accel_delay_s=0.0))
     assert fixed.centre.delay_s == 0.0
     # Ignoring the lag costs far more than the tolerance above.
     assert np.linalg.norm(fixed.point - cam.truth.joint(1).axis_point) > 1e-4

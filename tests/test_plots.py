@@ -12,8 +12,8 @@ from formats.campaign import Campaign
 from identification import plots
 from identification.axis_direction import tangent_basis
 from identification.centre_double_integration import REST_GUARD_S
-from identification.identify import identify_campaign
-from identification.still_windows import still_windows_of_test
+from identification.identify import IdentifyOptions, identify_campaign
+from identification.still_windows import StillWindowOptions, still_windows_of_test
 from identification.synthetic import (
     SyntheticProtocol,
     cosine_move,
@@ -42,7 +42,7 @@ CPR = 2**40
 VIB_HZ, VIB_M_S2 = 30.0, 0.3
 # Triad window options differing from the defaults, so the still windows the
 # estimator used differ from a fresh default detection.
-WINDOW_OPTIONS = {"quiet_factor": 3.0}
+WINDOW_OPTIONS = StillWindowOptions(quiet_factor=3.0)
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 SHAPE = (round(plots.FIGURE_SIZE_IN[1] * plots.DPI), round(plots.FIGURE_SIZE_IN[0] * plots.DPI))
 
@@ -69,7 +69,7 @@ def cosine():
             clean[rec.joint] = rec.accel.copy()
             rec.accel = rec.accel.copy()
             rec.accel[:, 0] += VIB_M_S2 * np.sin(2 * np.pi * VIB_HZ * rec.t_accel + 0.3)
-    est = identify_campaign(cam, "double-integration", window_options=WINDOW_OPTIONS)
+    est = identify_campaign(cam, "double-integration", IdentifyOptions(windows=WINDOW_OPTIONS))
     return cam, est, clean
 
 
