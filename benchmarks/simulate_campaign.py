@@ -42,7 +42,8 @@ def main() -> int:
     summary = run_campaign(scenario, out, joints=joints, jobs=args.jobs, force=True)
     wall = time.perf_counter() - start
     print(
-        f"scenario {args.scenario}, {len(summary.tests)} tests, {summary.jobs} processes, {os.cpu_count()} cores"
+        f"scenario {args.scenario}, {len(summary.tests)} tests, {summary.jobs} processes, "
+        f"{os.cpu_count()} cores"
     )
     print(f"{'test':<16} {'simulated s':>12} {'wall s':>8} {'x real time':>12}")
     for name, sim_s, wall_s in summary.tests:

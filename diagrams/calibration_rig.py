@@ -34,11 +34,15 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, Multiplexer, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from diagrams.test_plan import JointMotion, arm_trajectory
-from systems.ad_sampler import ADSampler, triad_ad_params
+from diagrams.motion_plans import JointMotion, arm_trajectory
+from systems.ad_sampler import ADSampler, ADSamplerParams
 from systems.arm_plant import build_arm_plant
 from systems.hydraulic_servo import HydraulicServo
-from systems.joint_sensor_quantizer import JointSensorParams, JointSensorQuantizer
+from systems.joint_sensor_quantizer import (
+    JointSensorParams,
+    JointSensorQuantizer,
+    angles_to_counts,
+)
 from systems.triaxial_accelerometer import add_triaxial_accelerometer
 
 
@@ -63,7 +67,7 @@ class RigLogs:
     analog: np.ndarray = None
 
 
-def feedforward_torque(plant, trajectory: PiecewisePolynomial, servo_params, duration_s: float):
+def feedforward_torque(plant, trajectory: PiecewisePolynomial, servo_params):
     """Tabulated feed-forward (N m) along ``trajectory``: inverse dynamics
     M(q) qdd + C(q, qd) qd - tau_g(q) + damping qd, plus Dm^2/(Kc + Ctl) qd_d,
     the torque-equivalent of the valve opening that a rate qd_d needs."""
@@ -126,8 +130,8 @@ def make_calibration_rig(
     true_model,
     servo_params,
     triad_params,
-    ad_config,
-    joint_sensor_config,
+    ad_params: ADSamplerParams,
+    joint_sensor_params: JointSensorParams,
     q_start,
     joint_index: int,
     motion: JointMotion,
@@ -139,10 +143,13 @@ def make_calibration_rig(
 ) -> CalibrationRig:
     """Build the rig for one test of joint ``joint_index`` (0-based).
 
-    true_model: DHModel of the simulated arm. q_start: (n,) rad, where every
-    test starts (q_ref). motion: the joint's commanded motion. time_step:
-    plant and servo step (s). log_analog: also log the triad's analog output
-    (before the A/D) at every plant step. log_state: also log the plant's
+    true_model: DHModel of the simulated arm. ad_params: the triad's
+    conditioning and A/D, its filter_period the plant step.
+    joint_sensor_params: the joint sensors (one counts per revolution per
+    joint, zero angles 0). q_start: (n,) rad, where every test starts (q_ref).
+    motion: the joint's commanded motion. time_step: plant and servo step (s).
+    log_analog: also log the triad's analog output (before the A/D) at every
+    plant step. log_state: also log the plant's
     joint angles at the joint-sensor rate (for tests). meshcat: optional
     Meshcat to watch the arm. triad_kinematics: how the triad's ideal
     specific force is computed, one of
@@ -152,12 +159,9 @@ def make_calibration_rig(
     # A discrete plant and a discrete servo, both updated every ``time_step``
     # from the same state, so the plant's reported acceleration (that of the
     # step just taken) and its pose form a consistent pair, one step old: a
-    # pure lag the identification estimates. (A continuous plant was half the
-    # cost a step, but with the servo's torque changing at the instant the
-    # sensors sample, the triad saw the previous step's torque with the new
-    # pose: a 1 % error that biased the wrist joints' centres by 3 mm; a
-    # continuous servo integrated with it by RK2 at 1 ms went unstable on
-    # the coupled arm.)
+    # pure lag the identification estimates. (With a continuous plant the
+    # servo's torque changes at the instant the sensors sample, so the triad
+    # would see the previous step's torque with the new pose.)
     arm = build_arm_plant(
         builder,
         true_model,
@@ -171,7 +175,7 @@ def make_calibration_rig(
     command = builder.AddNamedSystem(
         "command", TrajectorySource(trajectory, output_derivative_order=1)
     )
-    ff_trajectory = feedforward_torque(plant, trajectory, servo_params, motion.duration_s)
+    ff_trajectory = feedforward_torque(plant, trajectory, servo_params)
     feedforward = builder.AddNamedSystem("feedforward", TrajectorySource(ff_trajectory))
     servo = builder.AddNamedSystem(
         "servo", HydraulicServo(params=servo_params, time_step=time_step, with_feedforward=True)
@@ -191,14 +195,13 @@ def make_calibration_rig(
         name="triad",
         kinematics=triad_kinematics,
     )
-    ad_params = triad_ad_params(
-        accel_range=ad_config.accel_range_m_s2,
-        accel_bits=ad_config.accel_bits,
-        sample_period=1.0 / ad_config.sample_rate_hz,
-        filter_period=time_step,
-        accel_cutoff_hz=ad_config.accel_cutoff_hz,
-        temperature_cutoff_hz=ad_config.temperature_cutoff_hz,
-    )
+    if abs(ad_params.filter_period - time_step) > 1e-12 * time_step:
+        raise ValueError(
+            f"ad_params.filter_period {ad_params.filter_period} s is not the plant step "
+            f"{time_step} s"
+        )
+    if len(joint_sensor_params.counts_per_revolution) != n:
+        raise ValueError(f"joint_sensor_params has no {n} joints")
     ad = builder.AddNamedSystem("ad", ADSampler(params=ad_params))
     analog = builder.AddNamedSystem("analog_mux", Multiplexer([3, 1]))
     builder.Connect(triad.specific_force_output, analog.get_input_port(0))
@@ -207,18 +210,12 @@ def make_calibration_rig(
 
     sensors = builder.AddNamedSystem(
         "joint_sensors",
-        JointSensorQuantizer(
-            params=JointSensorParams.uniform(
-                n,
-                counts_per_revolution=joint_sensor_config.counts_per_revolution,
-                sample_period=1.0 / joint_sensor_config.sample_rate_hz,
-            )
-        ),
+        JointSensorQuantizer(params=joint_sensor_params),
     )
     builder.Connect(plant.get_state_output_port(), sensors.joint_state_input)
 
-    accel_period = 1.0 / ad_config.sample_rate_hz
-    joints_period = 1.0 / joint_sensor_config.sample_rate_hz
+    accel_period = ad_params.sample_period
+    joints_period = joint_sensor_params.sample_period
     accel_log = LogVectorOutput(ad.sampled_output, builder, publish_period=accel_period)
     joints_log = LogVectorOutput(sensors.counts_output, builder, publish_period=joints_period)
     state_log = (
@@ -263,8 +260,10 @@ def simulate_rig(rig: CalibrationRig, *, q_start, seed: int) -> RigLogs:
     plant = rig.arm.plant
     plant.SetPositions(plant.GetMyMutableContextFromRoot(context), q_start)
     rig.servo.set_holding_torque(context, rig.feedforward.value(0.0).ravel())
-    counts0 = np.floor(
-        np.asarray(q_start) * rig.joint_sensors.params.counts_per_revolution[0] / (2 * np.pi)
+    counts0 = angles_to_counts(
+        q_start,
+        rig.joint_sensors.params.counts_per_revolution,
+        rig.joint_sensors.params.zero_angle,
     )
     rig.joint_sensors.set_counts(context, counts0)
     # Start the triad's position history and the analog filters at rest.

@@ -21,8 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from diagrams.calibration_rig import make_calibration_rig, simulate_rig
+from diagrams.motion_plans import JointMotion, dynamic_motion, static_motion
 from diagrams.scenario import Scenario, ScenarioError
-from diagrams.test_plan import JointMotion, dynamic_motion, static_motion
 from formats.atomic import check_output_folder, install_folder, temporary_folder_beside
 from formats.campaign import (
     RobotInfo,
@@ -34,32 +34,28 @@ from formats.campaign import (
 from formats.dh_model import load_model
 from formats.truth import TRUTH_FILE, Truth, TruthJoint, write_truth
 from kinematics.lines import joint_lines_in_s0
-from kinematics.sarcos import DHErrors, reference_counts, true_robot
+from kinematics.sarcos import COUNTS_PER_REVOLUTION, reference_counts, true_robot
 from systems.arm_plant import STANDARD_GRAVITY_M_S2, build_arm_plant
 from systems.hydraulic_servo_params import HydraulicServoParams, servo_params_for_inertia
 from systems.triaxial_accelerometer_params import (
     PERCUSSION_OFFSET,
     PERCUSSION_OFFSET_STD,
-    ideal,
-    qa700,
-    qa3000,
+    TriadPreset,
     with_paper_vibration,
 )
-
-TRIAD_PRESETS = {"ideal": lambda seed: ideal(), "qa700": qa700, "qa3000": qa3000}
 
 #: The triad's kinematics per kind of test (systems.triaxial_accelerometer):
 #: dynamic tests need every term of a reading at one instant (method 1's
 #: double integration turns a half-step timing error of the centripetal term
 #: into millimetres of drift); static tests are read only in still windows,
-#: where both ways agree exactly, and the Drake Accelerometer costs half as
-#: much a step on those 97 % of the simulated time.
+#: where both ways agree exactly, and the Drake Accelerometer costs less a
+#: step on most of the simulated time.
 TRIAD_KINEMATICS = {"dynamic": "second-difference", "static": "drake-accelerometer"}
 KINDS = ("static", "dynamic")
 
 
 @dataclass
-class TestSpec:
+class PlannedTest:
     """One test: file stem, joint (1-based), kind, commanded motion, noise seed."""
 
     name: str
@@ -70,23 +66,28 @@ class TestSpec:
 
 
 def scenario_true_model(scenario: Scenario):
-    """The simulated true robot of ``scenario`` (DHModel)."""
-    r = scenario.robot
-    if r.true_model_file:
-        model = load_model(r.true_model_file)
+    """The simulated true robot of ``scenario`` (DHModel), each joint with the
+    counts per revolution of its sensor."""
+    if scenario.true_model_file:
+        model = load_model(scenario.true_model_file)
     else:
-        errors = DHErrors(
-            r.a_std_m,
-            r.d_std_m,
-            r.alpha_std_rad,
-            r.theta_offset_std_rad,
-            r.tool_position_std_m,
-            r.tool_rotation_std_rad,
-        )
-        model = true_robot(r.true_robot_seed, errors)
+        model = true_robot(scenario.true_robot_seed, scenario.true_robot_errors)
     cpr = scenario.joint_sensors.counts_per_revolution
-    joints = tuple(dataclasses.replace(j, counts_per_revolution=cpr) for j in model.joints)
+    if len(cpr) != model.n:
+        raise ScenarioError(
+            f"joint_sensors.counts_per_revolution has {len(cpr)} entries for {model.n} joints"
+        )
+    joints = tuple(
+        dataclasses.replace(j, counts_per_revolution=int(c)) for j, c in zip(model.joints, cpr)
+    )
     return dataclasses.replace(model, joints=joints)
+
+
+def scenario_reference_counts(model) -> np.ndarray:
+    """q_ref in counts (int64, (n,)) at the model's counts per revolution:
+    ``kinematics.sarcos.reference_counts`` rescaled from its resolution."""
+    scale = model.counts_per_revolution / COUNTS_PER_REVOLUTION
+    return np.rint(reference_counts() * scale).astype(np.int64)
 
 
 def start_configuration(model, counts) -> np.ndarray:
@@ -95,7 +96,7 @@ def start_configuration(model, counts) -> np.ndarray:
     return 2.0 * np.pi * (np.asarray(counts, dtype=float) + 0.5) / model.counts_per_revolution
 
 
-def test_seed(seed: int, joint: int, kind: str) -> int:
+def noise_seed(seed: int, joint: int, kind: str) -> int:
     """Noise seed (uint32) of one test, from the run's seed and the test only."""
     return int(
         np.random.SeedSequence([int(seed), int(joint), KINDS.index(kind)]).generate_state(1)[0]
@@ -112,21 +113,21 @@ def plan_tests(scenario: Scenario, model, q_start, joints=None) -> list:
     for j in joints:
         rng = model.joints[j - 1].range
         specs.append(
-            TestSpec(
+            PlannedTest(
                 f"joint{j}_static",
                 j,
                 "static",
                 static_motion(q_start[j - 1], rng, scenario.static),
-                test_seed(scenario.seed, j, "static"),
+                noise_seed(scenario.seed, j, "static"),
             )
         )
         specs.append(
-            TestSpec(
+            PlannedTest(
                 f"joint{j}_dynamic",
                 j,
                 "dynamic",
                 dynamic_motion(q_start[j - 1], rng, scenario.dynamic),
-                test_seed(scenario.seed, j, "dynamic"),
+                noise_seed(scenario.seed, j, "dynamic"),
             )
         )
     return specs
@@ -179,10 +180,11 @@ def _run_test(args):
     scenario, name, joints, servo_params, folder = args[:5]
     meshcat = args[5] if len(args) > 5 else None
     model = scenario_true_model(scenario)
-    q_start = start_configuration(model, reference_counts())
+    q_start = start_configuration(model, scenario_reference_counts(model))
     spec = next(s for s in plan_tests(scenario, model, q_start, joints) if s.name == name)
-    triad = TRIAD_PRESETS[scenario.triad.preset](scenario.triad.instance_seed)
-    if spec.kind == "dynamic" and scenario.triad.preset != "ideal":
+    triad = scenario.triad_params()
+    preset = scenario.triad
+    if spec.kind == "dynamic" and isinstance(preset, TriadPreset) and preset.preset != "ideal":
         # The paper's vibration (Section 4) during the motion; static tests
         # see only the white noise (Section 4: ~0.5 mm/s^2 when still).
         triad = with_paper_vibration(triad, _tangential_direction(model, q_start, spec.joint))
@@ -190,8 +192,8 @@ def _run_test(args):
         true_model=model,
         servo_params=servo_params,
         triad_params=triad,
-        ad_config=scenario.ad,
-        joint_sensor_config=scenario.joint_sensors,
+        ad_params=scenario.ad,
+        joint_sensor_params=scenario.joint_sensors,
         q_start=q_start,
         joint_index=spec.joint - 1,
         motion=spec.motion,
@@ -276,11 +278,11 @@ def run_campaign(
     out_dir = os.path.abspath(out_dir)
     check_output_folder(out_dir, force)
     model = scenario_true_model(scenario)
-    ref = reference_counts()
+    ref = scenario_reference_counts(model)
     q_start = start_configuration(model, ref)
     specs = plan_tests(scenario, model, q_start, joints)
     servo_params = servo_params_for_campaign(model, q_start, specs, scenario.plant_time_step_s)
-    triad = TRIAD_PRESETS[scenario.triad.preset](scenario.triad.instance_seed)
+    triad = scenario.triad_params()
     jobs = 1 if meshcat is not None else max(1, min(jobs or os.cpu_count() or 1, len(specs)))
 
     tmp = temporary_folder_beside(out_dir)
@@ -330,7 +332,7 @@ def run_campaign(
                     "scenario": scenario.name,
                     "seed": int(scenario.seed),
                     "true_robot": model.name,
-                    "triad_preset": scenario.triad.preset,
+                    "triad_preset": scenario.triad_label(),
                 }
             },
         )

@@ -1,5 +1,12 @@
-"""Scenarios: everything a simulated calibration campaign is made of, as
-commented dataclasses loaded from YAML with ``yaml_load_typed``.
+"""Scenarios: everything a simulated calibration campaign is made of, as one
+commented dataclass loaded from YAML with ``yaml_load_typed``.
+
+``Scenario`` nests the simulated systems' own parameter dataclasses
+(``systems.ad_sampler.ADSamplerParams``, ``systems.joint_sensor_quantizer.
+JointSensorParams``, ``systems.triaxial_accelerometer_params.TriadPreset`` or
+``TriadParams``, ``kinematics.sarcos.DHErrors``) and the test protocol
+(``diagrams.motion_plans``), so a YAML key is the field of the system that
+uses it, with no translation in between.
 
 Shipped scenarios live in ``diagrams/scenarios/NAME.yaml``: ``default`` (the
 paper's protocol on the Sarcos-like true robot with a QA700 triad) and
@@ -7,13 +14,17 @@ paper's protocol on the Sarcos-like true robot with a QA700 triad) and
 """
 
 import dataclasses
+import math
 import os
 from dataclasses import dataclass, field
 
 from pydrake.common.yaml import yaml_load_typed
 
-from diagrams.test_plan import DynamicTestConfig, StaticTestConfig
-from kinematics.sarcos import DHErrors
+from diagrams.motion_plans import DynamicTestConfig, StaticTestConfig
+from kinematics.sarcos import COUNTS_PER_REVOLUTION, REFERENCE_COUNTS, DHErrors
+from systems.ad_sampler import ADSamplerParams, triad_ad_params
+from systems.joint_sensor_quantizer import JointSensorParams
+from systems.triaxial_accelerometer_params import PRESETS, TriadParams, TriadPreset
 
 SCENARIO_FOLDER = os.path.join(os.path.dirname(__file__), "scenarios")
 
@@ -22,55 +33,12 @@ class ScenarioError(ValueError):
     """A scenario name or file is unknown or malformed."""
 
 
-@dataclass
-class RobotConfig:
-    """The simulated true robot: the Sarcos-like nominal model plus seeded
-    kinematic errors (``kinematics.sarcos.true_robot``)."""
-
-    # Seed of the true robot's kinematic errors.
-    true_robot_seed: int = 1
-    # Error standard deviations (m, rad); defaults: kinematics.sarcos.DHErrors.
-    a_std_m: float = DHErrors.a_std_m
-    d_std_m: float = DHErrors.d_std_m
-    alpha_std_rad: float = DHErrors.alpha_std_rad
-    theta_offset_std_rad: float = DHErrors.theta_offset_std_rad
-    tool_position_std_m: float = DHErrors.tool_position_std_m
-    tool_rotation_std_rad: float = DHErrors.tool_rotation_std_rad
-    # Optional DH model file (format triadcal-dh/1) used as the true robot
-    # instead; empty: Sarcos-like nominal plus errors.
-    true_model_file: str = ""
-
-
-@dataclass
-class TriadConfig:
-    """The triad: a preset of ``systems.triaxial_accelerometer_params`` and the
-    seed that draws this instance's errors within the data-sheet bounds."""
-
-    # ideal | qa700 | qa3000
-    preset: str = "qa700"
-    # Seed of this triad's individual errors (bias, scale, misalignment, d).
-    instance_seed: int = 0
-
-
-@dataclass
-class ADConfig:
-    """Conditioning and A/D of the triad (paper Section 3.1: 250 Hz and 1 Hz
-    analog filters, 500 Hz sampling). Range and bits are ASSUMPTIONS."""
-
-    accel_range_m_s2: float = 50.0
-    accel_bits: int = 16
-    sample_rate_hz: float = 500.0
-    accel_cutoff_hz: float = 250.0
-    temperature_cutoff_hz: float = 1.0
-
-
-@dataclass
-class JointSensorConfig:
-    """Joint sensors: encoders at 400,000 counts/rev read at 1 kHz (paper
-    Section 3.2)."""
-
-    counts_per_revolution: int = 400_000
-    sample_rate_hz: float = 1000.0
+def _default_joint_sensors() -> JointSensorParams:
+    # Paper, Section 3.2: 400,000 counts/rev read at 1 kHz, on every joint of
+    # the Sarcos-like arm.
+    return JointSensorParams.uniform(
+        len(REFERENCE_COUNTS), counts_per_revolution=COUNTS_PER_REVOLUTION, sample_period=1e-3
+    )
 
 
 @dataclass
@@ -79,10 +47,28 @@ class Scenario:
 
     # Free text, written into campaign.yaml.
     name: str = "default"
-    robot: RobotConfig = field(default_factory=RobotConfig)
-    triad: TriadConfig = field(default_factory=TriadConfig)
-    ad: ADConfig = field(default_factory=ADConfig)
-    joint_sensors: JointSensorConfig = field(default_factory=JointSensorConfig)
+    # The simulated true robot: the Sarcos-like nominal model plus kinematic
+    # errors drawn with this seed (kinematics.sarcos.true_robot) ...
+    true_robot_seed: int = 1
+    # ... of these standard deviations (m, rad) ...
+    true_robot_errors: DHErrors = field(default_factory=DHErrors)
+    # ... or, when not empty, this DH model file (format triadcal-dh/1) instead.
+    true_model_file: str = ""
+    # The triad: a preset instance (YAML: {preset: qa700, instance_seed: 0};
+    # presets in systems.triaxial_accelerometer_params.PRESETS; dynamic tests
+    # add the paper's vibration to every preset but ideal), or every
+    # parameter given (YAML tag !TriadParams), used as given in every test.
+    triad: TriadPreset | TriadParams = field(default_factory=TriadPreset)
+    # Conditioning filters and A/D of the triad (systems.ad_sampler): the
+    # channels ax, ay, az (m/s^2) and temperature (deg C). Paper Section 3.1:
+    # 250 Hz and 1 Hz filters, 500 Hz sampling; ranges and bits assumed.
+    # filter_period must equal plant_time_step_s.
+    ad: ADSamplerParams = field(default_factory=triad_ad_params)
+    # Joint sensors (systems.joint_sensor_quantizer): one counts per
+    # revolution per joint, read every sample_period s. zero_angle must be 0:
+    # the true robot's joint offsets already place each sensor's zero.
+    joint_sensors: JointSensorParams = field(default_factory=_default_joint_sensors)
+    # Test protocol (diagrams.motion_plans).
     static: StaticTestConfig = field(default_factory=StaticTestConfig)
     dynamic: DynamicTestConfig = field(default_factory=DynamicTestConfig)
     # MultibodyPlant and servo step (s). ASSUMPTION: 1 ms, the rate of the
@@ -92,6 +78,16 @@ class Scenario:
     seed: int = 0
     # Joints to test (1-based); empty: all.
     joints: list[int] = field(default_factory=list)
+
+    def triad_params(self) -> TriadParams:
+        """The triad's parameters, before any per-test vibration."""
+        if isinstance(self.triad, TriadPreset):
+            return self.triad.params()
+        return self.triad
+
+    def triad_label(self) -> str:
+        """The preset's name, or ``explicit`` for a triad given in full."""
+        return self.triad.preset if isinstance(self.triad, TriadPreset) else "explicit"
 
 
 def scenario_names():
@@ -112,24 +108,29 @@ def load_scenario(name_or_file: str) -> Scenario:
             )
     try:
         scenario = yaml_load_typed(schema=Scenario, filename=path, defaults=Scenario())
-    except RuntimeError as exc:
+    except (RuntimeError, TypeError, ValueError) as exc:
         raise ScenarioError(f"{path}: {exc}") from None
     check_scenario(scenario, path)
     return scenario
 
 
 def check_scenario(scenario: Scenario, source: str = "scenario") -> None:
-    """Raise ``ScenarioError`` for values that cannot be simulated."""
-    if scenario.triad.preset not in ("ideal", "qa700", "qa3000"):
+    """Raise ``ScenarioError`` naming ``source`` and the key for values that
+    cannot be simulated."""
+    if isinstance(scenario.triad, TriadPreset) and scenario.triad.preset not in PRESETS:
         raise ScenarioError(
-            f"{source}: triad.preset {scenario.triad.preset!r} is not ideal, qa700 or qa3000"
+            f"{source}: triad.preset {scenario.triad.preset!r} is not one of {', '.join(PRESETS)}"
         )
+    if isinstance(scenario.triad, TriadParams):
+        try:
+            scenario.triad.check()
+        except ValueError as exc:
+            raise ScenarioError(f"{source}: triad: {exc}") from None
+    sensors, ad, h = scenario.joint_sensors, scenario.ad, scenario.plant_time_step_s
     positive = {
-        "plant_time_step_s": scenario.plant_time_step_s,
-        "ad.sample_rate_hz": scenario.ad.sample_rate_hz,
-        "ad.accel_range_m_s2": scenario.ad.accel_range_m_s2,
-        "joint_sensors.sample_rate_hz": scenario.joint_sensors.sample_rate_hz,
-        "joint_sensors.counts_per_revolution": scenario.joint_sensors.counts_per_revolution,
+        "plant_time_step_s": h,
+        "ad.sample_period": ad.sample_period,
+        "joint_sensors.sample_period": sensors.sample_period,
         "static.step_deg": scenario.static.step_deg,
         "dynamic.frequency_hz": scenario.dynamic.frequency_hz,
         "dynamic.cycles": scenario.dynamic.cycles,
@@ -137,13 +138,33 @@ def check_scenario(scenario: Scenario, source: str = "scenario") -> None:
     for key, value in positive.items():
         if not value > 0:
             raise ScenarioError(f"{source}: {key} must be positive, got {value!r}")
-    for key, rate in (
-        ("ad.sample_rate_hz", scenario.ad.sample_rate_hz),
-        ("joint_sensors.sample_rate_hz", scenario.joint_sensors.sample_rate_hz),
+    for key, period in (
+        ("ad.sample_period", ad.sample_period),
+        ("joint_sensors.sample_period", sensors.sample_period),
     ):
-        ratio = 1.0 / (rate * scenario.plant_time_step_s)
+        ratio = period / h
         if abs(ratio - round(ratio)) > 1e-9:
-            raise ScenarioError(f"{source}: {key} must divide the plant rate 1/plant_time_step_s")
+            raise ScenarioError(f"{source}: {key} must be a whole number of plant_time_step_s")
+    if abs(ad.filter_period - h) > 1e-12 * h:
+        raise ScenarioError(
+            f"{source}: ad.filter_period ({ad.filter_period}) must equal plant_time_step_s ({h})"
+        )
+    n = len(sensors.counts_per_revolution)
+    if len(sensors.zero_angle) != n:
+        raise ScenarioError(
+            f"{source}: joint_sensors.zero_angle needs {n} entries, one per counts_per_revolution"
+        )
+    for i, cpr in enumerate(sensors.counts_per_revolution):
+        if not (cpr > 0 and math.isfinite(cpr) and cpr == int(cpr)):
+            raise ScenarioError(
+                f"{source}: joint_sensors.counts_per_revolution[{i}] must be a positive "
+                f"integer, got {cpr!r}"
+            )
+    if any(z != 0.0 for z in sensors.zero_angle):
+        raise ScenarioError(
+            f"{source}: joint_sensors.zero_angle must be 0 (the true robot's joint offsets "
+            "place each sensor's zero)"
+        )
 
 
 def with_overrides(scenario: Scenario, **changes) -> Scenario:

@@ -10,8 +10,6 @@ that joint 1 is horizontal (as in the paper, which identified joint 1 from
 gravity).
 """
 
-from __future__ import annotations
-
 import dataclasses
 from dataclasses import dataclass
 
@@ -85,7 +83,7 @@ def reference_configuration(model: DHModel | None = None) -> np.ndarray:
     return model.counts_to_angles(reference_counts())
 
 
-@dataclass(frozen=True)
+@dataclass
 class DHErrors:
     """Standard deviations of the kinematic errors of a simulated true robot.
 
@@ -101,11 +99,15 @@ class DHErrors:
     tool_rotation_std_rad: float = 0.002
 
 
-def true_robot(seed: int, errors: DHErrors = DHErrors(), nominal: DHModel | None = None) -> DHModel:
+def true_robot(
+    seed: int, errors: DHErrors | None = None, nominal: DHModel | None = None
+) -> DHModel:
     """A "true" robot: ``nominal`` (the Sarcos-like model when omitted) plus
-    zero-mean Gaussian errors drawn from ``np.random.default_rng(seed)``; the
-    same seed always gives the same model."""
+    zero-mean Gaussian errors of ``errors`` (``DHErrors()`` when omitted)
+    drawn from ``np.random.default_rng(seed)``; the same seed always gives
+    the same model."""
     nominal = nominal or nominal_model()
+    errors = errors or DHErrors()
     rng = np.random.default_rng(seed)
     n = nominal.n
     da = rng.normal(0.0, errors.a_std_m, n)

@@ -14,9 +14,8 @@ filter's gain is exactly 1 at DC and -3 dB at the configured corner.
 
 Implementation note (speed): the filter is a Drake ``LinearSystem`` (C++)
 updated every plant step; the converter is a ``SymbolicVectorSystem`` (C++,
-``floor``/``min``/``max``) updated at the sampling rate, ~2.5 us a sample,
-where a Python ``LeafSystem`` discrete update costs ~10 us a call (both
-measured on the reference machine).
+``floor``/``min``/``max``) updated at the sampling rate; both cost a fraction
+of a Python ``LeafSystem`` discrete update.
 """
 
 import dataclasses as dc
@@ -116,19 +115,6 @@ def lowpass_discrete(cutoff_hz, period):
     k = K / (1 + K)
     # Realisation: y = k u + x, x+ = p x + k(1 + p) u  (direct form).
     return p, k * (1 + p), np.ones_like(p), k
-
-
-def quantize(values, range_min, range_max, bits):
-    """Round to the converter's code and back: returns (codes, values).
-
-    Codes are round((v - min) / lsb) clipped to [0, 2^bits - 1],
-    lsb = (max - min) / 2^bits; values = min + code * lsb (channel units)."""
-    lo = np.asarray(range_min, dtype=float)
-    hi = np.asarray(range_max, dtype=float)
-    nb = np.asarray(bits, dtype=float)
-    lsb = (hi - lo) / 2.0**nb
-    code = np.clip(np.floor((np.asarray(values, dtype=float) - lo) / lsb + 0.5), 0, 2.0**nb - 1)
-    return code, lo + code * lsb
 
 
 class ADSampler(Diagram):

@@ -12,11 +12,10 @@ The saturation acts on the spool command, so the spool (a first-order lag of
 a bounded signal) never leaves its stroke.  The linear part (spool and
 pressure) is discretised exactly (zero-order hold on u and th_dot) at the
 plant's time step and realised as a discrete Drake ``LinearSystem``; the PD
-law is a ``MatrixGain`` and the stroke limit a ``Saturation``.  Why C++
-primitives rather than one Python LeafSystem: this system is evaluated every
-1 ms plant step, where a Python callback costs ~10 us a call on the reference
-machine, half the cost of the whole 7-joint plant step (~17-20 us); the
-primitive chain costs ~2 us a step for 7 joints (measured).
+law is a ``MatrixGain`` and the stroke limit a ``Saturation``: C++
+primitives rather than one Python LeafSystem, because this system is
+evaluated at every plant step, where a Python callback would cost a good
+share of the arm's own step.
 
 Coupling to a discrete MultibodyPlant is explicit (one torque per step from
 the servo's current state) and costs the oil-column mode damping, the more so
@@ -144,26 +143,6 @@ def coupled_loop_poles(
     return np.array(out)
 
 
-def discrete_coupling_spectral_radius(
-    params: HydraulicServoParams, inertia, time_step: float, *, plant_first: bool = False
-) -> np.ndarray:
-    """Largest |eigenvalue| (n,) of `coupled_loop_matrix` per joint; < 1 means
-    the explicit servo-plant coupling is stable at ``time_step`` (s)."""
-    J = np.broadcast_to(np.asarray(inertia, dtype=float), (params.num_joints,))
-    return np.array(
-        [
-            np.max(
-                np.abs(
-                    np.linalg.eigvals(
-                        coupled_loop_matrix(params, i, J[i], time_step, plant_first=plant_first)
-                    )
-                )
-            )
-            for i in range(params.num_joints)
-        ]
-    )
-
-
 class HydraulicServo(Diagram):
     """Per-joint hydraulic PD position servos (valve, spool, oil column).
 
@@ -190,27 +169,24 @@ class HydraulicServo(Diagram):
       discrete plant is explicit: the torque of step k uses the pressure of
       step k.
 
-    The state is [x_v (n); P (n, Pa)]: discrete, updated every
-    ``time_step`` seconds (use the plant's step) with the exact
-    zero-order-hold discretisation; or, with ``time_step`` 0, continuous, to
-    be integrated together with a continuous plant.
+    The state is [x_v (n); P (n, Pa)], discrete, updated every
+    ``time_step`` seconds (the plant's step, s) with the exact
+    zero-order-hold discretisation.
     """
 
     def __init__(
         self, *, params: HydraulicServoParams, time_step: float, with_feedforward: bool = False
     ):
         super().__init__()
+        if not time_step > 0:
+            raise ValueError(f"HydraulicServo needs the plant step, time_step > 0, got {time_step}")
         self._params = params
-        self._time_step = float(time_step)
         n = params.num_joints
         self._n = n
         a = params.arrays()
         self._a = a
         A, B, C = continuous_servo_matrices(params)
-        if time_step > 0:
-            Ad, Bd = discretize_zoh(A, B, time_step)
-        else:
-            Ad, Bd = A, B  # continuous: integrated with the plant
+        Ad, Bd = discretize_zoh(A, B, time_step)
         # Input of the discrete part: [u_sat (n); measured_state (2n)].
         builder = DiagramBuilder()
         sizes = [2 * n, 2 * n] + ([n] if with_feedforward else [])
@@ -248,11 +224,6 @@ class HydraulicServo(Diagram):
         """The parameters this servo was built with."""
         return self._params
 
-    @property
-    def time_step(self) -> float:
-        """Update period of the discrete state (s)."""
-        return self._time_step
-
     def set_holding_torque(self, context, torque) -> None:
         """Puts the servo in the steady state that delivers ``torque`` (n, N m)
         with the joint at rest: P = torque/Dm, x_v = (Kc+Ctl) P / Kq.
@@ -268,21 +239,9 @@ class HydraulicServo(Diagram):
         P = tau / a["displacement"]
         xv = (a["flow_pressure_coefficient"] + a["leakage_coefficient"]) * P / a["flow_gain"]
         sub = self._lin.GetMyMutableContextFromRoot(context)
-        if self._time_step > 0:
-            sub.SetDiscreteState(np.concatenate([xv, P]))
-        else:
-            sub.SetContinuousState(np.concatenate([xv, P]))
-
-    def get_pressure(self, context) -> np.ndarray:
-        """Load pressures P (n, Pa), from the root context."""
-        return self._state(context)[self._n :]
+        sub.SetDiscreteState(np.concatenate([xv, P]))
 
     def get_spool_position(self, context) -> np.ndarray:
         """Spool positions x_v (n, fraction of full stroke), from the root context."""
-        return self._state(context)[: self._n]
-
-    def _state(self, context) -> np.ndarray:
         sub = self._lin.GetMyContextFromRoot(context)
-        if self._time_step > 0:
-            return np.array(sub.get_discrete_state_vector().value())
-        return np.array(sub.get_continuous_state_vector().CopyToVector())
+        return np.array(sub.get_discrete_state_vector().value())[: self._n]

@@ -249,12 +249,12 @@ def _params_for_sampled_loop(J, *, time_step, plant_first, decay_rate_per_s, **k
         one["bulk_modulus"] = kw["bulk_modulus"]
         one["leakage_fraction"] = kw["leakage_fraction"]
 
-        def make(sig):
-            return servo_params_for_inertia([J[i]], decay_rate_per_s=sig, **one)
+        def make(sig, J_i=J[i], one=one):
+            return servo_params_for_inertia([J_i], decay_rate_per_s=sig, **one)
 
-        def miss(sig):
-            s = coupled_loop_poles(make(sig), [J[i]], time_step, plant_first=plant_first)[0]
-            return -s[-1].real - target[i]  # s[-1]: the oil mode, Im > 0
+        def miss(sig, J_i=J[i], target_i=target[i]):
+            s = coupled_loop_poles(make(sig), [J_i], time_step, plant_first=plant_first)[0]
+            return -s[-1].real - target_i  # s[-1]: the oil mode, Im > 0
 
         hi = 0.95 * omega[i]
         if miss(hi) < 0:

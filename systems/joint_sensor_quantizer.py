@@ -5,11 +5,11 @@ of 400,000 counts per revolution, read at 1 kHz (paper, Section 3.2).  The
 campaign format keeps the resolution per joint, so the wrist joints (analog
 sensing on the real arm) may be given a coarser equivalent resolution.
 
-Implementation note (speed): the sampler runs at 1 kHz, once per plant step.
-A Python ``LeafSystem`` discrete update costs ~10 us a call on the reference
-machine (~10 us per simulated ms), a ``SymbolicVectorSystem`` (Drake C++,
-evaluating ``floor``) ~1-2 us, so the quantizer is the latter inside a small
-Diagram that gives its ports their names.
+Implementation note (speed): the sampler runs at 1 kHz, once per plant step,
+so the quantizer is made of Drake C++ primitives (a ``SymbolicVectorSystem``
+evaluating ``floor``, several times cheaper a call than a Python
+``LeafSystem`` update) inside a small Diagram that gives its ports their
+names.
 """
 
 import dataclasses as dc

@@ -11,11 +11,7 @@ The gravity term therefore leads the motion term by a step and the
 centripetal term by half a step. Relative to the encoder angle that is not
 one lag but three, and no single lag removes it. The paper's method 1
 (double integration, with the encoder angle rotating the readings into a
-fixed frame) turns such timing errors into drift, about 10 mm per ms. On
-joint 6 of the default campaign, with an error-free triad and its readings
-taken before the A/D, the best single lag left 2.1 mm of centre error with
-Drake's Accelerometer, 2.1 mm with its pose held one step (gravity
-consistent, centripetal term half a step off) and 0.07 mm with this system.
+fixed frame) turns such timing errors into drift.
 
 This system instead differentiates positions: at each plant step it reads
 the pose X_WS(t_n), keeps the percussion points' world positions of the two

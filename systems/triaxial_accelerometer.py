@@ -13,10 +13,9 @@ accelerometer k keeps its m_k component:
   describe the same instant as the plant's body acceleration; its
   velocity-product (centripetal) term is half a step late. Exact at rest.
 
-Both describe the arm one plant step before the reading is sampled. On the
-rig, a test step costs 46 us with ``drake-accelerometer`` and 75-90 us with
-``second-difference`` (one Python update a step); the campaign runner uses
-the second only in dynamic tests.  The error model (`apply_sensor_errors`, parameters in
+Both describe the arm one plant step before the reading is sampled. The
+second costs one Python update a step, the first none, so the campaign
+runner uses the second only in dynamic tests.  The error model (`apply_sensor_errors`, parameters in
 `systems.triaxial_accelerometer_params`) acts on those ideal readings, before
 the conditioning filter of the A/D (`systems.ad_sampler`), as on the rig.
 
@@ -27,9 +26,9 @@ are one small ``SymbolicVectorSystem`` built by calling
 `scale_bias_nonlinearity` on symbolic variables, the same function
 `apply_sensor_errors` uses, so the tested numeric model and the simulated
 system are the same code.  A SymbolicVectorSystem's cost grows with its
-number of inputs (it fills a symbolic environment each call): with all 16
-inputs it took over a quarter of the rig's time; a Python LeafSystem output
-calling the same function cost ~35 us a step.  Noise comes
+number of inputs (it fills a symbolic environment each call), so it gets
+only the 4 it needs; a Python LeafSystem output calling the same function
+would cost more than the whole symbolic chain.  Noise comes
 from Drake ``RandomSource`` systems (Gaussian), seeded by
 ``Diagram.SetRandomContext``; the temperature is a discrete ``AffineSystem``
 (drift plus Gauss-Markov term); the vibration a Drake ``Sine``.
@@ -412,11 +411,6 @@ class TriaxialAccelerometer(Diagram):
             self._source.set_at_rest_from_input(context)
         else:
             context.SetAbstractState(0, self._source.get_input_port().Eval(context))
-
-    @property
-    def kinematics(self) -> str:
-        """How the ideal specific force is computed (``KINEMATICS``)."""
-        return self._kinematics
 
     @property
     def params(self) -> TriadParams:

@@ -26,8 +26,6 @@ import math
 
 import numpy as np
 
-STANDARD_GRAVITY = 9.80665  # m/s^2
-
 
 @dc.dataclass
 class TriadParams:
@@ -89,12 +87,6 @@ class TriadParams:
         ):
             if len(getattr(self, f)) != n:
                 raise ValueError(f"TriadParams.{f} needs {n} entries")
-
-    def without_errors(self) -> "TriadParams":
-        """Same geometry (d), every error term off."""
-        return dc.replace(
-            ideal(), percussion_offset=self.percussion_offset, name=self.name + " (ideal)"
-        )
 
 
 def ideal(*, percussion_offset: float = 0.0182) -> TriadParams:
@@ -235,3 +227,20 @@ def qa3000(seed: int = 0) -> TriadParams:
 
 PRESETS = {"ideal": lambda seed=0: ideal(), "qa700": qa700, "qa3000": qa3000}
 """Preset factories by name: PRESETS[name](seed) -> TriadParams."""
+
+
+@dc.dataclass
+class TriadPreset:
+    """A triad drawn from one of the ``PRESETS``: the preset fixes the
+    data-sheet bounds, the seed this instance's errors within them."""
+
+    # Name of the preset: one of PRESETS.
+    preset: str = "qa700"
+    # Seed of this triad's individual errors (bias, scale, misalignment, d, ...).
+    instance_seed: int = 0
+
+    def params(self) -> TriadParams:
+        """The instance's TriadParams; ValueError for an unknown preset."""
+        if self.preset not in PRESETS:
+            raise ValueError(f"triad preset {self.preset!r} is not one of {', '.join(PRESETS)}")
+        return PRESETS[self.preset](self.instance_seed)

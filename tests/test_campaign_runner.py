@@ -126,3 +126,37 @@ def test_meshcat_run_shows_the_arm_and_writes_the_same_campaign(tmp_path):
     # Every link, the handle and the triad were drawn.
     for path in ("/drake/visualizer/link3", "/drake/visualizer/handle", "/drake/visualizer/triad"):
         assert meshcat.HasPath(path), path
+
+
+def test_scenario_yaml_nests_the_systems_own_parameters(tmp_path):
+    from systems.triaxial_accelerometer_params import TriadParams, TriadPreset, qa3000
+
+    good = tmp_path / "good.yaml"
+    good.write_text(
+        "joint_sensors: {counts_per_revolution: [400000, 400000, 400000, 400000, 400000, "
+        "65536, 4096]}\n"
+        "true_robot_errors: {a_std_m: 0.001}\n"
+        "triad: {preset: qa3000, instance_seed: 4}\n"
+    )
+    s = load_scenario(str(good))
+    assert s.joint_sensors.counts_per_revolution[5:] == [65536.0, 4096.0]
+    assert s.true_robot_errors.a_std_m == 0.001 and s.true_robot_errors.d_std_m == 0.002
+    assert s.triad == TriadPreset("qa3000", 4) and s.triad_params() == qa3000(4)
+    assert s.ad.sample_period == 0.002 and s.ad.channels[0].cutoff_hz == 250.0  # defaults
+    explicit = tmp_path / "explicit.yaml"
+    explicit.write_text("triad: !TriadParams {name: mine, bias: [0.01, 0.0, 0.0]}\n")
+    s = load_scenario(str(explicit))
+    assert isinstance(s.triad, TriadParams) and s.triad_params().bias == [0.01, 0.0, 0.0]
+    for text, words in (
+        ("joint_sensors: {counts_per_rev: [1]}\n", "counts_per_rev"),
+        ("triad: !TriadParams {biass: [0, 0, 0]}\n", "biass"),
+        ("triad: {preset: qa7000}\n", "qa7000"),
+        ("joint_sensors: {counts_per_revolution: [400000.5]}\n", "counts_per_revolution"),
+        ("ad: {filter_period: 0.002}\n", "filter_period"),
+        ("joint_sensors: {zero_angle: [0.1, 0, 0, 0, 0, 0, 0]}\n", "zero_angle"),
+    ):
+        bad = tmp_path / "bad.yaml"
+        bad.write_text(text)
+        with pytest.raises(ScenarioError, match=words) as info:
+            load_scenario(str(bad))
+        assert str(bad) in str(info.value)

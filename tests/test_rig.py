@@ -11,21 +11,22 @@ from diagrams.calibration_rig import make_calibration_rig, simulate_rig
 from diagrams.campaign_runner import (
     TRIAD_KINEMATICS,
     plan_tests,
+    scenario_reference_counts,
     scenario_true_model,
     servo_params_for_campaign,
     start_configuration,
 )
-from diagrams.scenario import load_scenario
+from diagrams.scenario import load_scenario, with_overrides
 from kinematics.sarcos import reference_counts
 from systems.ad_sampler import lowpass_discrete
 from systems.arm_plant import STANDARD_GRAVITY_M_S2
 from systems.triaxial_accelerometer_params import ideal
 
 
-def _simulate(joint, kind, triad_params):
-    scenario = load_scenario("quick")
+def _simulate(joint, kind, triad_params, scenario=None):
+    scenario = scenario or load_scenario("quick")
     model = scenario_true_model(scenario)
-    q_start = start_configuration(model, reference_counts())
+    q_start = start_configuration(model, scenario_reference_counts(model))
     specs = plan_tests(scenario, model, q_start, [joint])
     spec = next(s for s in specs if s.kind == kind)
     servo = servo_params_for_campaign(model, q_start, specs, scenario.plant_time_step_s)
@@ -33,8 +34,8 @@ def _simulate(joint, kind, triad_params):
         true_model=model,
         servo_params=servo,
         triad_params=triad_params,
-        ad_config=scenario.ad,
-        joint_sensor_config=scenario.joint_sensors,
+        ad_params=scenario.ad,
+        joint_sensor_params=scenario.joint_sensors,
         q_start=q_start,
         joint_index=joint - 1,
         motion=spec.motion,
@@ -85,12 +86,24 @@ def test_ideal_triad_matches_specific_force_from_fk_during_dynamic_test():
 
 
 def test_encoder_counts_are_the_floor_of_the_joint_angles_at_their_stamps():
-    model, q_start, spec, logs = _simulate(2, "dynamic", ideal())
-    cpr = np.asarray(model.counts_per_revolution, dtype=float)
-    want = np.floor(logs.q_true * cpr / (2 * np.pi)).astype(np.int64)
+    # Each joint its own resolution (the wrist's analog sensors of the real
+    # arm may be given a coarser equivalent one).
+    scenario = load_scenario("quick")
+    cpr = [400_000.0, 200_000.0, 400_000.0, 100_000.0, 400_000.0, 65_536.0, 4096.0]
+    scenario = with_overrides(
+        scenario,
+        joint_sensors=dataclasses.replace(scenario.joint_sensors, counts_per_revolution=cpr),
+    )
+    model, q_start, spec, logs = _simulate(2, "dynamic", ideal(), scenario)
+    np.testing.assert_array_equal(model.counts_per_revolution, cpr)
+    want = np.floor(logs.q_true * np.array(cpr) / (2 * np.pi)).astype(np.int64)
     moved = np.abs(logs.counts[:, 1] - logs.counts[0, 1]).max()
-    assert moved > 100_000  # the joint really turns (eq. 11, 150 deg)
+    assert moved > 50_000  # the joint really turns (eq. 11, 150 deg)
     np.testing.assert_array_equal(logs.counts, want)
+    # q_ref keeps its angle at every resolution: the start reads the
+    # reference angles rounded to each joint's counts.
+    ref_deg = np.array([-43.0, -50.0, 89.0, 5.0, 25.0, 38.0, -24.0])  # kinematics.sarcos
+    assert np.all(np.abs(logs.counts[0] * 360.0 / np.array(cpr) - ref_deg) <= 360.0 / np.array(cpr))
 
 
 def test_ad_samples_are_the_filtered_analog_readings_at_their_stamps():
@@ -98,7 +111,8 @@ def test_ad_samples_are_the_filtered_analog_readings_at_their_stamps():
     model, q_start, spec, logs = _simulate(2, "dynamic", ideal())
     scenario = load_scenario("quick")
     h = scenario.plant_time_step_s
-    a, b, c, d = (float(np.ravel(v)[0]) for v in lowpass_discrete(scenario.ad.accel_cutoff_hz, h))
+    ax = scenario.ad.channels[0]
+    a, b, c, d = (float(np.ravel(v)[0]) for v in lowpass_discrete(ax.cutoff_hz, h))
     # y = c x + d u, x+ = a x + b u  ->  H(z) = (d + (c b - a d) z^-1) / (1 - a z^-1), from rest.
     num, den = [d, c * b - a * d], [1.0, -a]
     zi = lfilter_zi(num, den)
@@ -109,7 +123,7 @@ def test_ad_samples_are_the_filtered_analog_readings_at_their_stamps():
     ]
     assert len(rows) > 0.9 * len(logs.t_accel)
     j, i = np.array(rows).T
-    lsb = 2 * scenario.ad.accel_range_m_s2 / 2**scenario.ad.accel_bits
+    lsb = (ax.range_max - ax.range_min) / 2**ax.bits
     assert np.ptp(filtered[i], axis=0).max() > 5.0
     assert np.abs(logs.accel[j] - filtered[i]).max() <= 0.5 * lsb * (1 + 1e-9)
 

@@ -27,6 +27,7 @@ from systems.triaxial_accelerometer_params import (
     QA700_BIAS_MAX,
     QA700_TRIAD_MISALIGNMENT_MAX,
     TriadParams,
+    TriadPreset,
     ideal,
     qa700,
     qa3000,
@@ -235,7 +236,9 @@ def test_presets_are_seeded_bounded_and_load_from_yaml():
     assert hi.noise_density[0] < a.noise_density[0]
     text = yaml_dump_typed(a)
     assert yaml_load_typed(schema=TriadParams, data=text) == a
-    assert ideal().without_errors() == dc.replace(ideal(), name="ideal (ideal)")
+    assert TriadPreset("qa700", 2).params() == a
+    with pytest.raises(ValueError, match="qa7000"):
+        TriadPreset("qa7000", 2).params()
     assert a.vibration_amplitude == [0.0, 0.0, 0.0]
     v = with_paper_vibration(a, [0.0, 3.0, 4.0])
     assert v.vibration_amplitude == [0.1, 0.01, 0.01]

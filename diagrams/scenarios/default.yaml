@@ -3,8 +3,7 @@
 # degrees (3 s settle, 1 s collect), dynamic test eq. 11 with f0 = 0.5 Hz and
 # theta_s up to 150 degrees, 3 cycles.
 name: default
-robot:
-  true_robot_seed: 1
+true_robot_seed: 1
 triad:
   preset: qa700
   instance_seed: 0

@@ -2,8 +2,7 @@
 # steps of 10 degrees (0.6 s ramps, 1.5 s settle, 0.5 s collect) and one
 # dynamic cycle.
 name: quick
-robot:
-  true_robot_seed: 1
+true_robot_seed: 1
 triad:
   preset: qa700
   instance_seed: 0

@@ -1,4 +1,4 @@
-"""Test plans: the commanded motion of the joint under test, from q_ref.
+"""Motion plans: the commanded motion of the joint under test, from q_ref.
 
 Per joint two tests (Canepa et al., Section 5):
 
@@ -56,7 +56,7 @@ class DynamicTestConfig:
 RANGE_MARGIN_DEG = 2.0
 
 
-def test_direction_and_room(q_ref: float, joint_range, margin_deg: float = RANGE_MARGIN_DEG):
+def direction_and_room(q_ref: float, joint_range, margin_deg: float = RANGE_MARGIN_DEG):
     """(+1 or -1, room in rad): the side of ``q_ref`` (rad) with more range
     within ``joint_range`` (min, max) rad, and how far one may turn to it."""
     lo, hi = joint_range
@@ -79,7 +79,7 @@ class JointMotion:
 
 def static_motion(q_ref: float, joint_range, config: StaticTestConfig) -> JointMotion:
     """The stepping motion of a static test from ``q_ref`` (rad)."""
-    sign, room = test_direction_and_room(q_ref, joint_range)
+    sign, room = direction_and_room(q_ref, joint_range)
     step = np.radians(config.step_deg)
     steps = int(np.floor(min(np.radians(config.max_span_deg), room) / step + 1e-9))
     if config.max_steps > 0:
@@ -114,7 +114,7 @@ def static_motion(q_ref: float, joint_range, config: StaticTestConfig) -> JointM
 
 def dynamic_motion(q_ref: float, joint_range, config: DynamicTestConfig) -> JointMotion:
     """Eq. 11 from ``q_ref`` (rad): rest, ``cycles`` cycles, rest."""
-    sign, room = test_direction_and_room(q_ref, joint_range)
+    sign, room = direction_and_room(q_ref, joint_range)
     span = sign * min(np.radians(config.max_span_deg), room)
     w0 = 2.0 * np.pi * config.frequency_hz
     motion_s = config.cycles / config.frequency_hz
