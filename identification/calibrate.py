@@ -97,7 +97,7 @@ def _truth_model(campaign, nominal) -> DHModel:
 def calibrate(
     campaign_folder,
     *,
-    method="direct",
+    method="campaign",
     nominal: DHModel | str | None = None,
     correct_triad=False,
     validation_count=VALIDATION_CONFIGURATIONS,

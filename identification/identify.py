@@ -37,6 +37,7 @@ from identification.axis_direction import (
     fit_gravity_predictor,
     fit_static_model,
 )
+from identification.campaign_fit import CampaignFitOptions
 from identification.centre_direct import DirectOptions, centre_direct
 from identification.centre_double_integration import (
     DoubleIntegrationOptions,
@@ -48,7 +49,9 @@ from identification.joint_motion import prepare_dynamic
 from identification.still_windows import StillWindowOptions, still_windows_of_test
 from kinematics.transforms import angle_between
 
-METHODS = ("direct", "double-integration", "encoder-velocity")
+#: Centre-of-rotation methods; "campaign" fits every test at once
+#: (:mod:`identification.campaign_fit`), the others are per joint.
+METHODS = ("campaign", "direct", "double-integration", "encoder-velocity")
 
 
 @dataclass
@@ -168,6 +171,8 @@ class IdentifyOptions:
         The ``direct`` fit, also the one that estimates the lag.
     double_integration : DoubleIntegrationOptions
     encoder_velocity : EncoderVelocityOptions
+    campaign : CampaignFitOptions
+        The whole-campaign fit (method ``campaign``).
     """
 
     axis: str = "static-model"
@@ -177,6 +182,7 @@ class IdentifyOptions:
     direct: DirectOptions = DirectOptions()
     double_integration: DoubleIntegrationOptions = DoubleIntegrationOptions()
     encoder_velocity: EncoderVelocityOptions = EncoderVelocityOptions()
+    campaign: CampaignFitOptions = CampaignFitOptions()
 
     def __post_init__(self):
         if self.axis not in AXIS_FITS:
@@ -317,8 +323,11 @@ def identify_joint(campaign, joint, method="direct", options=IdentifyOptions()):
     -------
     JointEstimate
     """
-    if method not in METHODS:
-        raise ValueError(f"unknown method {method!r}; expected one of {', '.join(METHODS)}")
+    if method not in METHODS[1:]:
+        raise ValueError(
+            f"unknown per-joint method {method!r}; expected one of {', '.join(METHODS[1:])} "
+            f"('campaign' fits all joints at once: identify_campaign)"
+        )
     t0 = time.perf_counter()
     windows, model, paper, gravity, (z, zcov, zstd) = _static_fits(campaign, joint, options)
     centre = _centre_of_rotation(campaign, joint, method, z, gravity, options)
@@ -360,4 +369,8 @@ def identify_campaign(campaign, method="direct", options=IdentifyOptions()):
     joints = campaign.joints_tested()
     if not joints:
         raise ValueError(f"{campaign.path}: no joint has both a static and a dynamic test")
+    if method == "campaign":
+        from identification.campaign_fit import identify_with_campaign_fit
+
+        return identify_with_campaign_fit(campaign, options)
     return [identify_joint(campaign, j, method, options) for j in joints]

@@ -33,7 +33,7 @@ def add_arguments(parser) -> None:
         help="base name of the demo folder; a fresh one is made beside it (default triadcal-demo)",
     )
     parser.add_argument(
-        "--method", choices=METHODS, default="direct", help="centre-of-rotation method"
+        "--method", choices=METHODS, default="campaign", help="centre-of-rotation method"
     )
     parser.add_argument("--seed", type=int, help="noise seed (default: the scenario's)")
     parser.add_argument(

@@ -17,7 +17,7 @@ def add_arguments(parser) -> None:
         "--out", required=True, help="folder for calibration.json, the URDF, report.md, figures"
     )
     parser.add_argument(
-        "--method", choices=METHODS, default="direct", help="centre-of-rotation method"
+        "--method", choices=METHODS, default="campaign", help="centre-of-rotation method"
     )
     parser.add_argument(
         "--nominal", help="DH model YAML of the uncalibrated arm (joint ranges, validation)"

@@ -1,0 +1,896 @@
+"""One least-squares fit of a whole campaign (method ``campaign``, the default).
+
+Every test of a campaign sees the same triad, the same percussion offset d
+and the same chain of joint lines, so they are estimated together, from
+every still window of every static test and every sample of every dynamic
+test, each modelled through the chain of all joints
+(:mod:`identification.chain_model`; held joints that deflect are part of
+the model through their own lines). Accelerometer k reads
+
+    y_k = b_k + db_k(test) + u_k + K2_k u_k^2,     u_k = L_k . f(x_k; lines, f0, d, tau),
+
+with f(x_k) the specific force (m/s^2, in S) at its centre of percussion
+x_k = d e_k, at the encoder instant ``t - tau`` (tau: the triad's lag behind
+the encoders), L = I + sym(dL) the triad's gain (its symmetric part, the
+part the data can see: a rotation of the triad's axes is a rotation of S
+itself, and S is, by convention, the orthonormal frame nearest the triad's
+axes), b its bias, K2 its second-order coefficients, db a bias change of
+each dynamic test against the static tests (and, with
+``bias_change="per-test"``, of each static test), and f0 the specific force
+at rest at q_ref (m/s^2 in S0, of the campaign's local gravity magnitude).
+The campaign's ``percussion_offset_m`` +- ``percussion_offset_std_m`` is a
+prior on d.
+
+Unknowns: every tested joint's line (unit direction, and the point when the
+joint has a dynamic test), f0's direction, b, dL, K2, d, tau and the bias
+changes. Lines are kept on their manifold by a local chart about the
+per-joint estimates that start the fit (direction z = unit(z0 + B dz),
+point p = p0 + C dp, with B, C bases of the plane perpendicular to z0), so
+the problem is an unconstrained nonlinear least squares of a few dozen
+unknowns and 10^4-10^5 residuals; it is solved by Gauss-Newton with
+Levenberg damping. A MathematicalProgram with unit-norm constraints (IPOPT
+or SNOPT) would solve the same problem, but it would have to build
+symbolic or autodiff costs for every residual; the Jacobian here is cheap
+(analytic in the triad's parameters, one extra model evaluation per
+kinematic unknown and test, the other lines' columns left out of a test's
+rows where they enter only through held joints' deflections), and the
+chart removes the constraints.
+
+Dynamic tests are compared after one linear low-pass filter applied alike
+to the data and to the model (so it biases nothing): the triad's samples
+are anti-alias filtered and taken at ``model_rate_hz``, the model is
+evaluated at those instants, and both go through a zero-phase low-pass at
+``lowpass_hz``. The filter removes what the model does not hold and the
+estimate does not need: vibration and the arm's ringing above a few Hz, the
+encoder smoothing's noise; rows near a place where the encoder smoothing
+misses the motion (eq. 11's jump of acceleration) are left out. Each group of rows (a static test's windows, a dynamic
+test) is weighted by its own noise level, estimated from its residuals
+(variance components), and the covariance accounts for the residuals' time
+correlation by the ratio of their long-run to their plain variance (batch
+means over ``correlation_window_s``). The Cramer-Rao bound uses the white
+noise of the raw samples alone (median absolute second difference).
+
+Units: m, rad, s, m/s^2; lines in S0. Formats: docs/formats/campaign.md.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.signal import butter, sosfiltfilt
+
+from identification.chain_model import triad_specific_force
+from identification.joint_motion import smooth_joint_angle
+from identification.signal import white_noise_std
+from identification.still_windows import still_windows_of_test
+
+#: Rate at which dynamic tests are modelled, Hz (assumption: well above the
+#: low-pass below and the encoder smoothing's bandwidth, so nothing aliases).
+MODEL_RATE_HZ = 100.0
+
+#: Low-pass applied alike to data and model of dynamic tests, Hz (assumption:
+#: eight times the paper's f0 = 0.5 Hz of eq. 11, below the paper's 9-21 Hz
+#: class of vibration and the arm's oil-column ringing of tens of Hz).
+LOWPASS_HZ = 4.0
+
+#: Order of that Butterworth filter (run forward and backward).
+LOWPASS_ORDER = 4
+
+#: Batch length for the residuals' long-run variance, s (assumption: longer
+#: than the encoder smoothing window and the arm's ringing, short against a
+#: test).
+CORRELATION_WINDOW_S = 0.5
+
+#: Finite-difference steps of the kinematic unknowns (rad, m, m/s^2 on f0's
+#: chart, m, s).
+_STEP = {"dz": 1e-6, "dp": 1e-6, "f0": 1e-5, "d": 1e-6, "tau": 1e-5}
+
+
+@dataclass(frozen=True)
+class CampaignFitOptions:
+    """Options of :func:`fit_campaign` (scipy ``options=`` style).
+
+    Attributes
+    ----------
+    loss : {"linear", "huber", "soft_l1"}
+        Robust loss on the weighted residuals (iteratively reweighted).
+    loss_scale : float
+        Residual, in noise standard deviations, where the robust loss turns.
+    second_order : bool
+        Estimate the triad's per-axis second-order coefficients K2 (s^2/m).
+    gain : bool
+        Estimate the symmetric part of the triad's gain matrix.
+    lag : bool
+        Estimate the triad's lag tau behind the encoders (s).
+    percussion : bool
+        Estimate d (with the campaign's prior); False keeps the campaign's d.
+    bias_change : {"dynamic", "per-test", "none"}
+        Bias changes estimated: of each dynamic test against the static
+        tests (default), of every test but the first, or none.
+    model_rate_hz : float
+        Rate at which dynamic tests are modelled, Hz.
+    lowpass_hz : float
+        Low-pass of data and model of dynamic tests, Hz.
+    correlation_window_s : float
+        Batch length for the time-correlation inflation, s.
+    max_iterations : int
+        Gauss-Newton iterations per weighting round.
+    weighting_rounds : int
+        Rounds of noise re-estimation (variance components).
+    smoothing_window_s : float
+        Savitzky-Golay window for the encoder angles, s.
+    initial_lag_s : float or None
+        Starting lag, s; None: the per-joint direct fits' lag.
+    """
+
+    loss: str = "linear"
+    loss_scale: float = 3.0
+    second_order: bool = True
+    gain: bool = True
+    lag: bool = True
+    percussion: bool = True
+    bias_change: str = "dynamic"
+    model_rate_hz: float = MODEL_RATE_HZ
+    lowpass_hz: float = LOWPASS_HZ
+    correlation_window_s: float = CORRELATION_WINDOW_S
+    max_iterations: int = 12
+    weighting_rounds: int = 2
+    smoothing_window_s: float = 0.1
+    initial_lag_s: float | None = None
+
+
+@dataclass
+class _Static:
+    y: np.ndarray  # (W, 3) window means, m/s^2
+    dq: np.ndarray  # (W, n) joint angles from q_ref, rad
+    var: np.ndarray  # (W, 3) variance of the means, (m/s^2)^2
+    test: str
+    joint: int
+
+
+@dataclass
+class _Dynamic:
+    y: np.ndarray  # (M, 3) filtered readings at the model instants, m/s^2
+    t: np.ndarray  # (M,) model instants on the triad's clock, s
+    keep: np.ndarray  # (M,) bool: rows compared
+    motions: list  # per joint: JointMotion, or None for a joint that never moved
+    sos: np.ndarray  # the low-pass at the model rate
+    white_std: np.ndarray  # (3,) white noise of the raw samples, m/s^2
+    samples_per_row: float  # raw triad samples per model instant
+    test: str
+    joint: int
+
+
+@dataclass
+class CampaignFit:
+    """Result of :func:`fit_campaign`.
+
+    Attributes
+    ----------
+    joints : list of int
+        Joints with a line (1-based), in order.
+    directions, points : dict int -> ndarray (3,)
+        Unit direction and point nearest the S0 origin (m) of each line, in
+        S0; points only for joints with a dynamic test.
+    direction_cov, point_cov : dict int -> ndarray (3, 3)
+        Their covariances (rad^2, m^2), time correlation included; the
+        point's includes the direction's uncertainty.
+    direction_crlb, point_crlb : dict int -> ndarray (3, 3)
+        Cramer-Rao bounds from the raw samples' white noise alone.
+    dominant_source : dict int -> str
+        The unknown (or the correlated residual) whose uncertainty adds most
+        to the joint's point (or, without a point, direction) variance.
+    f0 : ndarray (3,)
+        Specific force at rest at q_ref, m/s^2 in S0.
+    bias : ndarray (3,)
+        b, m/s^2 per axis.
+    gain : ndarray (3, 3)
+        L (symmetric), dimensionless.
+    second_order : ndarray (3,)
+        K2 per axis, s^2/m.
+    percussion_offset_m, percussion_offset_std_m : float
+        d and its standard deviation, m.
+    lag_s, lag_std_s : float
+        tau and its standard deviation, s.
+    bias_changes : dict str -> ndarray (3,)
+        Per test name, m/s^2.
+    residual_rms : dict str -> ndarray (3,)
+        Per test, RMS residual per axis, m/s^2 (dynamic: of the filtered rows).
+    correlation_inflation : dict str -> ndarray (3,)
+        Per test and axis, long-run / plain variance of the residuals.
+    covariance : ndarray
+        Covariance of the whole unknown vector (chart coordinates).
+    names : list of str
+        Name of every unknown, in that order.
+    iterations : int
+        Gauss-Newton steps taken.
+    """
+
+    joints: list
+    directions: dict
+    points: dict
+    direction_cov: dict
+    point_cov: dict
+    direction_crlb: dict
+    point_crlb: dict
+    dominant_source: dict
+    f0: np.ndarray
+    bias: np.ndarray
+    gain: np.ndarray
+    second_order: np.ndarray
+    percussion_offset_m: float
+    percussion_offset_std_m: float
+    lag_s: float
+    lag_std_s: float
+    bias_changes: dict
+    residual_rms: dict
+    correlation_inflation: dict
+    covariance: np.ndarray
+    names: list
+    iterations: int = 0
+
+
+def _basis(v):
+    """Two unit vectors (2, 3) completing unit ``v`` to an orthonormal basis."""
+    v = np.asarray(v, dtype=float)
+    a = np.eye(3)[int(np.argmin(np.abs(v)))]
+    b1 = np.cross(v, a)
+    b1 /= np.linalg.norm(b1)
+    return np.array([b1, np.cross(v, b1)])
+
+
+_SYM = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)]
+
+
+def _sym(p):
+    m = np.zeros((3, 3))
+    for (i, j), v in zip(_SYM, p):
+        m[i, j] += v
+        if i != j:
+            m[j, i] += v
+    return m
+
+
+class _Layout:
+    """Names and slices of the unknown vector."""
+
+    def __init__(self):
+        self.slices = {}
+        self.size = 0
+
+    def add(self, name, n):
+        self.slices[name] = slice(self.size, self.size + n)
+        self.size += n
+
+    def columns(self, names):
+        return [c for name in names if name in self.slices for c in range(*self._range(name))]
+
+    def _range(self, name):
+        s = self.slices[name]
+        return s.start, s.stop
+
+    def names(self):
+        out = []
+        for name, s in self.slices.items():
+            n = s.stop - s.start
+            out += [f"{name}[{i}]" for i in range(n)] if n > 1 else [name]
+        return out
+
+
+class _Problem:
+    """The campaign's model: unknowns <-> lines and triad; residual rows."""
+
+    def __init__(self, n_joints, joints, dyn_joints, start, options, gravity):
+        self.n = n_joints
+        self.joints = joints
+        self.dyn_joints = dyn_joints
+        self.options = options
+        self.gravity = gravity
+        self.z0 = {j: np.asarray(start["directions"][j], float) for j in joints}
+        self.p0 = {j: np.asarray(start["points"].get(j, np.zeros(3)), float) for j in joints}
+        self.bz = {j: _basis(self.z0[j]) for j in joints}
+        f0 = np.asarray(start["f0"], dtype=float)
+        self.f00 = f0 / np.linalg.norm(f0)
+        self.bf = _basis(self.f00)
+        self.d_prior = (float(start["d"]), float(start["d_std"]))
+        self.fixed_lag = float(start["lag"])
+        self.fixed_d = float(start["d"])
+        self.layout = _Layout()
+        self.bias_tests = []
+
+    def build(self, statics, dynamics):
+        lay, opt = self.layout, self.options
+        for j in self.joints:
+            lay.add(f"dz{j}", 2)
+            if j in self.dyn_joints:
+                lay.add(f"dp{j}", 2)
+        lay.add("f0", 2)
+        lay.add("b", 3)
+        if opt.gain:
+            lay.add("L", 6)
+        if opt.second_order:
+            lay.add("K2", 3)
+        if opt.percussion:
+            lay.add("d", 1)
+        if opt.lag:
+            lay.add("tau", 1)
+        if opt.bias_change != "none":
+            self.bias_tests = [g.test for g in dynamics]
+        if opt.bias_change == "per-test":
+            self.bias_tests += [g.test for g in statics[1:]]
+        for name in self.bias_tests:
+            lay.add(f"db:{name}", 3)
+        self.steps = np.zeros(lay.size)
+        for name, sl in lay.slices.items():
+            key = name[:2] if name[:2] in ("dz", "dp") else name
+            self.steps[sl] = _STEP.get(key, 0.0)
+        x0 = np.zeros(lay.size)
+        if opt.lag:
+            x0[lay.slices["tau"]] = self.fixed_lag
+        if opt.percussion:
+            x0[lay.slices["d"]] = self.fixed_d
+        return x0
+
+    # -- unknowns -> model quantities ------------------------------------
+    def get(self, x, name):
+        return x[self.layout.slices[name]]
+
+    def lines(self, x):
+        dirs = np.tile([0.0, 0.0, 1.0], (self.n, 1))
+        pts = np.zeros((self.n, 3))
+        for j in self.joints:
+            z = self.z0[j] + self.get(x, f"dz{j}") @ self.bz[j]
+            dirs[j - 1] = z / np.linalg.norm(z)
+            if j in self.dyn_joints:
+                pts[j - 1] = self.p0[j] + self.get(x, f"dp{j}") @ self.bz[j]
+        return dirs, pts
+
+    def f0(self, x):
+        v = self.f00 + self.get(x, "f0") @ self.bf
+        return self.gravity * v / np.linalg.norm(v)
+
+    def gain(self, x):
+        return np.eye(3) + (_sym(self.get(x, "L")) if self.options.gain else 0.0)
+
+    def k2(self, x):
+        return self.get(x, "K2") if self.options.second_order else np.zeros(3)
+
+    def d(self, x):
+        return float(self.get(x, "d")[0]) if self.options.percussion else self.fixed_d
+
+    def tau(self, x):
+        return float(self.get(x, "tau")[0]) if self.options.lag else self.fixed_lag
+
+    def bias_change(self, x, test):
+        return self.get(x, f"db:{test}") if test in self.bias_tests else np.zeros(3)
+
+    # -- model ------------------------------------------------------------
+    def motion(self, g, tau):
+        """Every joint's angle, rate, acceleration at the model instants - tau."""
+        tt = g.t - tau
+        dq = np.zeros((tt.size, self.n))
+        qd = np.zeros_like(dq)
+        qdd = np.zeros_like(dq)
+        for i, m in enumerate(g.motions):
+            if m is not None:
+                dq[:, i], qd[:, i], qdd[:, i] = m.at(tt)
+        return dq, qd, qdd
+
+    def forces(self, x, g, motion=None):
+        """Specific force (N, 3, 3) at the three sensing points, in S."""
+        dirs, pts = self.lines(x)
+        if isinstance(g, _Static):
+            return triad_specific_force(dirs, pts, self.f0(x), self.d(x), g.dq)
+        dq, qd, qdd = motion if motion is not None else self.motion(g, self.tau(x))
+        return triad_specific_force(dirs, pts, self.f0(x), self.d(x), dq, qd, qdd)
+
+    def readings(self, x, forces, test):
+        """Model readings (N, 3), and u = L f (N, 3)."""
+        u = np.einsum("kj,nkj->nk", self.gain(x), forces)
+        return self.get(x, "b") + self.bias_change(x, test) + u + self.k2(x) * u * u, u
+
+    def _triad_jacobian(self, x, forces, u, test):
+        """d readings / d (triad unknowns): column names and (N, 3, c)."""
+        names = ["b"] + (["L"] if self.options.gain else [])
+        names += ["K2"] if self.options.second_order else []
+        names += [f"db:{test}"] if test in self.bias_tests else []
+        cols = self.layout.columns(names)
+        jac = np.zeros((forces.shape[0], 3, len(cols)))
+        jac[:, :, 0:3] = np.eye(3)
+        c = 3
+        chain = 1.0 + 2.0 * self.k2(x) * u  # d reading / d u
+        if self.options.gain:
+            for m, (i, j) in enumerate(_SYM):
+                jac[:, i, c + m] = forces[:, i, j] * chain[:, i]
+                if i != j:
+                    jac[:, j, c + m] = forces[:, j, i] * chain[:, j]
+            c += 6
+        if self.options.second_order:
+            for k in range(3):
+                jac[:, k, c + k] = u[:, k] ** 2
+            c += 3
+        if test in self.bias_tests:
+            jac[:, :, c : c + 3] = np.eye(3)
+        return cols, jac
+
+    def _kinematic_names(self, g):
+        # Another joint's line enters a test's rows only through that joint's
+        # small deflection: its columns are left out there (they would move
+        # the solution by that deflection times the residual, and the
+        # covariance as little).
+        if isinstance(g, _Static):
+            return [f"dz{g.joint}", "f0"]
+        names = [f"dz{g.joint}", f"dp{g.joint}", "f0"]
+        names += ["d"] if self.options.percussion else []
+        names += ["tau"] if self.options.lag else []
+        return names
+
+    def evaluate(self, x, g, *, jacobian=True):
+        """Residual rows (R, 3); with ``jacobian``, also the columns they
+        depend on, their Jacobian (R, 3, c) and the unfiltered Jacobian at the
+        model instants (for the white-noise bound)."""
+        dynamic = isinstance(g, _Dynamic)
+        motion = self.motion(g, self.tau(x)) if dynamic else None
+        forces = self.forces(x, g, motion)
+        pred, u = self.readings(x, forces, g.test)
+        res = g.y - self._rows(g, pred)
+        if not jacobian:
+            return res, None, None, None
+        cols, jac = self._triad_jacobian(x, forces, u, g.test)
+        kin_cols = self.layout.columns(self._kinematic_names(g))
+        kin = np.empty((pred.shape[0], 3, len(kin_cols)))
+        tau_col = self.layout.slices["tau"].start if self.options.lag else -1
+        for m, c in enumerate(kin_cols):
+            xp = x.copy()
+            h = self.steps[c]
+            xp[c] += h
+            mo = None if c == tau_col else motion
+            kin[:, :, m] = (self.readings(xp, self.forces(xp, g, mo), g.test)[0] - pred) / h
+        raw = np.concatenate([jac, kin], axis=2)
+        return res, cols + kin_cols, self._rows(g, raw), raw
+
+    @staticmethod
+    def _rows(g, a):
+        if isinstance(g, _Static):
+            return a
+        return sosfiltfilt(g.sos, a, axis=0)[g.keep]
+
+    def d_prior_row(self, x):
+        if not self.options.percussion:
+            return None
+        d0, sd = self.d_prior
+        return (d0 - self.d(x)) / sd, self.layout.slices["d"].start, 1.0 / sd
+
+
+def _prepare_static(campaign, rec, ref, cpr):
+    wins = still_windows_of_test(campaign, rec)
+    if not wins:
+        return None
+    y, dq, var = [], [], []
+    for w in wins:
+        js, je = np.searchsorted(rec.t_joints, [w.t_start, w.t_end])
+        c = rec.counts[js : max(je, js + 1)].mean(axis=0)
+        y.append(w.specific_force)
+        dq.append(2 * np.pi * (c - ref) / cpr)
+        var.append(w.std**2 / w.n_samples)
+    return _Static(np.array(y), np.array(dq), np.array(var), rec.name, rec.joint)
+
+
+def _prepare_dynamic(rec, ref, cpr, options):
+    ang = 2 * np.pi * (rec.counts - ref) / cpr
+    motions = []
+    for i in range(ang.shape[1]):
+        if np.ptp(rec.counts[:, i]) == 0:
+            motions.append(None)
+            continue
+        motions.append(
+            smooth_joint_angle(
+                rec.t_joints,
+                ang[:, i],
+                window_s=options.smoothing_window_s,
+                resolution_rad=2 * np.pi / cpr[i],
+            )
+        )
+    m = motions[rec.joint - 1]
+    if m is None:
+        return None
+    ta = rec.t_accel
+    fs = 1.0 / float(np.median(np.diff(ta)))
+    step = max(1, int(round(fs / options.model_rate_hz)))
+    rate = fs / step
+    # Anti-alias the raw samples (cut-off at 40 % of the model rate), then
+    # take every step-th: the model is evaluated at those instants.
+    anti = butter(LOWPASS_ORDER, 0.4 * rate, fs=fs, output="sos")
+    y = sosfiltfilt(anti, rec.accel, axis=0)[::step] if step > 1 else rec.accel.copy()
+    t = ta[::step]
+    inside = (t > m.t[0]) & (t < m.t[-1])
+    t, y = t[inside], y[inside]
+    sos = butter(LOWPASS_ORDER, options.lowpass_hz, fs=rate, output="sos")
+    # Leave out rows the filter carries a rough place (or the record's ends) into.
+    reach = 1.5 / options.lowpass_hz
+    rough_t = m.t[m.rough]
+    keep = np.ones(t.size, dtype=bool)
+    if rough_t.size:
+        k = np.searchsorted(rough_t, t)
+        before = np.abs(t - rough_t[np.clip(k - 1, 0, rough_t.size - 1)])
+        after = np.abs(rough_t[np.clip(k, 0, rough_t.size - 1)] - t)
+        keep &= np.minimum(before, after) > reach
+    keep &= (t - t[0] > reach) & (t[-1] - t > reach)
+    if keep.sum() < 10:
+        return None
+    return _Dynamic(
+        y=sosfiltfilt(sos, y, axis=0)[keep],
+        t=t,
+        keep=keep,
+        motions=motions,
+        sos=sos,
+        white_std=white_noise_std(rec.accel),
+        samples_per_row=float(step),
+        test=rec.name,
+        joint=rec.joint,
+    )
+
+
+def _long_run_ratio(res, rows_per_batch):
+    """Long-run / plain variance of residual rows, per axis (batch means)."""
+    n = res.shape[0] // rows_per_batch
+    if n < 4 or rows_per_batch < 2:
+        return np.ones(res.shape[1])
+    r = res[: n * rows_per_batch]
+    v = np.mean(r * r, axis=0)
+    b = r.reshape(n, rows_per_batch, -1).mean(axis=1)
+    return rows_per_batch * np.mean(b * b, axis=0) / np.maximum(v, 1e-300)
+
+
+def _robust_weights(wr, options):
+    """IRLS weights of weighted residuals ``wr`` for the robust loss."""
+    c = options.loss_scale
+    a = np.abs(wr)
+    if options.loss == "huber":
+        return np.where(a <= c, 1.0, c / np.maximum(a, 1e-300))
+    if options.loss == "soft_l1":
+        return 1.0 / np.sqrt(1.0 + (a / c) ** 2)
+    return np.ones_like(a)
+
+
+def fit_campaign(campaign, start, options=None):
+    """Fit all lines, the triad, d and the lag to a whole campaign.
+
+    Parameters
+    ----------
+    campaign : Campaign
+        As read by the campaign reader (docs/formats/campaign.md).
+    start : dict
+        Starting values: ``directions`` and ``points`` (dict joint -> (3,),
+        unit and m, in S0; points for joints with a dynamic test), ``f0``
+        (3,) m/s^2 in S0, ``lag`` s, ``d`` and ``d_std`` m (the campaign's
+        prior).
+    options : CampaignFitOptions, optional
+
+    Returns
+    -------
+    CampaignFit
+    """
+    options = options or CampaignFitOptions()
+    if options.loss not in ("linear", "huber", "soft_l1"):
+        raise ValueError(f"unknown loss {options.loss!r}; expected linear, huber or soft_l1")
+    if options.bias_change not in ("dynamic", "per-test", "none"):
+        raise ValueError(
+            f"unknown bias_change {options.bias_change!r}; expected dynamic, per-test or none"
+        )
+    robot = campaign.robot
+    cpr = np.asarray(robot.counts_per_revolution, dtype=float)
+    ref = np.asarray(robot.reference_counts, dtype=float)
+    statics = [
+        g
+        for rec in campaign.tests
+        if rec.kind == "static" and rec.joint in start["directions"]
+        for g in [_prepare_static(campaign, rec, ref, cpr)]
+        if g is not None
+    ]
+    joints = sorted({g.joint for g in statics})
+    dynamics = [
+        g
+        for rec in campaign.tests
+        if rec.kind == "dynamic" and rec.joint in joints and rec.joint in start["points"]
+        for g in [_prepare_dynamic(rec, ref, cpr, options)]
+        if g is not None
+    ]
+    dyn_joints = sorted({g.joint for g in dynamics})
+    prob = _Problem(
+        robot.joints, joints, dyn_joints, start, options, campaign.sensor.local_gravity_m_s2
+    )
+    x = prob.build(statics, dynamics)
+    groups = statics + dynamics
+    sigma = {g.test: _white_sigma(g) for g in groups}
+    robust = {g.test: np.ones(g.y.shape) for g in groups}
+    iterations = 0
+    for _round in range(options.weighting_rounds):
+        x, it = _gauss_newton(prob, groups, x, sigma, robust, options.max_iterations)
+        iterations += it
+        for g in groups:  # variance components: each group's noise from its residuals
+            wr = prob.evaluate(x, g, jacobian=False)[0] / sigma[g.test]
+            if options.loss != "linear":
+                robust[g.test] = _robust_weights(wr, options)
+            w = robust[g.test]
+            scale = np.sqrt(np.sum(w * wr * wr, axis=0) / np.maximum(np.sum(w, axis=0), 1.0))
+            sigma[g.test] = sigma[g.test] * np.maximum(scale, 1e-3)
+    inflation = {}
+    for g in groups:
+        if isinstance(g, _Dynamic):
+            wr = prob.evaluate(x, g, jacobian=False)[0] / sigma[g.test]
+            per_batch = max(1, int(round(options.correlation_window_s * options.model_rate_hz)))
+            inflation[g.test] = _long_run_ratio(wr, per_batch)
+        else:
+            inflation[g.test] = np.ones(3)
+    sig_eff = {k: v * np.sqrt(inflation[k]) for k, v in sigma.items()}
+    h, _, _, h_white = _normal_equations(prob, groups, x, sig_eff, robust, white=True)
+    result = _result(prob, x, _inverse(h), _inverse(h_white), groups, inflation)
+    result.iterations = iterations
+    return result
+
+
+def _white_sigma(g):
+    """Initial row noise (R, 3): window means' scatter; filtered white noise."""
+    if isinstance(g, _Static):
+        return np.sqrt(np.maximum(g.var, 1e-12))
+    impulse = np.zeros(g.t.size)
+    impulse[g.t.size // 2] = 1.0
+    gain = np.sqrt(np.sum(sosfiltfilt(g.sos, impulse) ** 2) / g.samples_per_row)
+    return np.broadcast_to(np.maximum(g.white_std, 1e-6) * gain, g.y.shape).copy()
+
+
+#: Gauss-Newton stops when no unknown moves by more than this fraction of
+#: its own standard deviation (assumption).
+STEP_TOLERANCE = 1e-3
+
+
+def _gauss_newton(prob, groups, x, sigma, robust, max_iterations):
+    """Levenberg-damped Gauss-Newton; returns the solution and the steps taken."""
+    lam = 1e-6
+    for it in range(1, max_iterations + 1):
+        h, gvec, cost, _ = _normal_equations(prob, groups, x, sigma, robust)
+        while True:
+            step = np.linalg.solve(h + lam * np.diag(np.diag(h)), -gvec)
+            cost_new = _normal_equations(prob, groups, x + step, sigma, robust, jacobian=False)[2]
+            if cost_new <= cost or lam > 1e6:
+                break
+            lam *= 10
+        if cost_new > cost:
+            return x, it
+        x = x + step
+        lam = max(lam / 10, 1e-9)
+        if np.max(np.abs(step) * np.sqrt(np.diag(h))) < STEP_TOLERANCE:
+            return x, it
+    return x, max_iterations
+
+
+def _inverse(h):
+    try:
+        return np.linalg.inv(h)
+    except np.linalg.LinAlgError:
+        return np.linalg.pinv(h)
+
+
+def _normal_equations(prob, groups, x, sigma, robust, *, jacobian=True, white=False):
+    """J^T W J, -J^T W r, the cost; with ``white``, also the white-noise
+    information of the unfiltered samples."""
+    size = prob.layout.size
+    h = np.zeros((size, size))
+    h_white = np.zeros((size, size)) if white else None
+    gvec = np.zeros(size)
+    cost = 0.0
+    for g in groups:
+        res, cols, jac, raw = prob.evaluate(x, g, jacobian=jacobian)
+        w = robust[g.test] / sigma[g.test] ** 2
+        cost += float(np.sum(w * res * res))
+        if not jacobian:
+            continue
+        idx = np.ix_(cols, cols)
+        h[idx] += np.einsum("rka,rk,rkb->ab", jac, w, jac)
+        gvec[cols] -= np.einsum("rka,rk->a", jac, w * res)
+        if white:
+            if isinstance(g, _Static):
+                h_white[idx] += np.einsum("rka,rk,rkb->ab", raw, 1.0 / g.var, raw)
+            else:
+                ww = g.samples_per_row / np.maximum(g.white_std, 1e-6) ** 2
+                h_white[idx] += np.einsum("rka,k,rkb->ab", raw, ww, raw)
+    prior = prob.d_prior_row(x)
+    if prior is not None:
+        r, c, a = prior
+        cost += r * r
+        h[c, c] += a * a
+        gvec[c] -= a * r
+        if white:
+            h_white[c, c] += a * a
+    return h, gvec, cost, h_white
+
+
+def _line_jacobians(prob, x, j):
+    """Direction and nearest point of joint j's line, and their Jacobians (3, size)."""
+    size = prob.layout.size
+
+    def line(xx):
+        dirs, pts = prob.lines(xx)
+        z, p = dirs[j - 1], pts[j - 1]
+        return z, p - (p @ z) * z
+
+    z0, p0 = line(x)
+    gz, gp = np.zeros((3, size)), np.zeros((3, size))
+    for c in prob.layout.columns([f"dz{j}", f"dp{j}"]):
+        xp = x.copy()
+        xp[c] += 1e-7
+        z1, p1 = line(xp)
+        gz[:, c] = (z1 - z0) / 1e-7
+        gp[:, c] = (p1 - p0) / 1e-7
+    return z0, p0, gz, gp
+
+
+#: Unknowns grouped for the report's "dominant error source".
+_SOURCES = {
+    "triad gain": ["L"],
+    "triad bias": ["b"],
+    "triad second order": ["K2"],
+    "percussion offset d": ["d"],
+    "lag": ["tau"],
+    "gravity direction": ["f0"],
+}
+
+
+def _dominant(cov, crlb, g, groups_idx):
+    """Which unknown group adds most to g cov g^T, or the residual's correlation."""
+    total = float(np.trace(g @ cov @ g.T))
+    if not total > 0:
+        return "none"
+    best, share = "white noise", float(np.trace(g @ crlb @ g.T)) / total
+    for label, idx in groups_idx.items():
+        if not idx:
+            continue
+        rest = np.setdiff1d(np.arange(cov.shape[0]), idx)
+        c_ri = cov[np.ix_(rest, idx)]
+        cond = cov[np.ix_(rest, rest)] - c_ri @ np.linalg.solve(cov[np.ix_(idx, idx)], c_ri.T)
+        part = 1.0 - float(np.trace(g[:, rest] @ cond @ g[:, rest].T)) / total
+        if part > share:
+            best, share = label, part
+    excess = 1.0 - float(np.trace(g @ crlb @ g.T)) / total
+    if excess > share:
+        best, share = "noise beyond white (vibration, encoder, unmodelled motion)", excess
+    return f"{best} ({100 * share:.0f} % of the variance)"
+
+
+def _result(prob, x, cov, crlb, groups, inflation):
+    lay = prob.layout
+    groups_idx = {label: lay.columns(keys) for label, keys in _SOURCES.items()}
+    groups_idx["bias changes"] = lay.columns([k for k in lay.slices if k.startswith("db:")])
+    out = {k: {} for k in ("directions", "points", "direction_cov", "point_cov")}
+    out.update({k: {} for k in ("direction_crlb", "point_crlb", "dominant_source")})
+    for j in prob.joints:
+        z, p, gz, gp = _line_jacobians(prob, x, j)
+        out["directions"][j] = z
+        out["direction_cov"][j] = gz @ cov @ gz.T
+        out["direction_crlb"][j] = gz @ crlb @ gz.T
+        g = gz
+        if j in prob.dyn_joints:
+            out["points"][j] = p
+            out["point_cov"][j] = gp @ cov @ gp.T
+            out["point_crlb"][j] = gp @ crlb @ gp.T
+            g = gp
+        out["dominant_source"][j] = _dominant(cov, crlb, g, groups_idx)
+    residual_rms = {}
+    for g in groups:
+        res = prob.evaluate(x, g, jacobian=False)[0]
+        residual_rms[g.test] = np.sqrt(np.mean(res * res, axis=0))
+
+    def std_of(key):
+        return (
+            float(np.sqrt(cov[lay.slices[key].start][lay.slices[key].start]))
+            if key in lay.slices
+            else 0.0
+        )
+
+    return CampaignFit(
+        joints=list(prob.joints),
+        f0=prob.f0(x),
+        bias=prob.get(x, "b").copy(),
+        gain=prob.gain(x),
+        second_order=np.array(prob.k2(x), dtype=float),
+        percussion_offset_m=prob.d(x),
+        percussion_offset_std_m=std_of("d"),
+        lag_s=prob.tau(x),
+        lag_std_s=std_of("tau"),
+        bias_changes={t: prob.bias_change(x, t).copy() for t in prob.bias_tests},
+        residual_rms=residual_rms,
+        correlation_inflation=inflation,
+        covariance=cov,
+        names=lay.names(),
+        **out,
+    )
+
+
+def starting_values(campaign, estimates):
+    """Starting values of :func:`fit_campaign` from per-joint estimates.
+
+    Parameters
+    ----------
+    campaign : Campaign
+    estimates : list of JointEstimate
+        Per-joint lines (``identification.identify``), S0.
+
+    Returns
+    -------
+    dict
+        As :func:`fit_campaign` takes it.
+    """
+    f0 = np.mean([e.static_model.predict(np.array([0.0]))[0] for e in estimates], axis=0)
+    return dict(
+        directions={e.joint: e.direction for e in estimates},
+        points={e.joint: e.point for e in estimates},
+        f0=f0,
+        lag=float(np.mean([e.centre.delay_s for e in estimates])),
+        d=campaign.sensor.percussion_offset_m,
+        d_std=campaign.sensor.percussion_offset_std_m,
+    )
+
+
+def identify_with_campaign_fit(campaign, options):
+    """Every tested joint's line from one fit of the whole campaign.
+
+    Per-joint ``direct`` fits (no lag search: the campaign fit estimates
+    the lag) start :func:`fit_campaign`; their static models, windows and
+    figures' inputs are kept, their lines and covariances replaced.
+
+    Parameters
+    ----------
+    campaign : Campaign
+    options : IdentifyOptions
+        ``options.campaign`` for the fit; the rest for the per-joint start.
+
+    Returns
+    -------
+    list of JointEstimate
+        In joint order, ``method="campaign"``; ``.campaign_fit`` holds the
+        whole :class:`CampaignFit`.
+    """
+    import dataclasses
+
+    from identification.identify import identify_joint
+
+    t0 = time.perf_counter()
+    joints = campaign.joints_tested()
+    per_joint = dataclasses.replace(options, accel_delay_s=0.0)
+    first = [identify_joint(campaign, j, "direct", per_joint) for j in joints]
+    fit = fit_campaign(campaign, starting_values(campaign, first), options.campaign)
+    wall = (time.perf_counter() - t0) / max(1, len(first))
+    out = []
+    for e in first:
+        j = e.joint
+        centre = dataclasses.replace(
+            e.centre,
+            point=fit.points[j],
+            cov_point=fit.point_cov[j],
+            point_std_m=float(np.sqrt(np.trace(fit.point_cov[j]))),
+            offset=-fit.points[j],
+            percussion_offset_m=fit.percussion_offset_m,
+            percussion_offset_std_m=fit.percussion_offset_std_m,
+            bias_change=fit.bias_changes.get(campaign.test(j, "dynamic").name),
+            method="campaign",
+            delay_s=fit.lag_s,
+        )
+        est = dataclasses.replace(
+            e,
+            method="campaign",
+            direction=fit.directions[j],
+            direction_cov=fit.direction_cov[j],
+            direction_std_rad=float(np.sqrt(np.trace(fit.direction_cov[j]))),
+            point=fit.points[j],
+            point_cov=fit.point_cov[j],
+            point_std_m=float(np.sqrt(np.trace(fit.point_cov[j]))),
+            percussion_offset_m=fit.percussion_offset_m,
+            centre=centre,
+            wall_time_s=wall,
+        )
+        est.campaign_fit = fit
+        out.append(est)
+    return out
