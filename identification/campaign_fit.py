@@ -43,8 +43,8 @@ evaluated at those instants, and both go through a zero-phase low-pass at
 ``lowpass_hz``. The filter removes what the model does not hold and the
 estimate does not need: vibration and the arm's ringing above a few Hz, the
 encoder smoothing's noise; rows near a place where the encoder smoothing
-misses the motion (eq. 11's jump of acceleration) are left out. Each group of rows (a static test's windows, a dynamic
-test) is weighted by its own noise level, estimated from its residuals
+misses the motion (eq. 11's jump of acceleration) are left out. Each group
+of rows (a static test's windows, a dynamic test) is weighted by its own noise level, estimated from its residuals
 (variance components), and the covariance accounts for the residuals' time
 correlation by the ratio of their long-run to their plain variance (batch
 means over ``correlation_window_s``). The Cramer-Rao bound uses the white
