@@ -44,8 +44,8 @@ evaluated at those instants, and both go through a zero-phase low-pass at
 estimate does not need: vibration and the arm's ringing above a few Hz, the
 encoder smoothing's noise; rows near a place where the encoder smoothing
 misses the motion (eq. 11's jump of acceleration) are left out. Each group
-of rows (a static test's windows, a dynamic test) is weighted by its own noise level, estimated from its residuals
-(variance components), and the covariance accounts for the residuals' time
+of rows (a static test's windows, a dynamic test) is weighted by its own
+noise level, estimated from its residuals (variance components), and the covariance accounts for the residuals' time
 correlation by the ratio of their long-run to their plain variance (batch
 means over ``correlation_window_s``). The Cramer-Rao bound uses the white
 noise of the raw samples alone (median absolute second difference).
@@ -106,6 +106,11 @@ class CampaignFitOptions:
         Estimate the triad's lag tau behind the encoders (s).
     percussion : bool
         Estimate d (with the campaign's prior); False keeps the campaign's d.
+    gain_prior_std : float
+        Prior standard deviation of each element of the gain's symmetric
+        deviation from identity, dimensionless.
+    second_order_prior_std : float
+        Prior standard deviation of each K2, s^2/m.
     bias_change : {"dynamic", "per-test", "none"}
         Bias changes estimated: of each dynamic test against the static
         tests (default), of every test but the first, or none.
@@ -131,6 +136,14 @@ class CampaignFitOptions:
     gain: bool = True
     lag: bool = True
     percussion: bool = True
+    # Assumptions: five times a QA700's residual scale factor (200 ppm) and
+    # half its single-sensor misalignment bound (2 mrad), Canepa et al.
+    # Table 1; twice its second-order bound (4.8e-6 s^2/m, ~47 ug/g^2).
+    # Weak enough for the data to decide wherever the tests turn gravity
+    # through enough directions, strong enough to keep a campaign that does
+    # not (a few joints, short arcs) from trading the gain for the axes.
+    gain_prior_std: float = 1e-3
+    second_order_prior_std: float = 1e-5
     bias_change: str = "dynamic"
     model_rate_hz: float = MODEL_RATE_HZ
     lowpass_hz: float = LOWPASS_HZ
@@ -457,11 +470,17 @@ class _Problem:
             return a
         return sosfiltfilt(g.sos, a, axis=0)[g.keep]
 
-    def d_prior_row(self, x):
-        if not self.options.percussion:
-            return None
-        d0, sd = self.d_prior
-        return (d0 - self.d(x)) / sd, self.layout.slices["d"].start, 1.0 / sd
+    def priors(self):
+        """(column, mean, std) of every unknown with a prior."""
+        lay, opt = self.layout, self.options
+        out = []
+        if opt.percussion:
+            out.append((lay.slices["d"].start, *self.d_prior))
+        if opt.gain:
+            out += [(c, 0.0, opt.gain_prior_std) for c in lay.columns(["L"])]
+        if opt.second_order:
+            out += [(c, 0.0, opt.second_order_prior_std) for c in lay.columns(["K2"])]
+        return out
 
 
 def _prepare_static(campaign, rec, ref, cpr):
@@ -697,14 +716,13 @@ def _normal_equations(prob, groups, x, sigma, robust, *, jacobian=True, white=Fa
             else:
                 ww = g.samples_per_row / np.maximum(g.white_std, 1e-6) ** 2
                 h_white[idx] += np.einsum("rka,k,rkb->ab", raw, ww, raw)
-    prior = prob.d_prior_row(x)
-    if prior is not None:
-        r, c, a = prior
+    for c, mean, std in prob.priors():
+        r = (mean - x[c]) / std
         cost += r * r
-        h[c, c] += a * a
-        gvec[c] -= a * r
+        h[c, c] += 1.0 / std**2
+        gvec[c] -= r / std
         if white:
-            h_white[c, c] += a * a
+            h_white[c, c] += 1.0 / std**2
     return h, gvec, cost, h_white
 
 
