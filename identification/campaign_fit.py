@@ -36,19 +36,20 @@ kinematic unknown and test, the other lines' columns left out of a test's
 rows where they enter only through held joints' deflections), and the
 chart removes the constraints.
 
-Dynamic tests are compared after one linear low-pass filter applied alike
-to the data and to the model (so it biases nothing): the triad's samples
-are anti-alias filtered and taken at ``model_rate_hz``, the model is
-evaluated at those instants, and both go through a zero-phase low-pass at
+Dynamic tests are compared after one linear low-pass filter applied alike to
+the data and to the model (so it biases nothing): the triad's samples are
+anti-alias filtered and taken at ``model_rate_hz``, the model is evaluated
+at those instants, and both go through a zero-phase low-pass at
 ``lowpass_hz``. The filter removes what the model does not hold and the
 estimate does not need: vibration and the arm's ringing above a few Hz, the
 encoder smoothing's noise; rows near a place where the encoder smoothing
 misses the motion (eq. 11's jump of acceleration) are left out. Each group
 of rows (a static test's windows, a dynamic test) is weighted by its own
-noise level, estimated from its residuals (variance components), and the covariance accounts for the residuals' time
-correlation by the ratio of their long-run to their plain variance (batch
-means over ``correlation_window_s``). The Cramer-Rao bound uses the white
-noise of the raw samples alone (median absolute second difference).
+noise level, estimated from its residuals (variance components), and the
+covariance accounts for the residuals' time correlation by the ratio of
+their long-run to their plain variance (batch means over
+``correlation_window_s``). The Cramer-Rao bound uses the white noise of the
+raw samples alone (median absolute second difference).
 
 Units: m, rad, s, m/s^2; lines in S0. Formats: docs/formats/campaign.md.
 """
