@@ -349,36 +349,11 @@ def _unit(v):
     return v / n if n > 0 else v
 
 
-def fit_static_model(s, theta, z_init=None):
-    """Fit s_i = c + Rot(z, -theta_i) u with z.z = 1, z.u = 0.
-
-    Nonlinear least squares as a Drake MathematicalProgram (SNOPT), started
-    from the eigen-solution (or ``z_init``) with the sign chosen by
-    :func:`orient_axis` and c, u from the linear fit at that z.
-
-    Parameters
-    ----------
-    s : ndarray, shape (N, 3)
-        Mean specific force of each still window, m/s^2 in S.
-    theta : ndarray, shape (N,)
-        Joint angles, rad from q_ref.
-    z_init : ndarray, shape (3,), optional
-        Initial axis.
-
-    Returns
-    -------
-    StaticModel
-    """
-    s = np.asarray(s, dtype=float)
-    theta = np.asarray(theta, dtype=float)
+def _solve_static_program(s, theta, z_init, c_init, u_init):
+    """The MathematicalProgram of :func:`fit_static_model` from the start
+    (z_init, c_init, u_init): returns z (unit), c, u (u perp z; m/s^2 in S)
+    and the solver's result."""
     n = s.shape[0]
-    if n < 4:
-        raise ValueError(f"need at least 4 still windows to fit the static model, got {n}")
-    if z_init is None:
-        z_init, _ = eigen_axis(s)
-    z_init = orient_axis(_unit(np.asarray(z_init, dtype=float)), s, theta)
-    c_init, u_init, ssr_init = _rotation_fit_linear(z_init, s, theta)
-
     cos, sin = np.cos(theta), np.sin(theta)
     # Sufficient statistics of sum |s_i - c - cos_i u + sin_i (z x u)|^2,
     # with s centred (the program's c is c - mean(s)) to limit cancellation.
@@ -430,7 +405,41 @@ def fit_static_model(s, theta, z_init=None):
     zs = _unit(result.GetSolution(z))
     cs = result.GetSolution(c) + mean
     us = result.GetSolution(u)
-    us = us - (us @ zs) * zs
+    return zs, cs, us - (us @ zs) * zs, result
+
+
+def fit_static_model(s, theta, z_init=None):
+    """Fit s_i = c + Rot(z, -theta_i) u with z.z = 1, z.u = 0.
+
+    Nonlinear least squares as a Drake MathematicalProgram (SNOPT), started
+    from the eigen-solution (or ``z_init``) with the sign chosen by
+    :func:`orient_axis` and c, u from the linear fit at that z.
+
+    Parameters
+    ----------
+    s : ndarray, shape (N, 3)
+        Mean specific force of each still window, m/s^2 in S.
+    theta : ndarray, shape (N,)
+        Joint angles, rad from q_ref.
+    z_init : ndarray, shape (3,), optional
+        Initial axis.
+
+    Returns
+    -------
+    StaticModel
+    """
+    s = np.asarray(s, dtype=float)
+    theta = np.asarray(theta, dtype=float)
+    n = s.shape[0]
+    if n < 4:
+        raise ValueError(f"need at least 4 still windows to fit the static model, got {n}")
+    if z_init is None:
+        z_init, _ = eigen_axis(s)
+    z_init = orient_axis(_unit(np.asarray(z_init, dtype=float)), s, theta)
+    c_init, u_init, _ = _rotation_fit_linear(z_init, s, theta)
+
+    zs, cs, us, result = _solve_static_program(s, theta, z_init, c_init, u_init)
+    info = result.get_solver_details().info
 
     # Gauss-Newton steps in a minimal parameterisation about the program's
     # solution: they polish it to machine precision and their Jacobian gives

@@ -56,7 +56,7 @@ class CalibrationResult:
 
     estimates: per joint (identification.identify.JointEstimate); dh:
     DHFromLines (None when not every joint was tested); nominal: the
-    uncalibrated DHModel (or None); errors: JointError per joint when the
+    uncalibrated DHModel; errors: JointError per joint when the
     campaign has truth; validation: ValidationResult or None; timings (s).
     """
 
@@ -64,19 +64,40 @@ class CalibrationResult:
     method: str
     estimates: list
     dh: DHFromLines | None
-    nominal: DHModel | None
+    nominal: DHModel
     errors: list
     validation: ValidationResult | None
     warnings: list = field(default_factory=list)
     timings: dict = field(default_factory=dict)
 
 
-def default_nominal(campaign) -> DHModel | None:
-    """The nominal model a campaign implies: the Sarcos-like model for a
-    campaign of the simulated Sarcos-like arm, else None."""
-    if str(campaign.robot.name).startswith("sarcos-like") and campaign.robot.joints == 7:
-        return nominal_model()
-    return None
+def shipped_nominal(campaign) -> DHModel:
+    """The shipped Sarcos-like nominal model, for a campaign that says it was
+    simulated on it.
+
+    triadcal's simulator records what it simulated under ``simulation`` in
+    campaign.yaml; its ``true_robot`` names a seeded true robot of the
+    shipped model (``kinematics.sarcos.true_robot``: ``sarcos-like-true-seed<N>``).
+    Any other campaign (a real arm's, a synthetic one) must be given its
+    nominal model.
+
+    Raises
+    ------
+    ValueError
+        Naming campaign.yaml, when the campaign does not say so.
+    """
+    nominal = nominal_model()
+    simulation = campaign.raw.get("simulation") if isinstance(campaign.raw, dict) else None
+    true_robot = simulation.get("true_robot") if isinstance(simulation, dict) else None
+    prefix = f"{nominal.name}-true-seed"
+    if isinstance(true_robot, str) and true_robot.startswith(prefix):
+        return nominal
+    raise ValueError(
+        f"{os.path.join(campaign.path, 'campaign.yaml')}: no 'simulation: true_robot: "
+        f"{prefix}<N>' entry, so this is not a campaign simulated on the shipped "
+        f"{nominal.name!r} arm; give the arm's nominal DH model (--nominal model.yaml, "
+        f"format triadcal-dh/1)"
+    )
 
 
 def _truth_model(campaign, nominal) -> DHModel:
@@ -88,7 +109,7 @@ def _truth_model(campaign, nominal) -> DHModel:
         lines,
         campaign.robot.reference_counts,
         campaign.robot.counts_per_revolution,
-        ranges=None if nominal is None else nominal.ranges,
+        ranges=nominal.ranges,
         sign_hint=nominal,
         name="truth",
     ).model
@@ -108,8 +129,9 @@ def calibrate(
 
     method: centre-of-rotation method ("direct", "double-integration",
     "encoder-velocity"). nominal: the uncalibrated DHModel or a path to its
-    YAML (joint ranges for validation and DH sign conventions; default: the
-    Sarcos-like model for a simulated Sarcos-like campaign). correct_triad:
+    YAML (joint ranges for validation and DH sign conventions); required
+    unless the campaign says it was simulated on the shipped Sarcos-like arm
+    (:func:`shipped_nominal`). correct_triad:
     self-calibrate the triad's gain and bias from the still windows first.
     """
     t0 = time.perf_counter()
@@ -120,10 +142,11 @@ def calibrate(
     if isinstance(nominal, (str, os.PathLike)):
         nominal = load_model(nominal)
     if nominal is None:
-        nominal = default_nominal(campaign)
-    if nominal is not None and nominal.n != campaign.robot.joints:
+        nominal = shipped_nominal(campaign)
+    if nominal.n != campaign.robot.joints:
         raise ValueError(
-            f"the nominal model has {nominal.n} joints, the campaign {campaign.robot.joints}"
+            f"the nominal model {nominal.name!r} has {nominal.n} joints, "
+            f"the campaign {campaign.robot.joints}"
         )
     t1 = time.perf_counter()
     notes = [str(w.message) for w in caught]
@@ -145,7 +168,7 @@ def calibrate(
             [e.as_line() for e in estimates],
             campaign.robot.reference_counts,
             campaign.robot.counts_per_revolution,
-            ranges=None if nominal is None else nominal.ranges,
+            ranges=nominal.ranges,
             sign_hint=nominal,
             line_covariances=covariances,
             name=f"{campaign.robot.name}-calibrated",

@@ -330,6 +330,30 @@ def _propagate(lines, covariances, q_ref, params, tool, conventions, **kwargs):
     return std[: 4 * n].reshape(n, 4), std[4 * n :]
 
 
+def _checked_inputs(lines, reference_counts, counts_per_revolution, ranges, sign_hint):
+    """The arguments of :func:`lines_to_dh` checked and as arrays: (lines as
+    Line, reference counts (n,), counts per revolution (n,), ranges (n, 2) rad)."""
+    lines = [line if isinstance(line, Line) else Line(line[0], line[1]) for line in lines]
+    n = len(lines)
+    if n == 0:
+        raise ValueError("lines_to_dh needs at least one line")
+    counts = np.asarray(reference_counts)
+    cpr = np.asarray(counts_per_revolution)
+    if counts.shape != (n,) or cpr.shape != (n,):
+        raise ValueError(
+            f"{n} lines but reference_counts has shape {counts.shape} "
+            f"and counts_per_revolution {cpr.shape}"
+        )
+    if np.any(cpr <= 0):
+        raise ValueError(f"counts_per_revolution must be positive, got {cpr.tolist()}")
+    ranges = np.tile([-np.pi, np.pi], (n, 1)) if ranges is None else np.asarray(ranges, dtype=float)
+    if ranges.shape != (n, 2):
+        raise ValueError(f"ranges must have shape ({n}, 2), got {ranges.shape}")
+    if sign_hint is not None and sign_hint.n != n:
+        raise ValueError(f"sign_hint has {sign_hint.n} joints, {n} lines given")
+    return lines, counts, cpr, ranges
+
+
 def lines_to_dh(
     lines,
     reference_counts,
@@ -382,23 +406,10 @@ def lines_to_dh(
         the line representation errors and, with covariances, the
         parameter standard deviations.
     """
-    lines = [line if isinstance(line, Line) else Line(line[0], line[1]) for line in lines]
+    lines, counts, cpr, ranges = _checked_inputs(
+        lines, reference_counts, counts_per_revolution, ranges, sign_hint
+    )
     n = len(lines)
-    if n == 0:
-        raise ValueError("lines_to_dh needs at least one line")
-    counts = np.asarray(reference_counts)
-    cpr = np.asarray(counts_per_revolution)
-    if counts.shape != (n,) or cpr.shape != (n,):
-        raise ValueError(
-            f"{n} lines but reference_counts has shape {counts.shape} and counts_per_revolution {cpr.shape}"
-        )
-    if np.any(cpr <= 0):
-        raise ValueError(f"counts_per_revolution must be positive, got {cpr.tolist()}")
-    ranges = np.tile([-np.pi, np.pi], (n, 1)) if ranges is None else np.asarray(ranges, dtype=float)
-    if ranges.shape != (n, 2):
-        raise ValueError(f"ranges must have shape ({n}, 2), got {ranges.shape}")
-    if sign_hint is not None and sign_hint.n != n:
-        raise ValueError(f"sign_hint has {sign_hint.n} joints, {n} lines given")
     q_ref = 2.0 * np.pi * counts.astype(float) / cpr.astype(float)
     kwargs = dict(
         base_d=float(base_d),
