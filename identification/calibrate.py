@@ -123,7 +123,6 @@ def calibrate(
     correct_triad=False,
     validation_count=VALIDATION_CONFIGURATIONS,
     seed=0,
-    read_options=None,
 ) -> CalibrationResult:
     """Read and identify ``campaign_folder``.
 
@@ -137,7 +136,7 @@ def calibrate(
     t0 = time.perf_counter()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", CampaignWarning)
-        campaign = read_campaign(campaign_folder, **(read_options or {}))
+        campaign = read_campaign(campaign_folder)
     t_read = time.perf_counter() - t0
     if isinstance(nominal, (str, os.PathLike)):
         nominal = load_model(nominal)

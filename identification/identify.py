@@ -32,6 +32,7 @@ from scipy.optimize import minimize_scalar
 
 from identification.axis_direction import (
     AxisFit,
+    GravityPredictor,
     StaticModel,
     fit_axis_unit_norm,
     fit_gravity_predictor,
@@ -47,7 +48,6 @@ from identification.centre_encoder_velocity import EncoderVelocityOptions, centr
 from identification.centre_fit import CentreFit
 from identification.joint_motion import prepare_dynamic
 from identification.still_windows import StillWindowOptions, still_windows_of_test
-from kinematics.transforms import angle_between
 
 #: Centre-of-rotation methods; "campaign" fits every test at once
 #: (:mod:`identification.campaign_fit`), the others are per joint.
@@ -82,7 +82,7 @@ class JointEstimate:
         d used or estimated, m.
     static_model : StaticModel
         Rotation model of the static test (gives the direction).
-    gravity : StaticModel or GravityPredictor
+    gravity : GravityPredictor
         What was subtracted from the dynamic test as gravity + bias.
     axis_fit : AxisFit
         The paper's unit-norm fit (for comparison).
@@ -102,7 +102,7 @@ class JointEstimate:
     point_std_m: float
     percussion_offset_m: float
     static_model: StaticModel
-    gravity: object
+    gravity: GravityPredictor
     axis_fit: AxisFit
     centre: CentreFit
     windows: list
@@ -114,19 +114,6 @@ class JointEstimate:
 
         return Line(self.direction, self.point)
 
-    @property
-    def unit_norm_disagreement_rad(self):
-        """Angle between the paper's fit and the encoder-angle fit, rad."""
-        return angle_between(self.axis_fit.direction, self.direction)
-
-
-#: Directions a static test gives: the fit that also uses the encoder angles,
-#: or the paper's unit-norm fit.
-AXIS_FITS = ("static-model", "unit-norm")
-
-#: Gravity + bias subtracted from the dynamic test: the free ellipse or the
-#: rotation model of the static test.
-GRAVITY_MODELS = ("ellipse", "rotation")
 
 #: Search range of the triad-to-encoder lag, s (assumption: a few times the
 #: group delay of the 250 Hz conditioning filter, Canepa et al. sec. 3.1,
@@ -135,9 +122,11 @@ MAX_ACCEL_DELAY_S = 0.01
 
 
 #: Double integration's own lag search: within this of the direct fit's lag,
-#: on a grid of DOUBLE_INTEGRATION_DELAY_STEP_S (assumptions: on the default
-#: campaign the lag of least circle residual was within 0.3 ms of the direct
-#: fit's, and the residual V-shaped about it, ~0.6 mm rms per 0.1 ms).
+#: on a grid of DOUBLE_INTEGRATION_DELAY_STEP_S (assumptions: the lag of
+#: least circle residual lies within half a millisecond of the direct fit's,
+#: and the residual is V-shaped about it, so a fine grid and a bounded
+#: minimisation find it; benchmarks/identification_accuracy.py prints the
+#: lags found).
 DOUBLE_INTEGRATION_DELAY_SPAN_S = 0.0005
 DOUBLE_INTEGRATION_DELAY_STEP_S = 0.00005
 
@@ -146,16 +135,15 @@ DOUBLE_INTEGRATION_DELAY_STEP_S = 0.00005
 class IdentifyOptions:
     """Options of :func:`identify_joint`, one object per stage.
 
+    The direction is the static fit that also uses the encoder angles
+    (:func:`~identification.axis_direction.fit_static_model`; the paper's
+    unit-norm fit is kept beside it for comparison), and gravity + bias is
+    subtracted from the dynamic test as the free ellipse
+    :class:`~identification.axis_direction.GravityPredictor` (it absorbs the
+    triad's linear distortions).
+
     Attributes
     ----------
-    axis : {"static-model", "unit-norm"}
-        Which fit gives the direction: the one that also uses the encoder
-        angles (default), or the paper's unit-norm fit.
-    gravity_model : {"ellipse", "rotation"}
-        Gravity + bias subtracted from the dynamic test: the free ellipse
-        :class:`~identification.axis_direction.GravityPredictor` (default;
-        absorbs the triad's linear distortions), or the rotation model of
-        :class:`~identification.axis_direction.StaticModel`.
     accel_delay_s : float or None
         Lag of the triad behind the encoder, s. ``None``: the lag that
         minimises the ``direct`` fit's residual (:func:`estimate_accel_delay`);
@@ -175,22 +163,12 @@ class IdentifyOptions:
         The whole-campaign fit (method ``campaign``).
     """
 
-    axis: str = "static-model"
-    gravity_model: str = "ellipse"
     accel_delay_s: float | None = None
     windows: StillWindowOptions = StillWindowOptions()
     direct: DirectOptions = DirectOptions()
     double_integration: DoubleIntegrationOptions = DoubleIntegrationOptions()
     encoder_velocity: EncoderVelocityOptions = EncoderVelocityOptions()
     campaign: CampaignFitOptions = CampaignFitOptions()
-
-    def __post_init__(self):
-        if self.axis not in AXIS_FITS:
-            raise ValueError(f"unknown axis fit {self.axis!r}; expected one of {AXIS_FITS}")
-        if self.gravity_model not in GRAVITY_MODELS:
-            raise ValueError(
-                f"unknown gravity model {self.gravity_model!r}; expected one of {GRAVITY_MODELS}"
-            )
 
 
 def point_covariance(cov_point, offset, direction, direction_cov):
@@ -260,9 +238,8 @@ def _static_fits(campaign, joint, options):
     th = np.array([w.angle for w in windows])
     model = fit_static_model(s, th)
     paper = fit_axis_unit_norm(s, th)
-    gravity = fit_gravity_predictor(s, th) if options.gravity_model == "ellipse" else model
-    chosen = paper if options.axis == "unit-norm" else model
-    return windows, model, paper, gravity, (chosen.direction, chosen.cov, chosen.std_rad)
+    gravity = fit_gravity_predictor(s, th)
+    return windows, model, paper, gravity, (model.direction, model.cov, model.std_rad)
 
 
 def _centre_of_rotation(campaign, joint, method, z, gravity, options):

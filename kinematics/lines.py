@@ -93,11 +93,6 @@ def common_normal(
     return CommonNormal(foot1, foot2, distance, kind)
 
 
-def line_distance(line1: Line, line2: Line) -> float:
-    """Shortest distance (m) between two lines."""
-    return common_normal(line1, line2).distance
-
-
 def joint_lines_in_frame0(model, q) -> list[Line]:
     """Line of every joint (z_{i-1} through the origin of frame i-1) at joint
     angles ``q`` (rad), written in frame 0 of ``model`` (a ``DHModel``)."""

@@ -57,7 +57,7 @@ def test_direct_recovers_lines_exactly(exact_campaign):
         assert np.linalg.norm(e.point - tj.axis_point) < SMOOTHING_FLOOR_M
         assert e.as_line().distance_to_point(tj.axis_point) < SMOOTHING_FLOOR_M
         assert len(e.windows) == 7
-        assert e.unit_norm_disagreement_rad < 1e-9
+        assert angle_between(e.axis_fit.direction, e.direction) < 1e-9
 
 
 @pytest.mark.parametrize("method", ["double-integration", "encoder-velocity"])

@@ -8,7 +8,7 @@ import pytest
 
 from formats.dh_model import ModelFormatError, load_model, model_to_dict, save_model
 from kinematics.dh import DHModel
-from kinematics.lines import Line, common_normal, joint_lines_in_s0, line_distance
+from kinematics.lines import Line, common_normal, joint_lines_in_s0
 from kinematics.poe import relative_transform_from_lines
 from kinematics.sarcos import (
     DHErrors,
@@ -125,7 +125,6 @@ def test_common_normal_parallel_lines():
     cn = common_normal(l1, l2)
     assert cn.kind == "parallel"
     assert cn.distance == pytest.approx(3.0, abs=1e-12)
-    assert line_distance(l1, l2) == pytest.approx(3.0, abs=1e-12)
     np.testing.assert_allclose(cn.foot2 - cn.foot1, [0, 3, 0], atol=1e-12)
 
 
