@@ -59,15 +59,18 @@ def main() -> int:
         rows.append((method, v.position, v.orientation, wall))
     print(f"campaign {folder}: end-point pose error over {len(nominal.counts)} configurations")
     print(
-        f"{'model':<20} {'pos rms':>8} {'median':>8} {'max':>8} [mm]  {'ori rms':>8} {'median':>8} {'max':>8} [mrad]  time [s]"
+        f"{'model':<20} {'pos rms':>8} {'median':>8} {'max':>8} [mm]  "
+        f"{'ori rms':>8} {'median':>8} {'max':>8} [mrad]  time [s]"
     )
     for method, p, o, wall in rows:
         print(
-            f"{method:<20} {p.rms:8.3f} {p.median:8.3f} {p.max:8.3f}       {o.rms:8.3f} {o.median:8.3f} {o.max:8.3f}  {wall:8.1f}"
+            f"{method:<20} {p.rms:8.3f} {p.median:8.3f} {p.max:8.3f}       "
+            f"{o.rms:8.3f} {o.median:8.3f} {o.max:8.3f}  {wall:8.1f}"
         )
     p, o = nominal.nominal_position, nominal.nominal_orientation
     print(
-        f"{'nominal (uncalib.)':<20} {p.rms:8.3f} {p.median:8.3f} {p.max:8.3f}       {o.rms:8.3f} {o.median:8.3f} {o.max:8.3f}"
+        f"{'nominal (uncalib.)':<20} {p.rms:8.3f} {p.median:8.3f} {p.max:8.3f}       "
+        f"{o.rms:8.3f} {o.median:8.3f} {o.max:8.3f}"
     )
     print(f"{'paper (estimate)':<20} {PAPER_ENDPOINT_ERROR_MM:8.1f}")
     if tmp:

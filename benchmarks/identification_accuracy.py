@@ -9,9 +9,9 @@ Prints, per joint and centre-of-rotation method, the axis error (mrad) and
 the point error (mm) against truth.yaml, the estimators' own standard
 deviations, the triad-to-encoder lag used (ms) and the identification wall
 time. Every method uses the lag that minimises the direct fit's residual;
-the paper's methods also run as in the paper, with no lag ("-nolag"). Targets (project issue 4): axis
-<= 0.3 mrad; paper's methods <= 3 mm (Canepa et al., sec. 4); direct <= 0.5 mm;
-all tests identified in < 10 s.
+the paper's methods also run as in the paper, with no lag ("-nolag").
+Targets (project issue 4): axis <= 0.3 mrad; paper's methods <= 3 mm
+(Canepa et al., sec. 4); direct <= 0.5 mm; all tests identified in < 10 s.
 """
 
 from __future__ import annotations
@@ -96,8 +96,8 @@ def main(argv=None):
         ap.error(f"{args.campaign}: no truth.yaml, nothing to compare against")
     print(f"campaign {args.campaign}: {len(cam.tests)} tests, read in {t_read:.2f} s")
     print(
-        f"{'joint':>5} {'method':>22} {'axis mrad':>10} {'std mrad':>9} {'point mm':>9} {'std mm':>8} "
-        f"{'lag ms':>7} {'time s':>7}"
+        f"{'joint':>5} {'method':>22} {'axis mrad':>10} {'std mrad':>9} {'point mm':>9} "
+        f"{'std mm':>8} {'lag ms':>7} {'time s':>7}"
     )
     runs = [(m, None) for m in METHODS] + [(m, 0.0) for m in METHODS if m != "direct"]
     for method, delay in runs:
@@ -107,10 +107,12 @@ def main(argv=None):
         label = method + ("-nolag" if delay == 0.0 else "")
         for e in estimates:
             tj = cam.truth.joint(e.joint)
+            axis_mrad = 1e3 * angle_between(e.direction, tj.axis_direction)
+            point_mm = 1e3 * np.linalg.norm(e.point - tj.axis_point)
             print(
-                f"{e.joint:>5} {label:>22} {1e3 * angle_between(e.direction, tj.axis_direction):>10.4f} "
-                f"{1e3 * e.direction_std_rad:>9.4f} {1e3 * np.linalg.norm(e.point - tj.axis_point):>9.4f} "
-                f"{1e3 * e.point_std_m:>8.4f} {1e3 * e.centre.delay_s:>7.2f} {e.wall_time_s:>7.3f}"
+                f"{e.joint:>5} {label:>22} {axis_mrad:>10.4f} {1e3 * e.direction_std_rad:>9.4f} "
+                f"{point_mm:>9.4f} {1e3 * e.point_std_m:>8.4f} {1e3 * e.centre.delay_s:>7.2f} "
+                f"{e.wall_time_s:>7.3f}"
             )
         print(f"{'all':>5} {label:>22} {'':>10} {'':>9} {'':>9} {'':>8} {'':>7} {wall:>7.3f}")
 

@@ -717,13 +717,17 @@ def plot_reconstructed_trajectory(campaign, estimate, path):
         tc = d.truth_centre * mm
         a.plot(*tc, "s", mfc="none", color="tab:green", ms=9, mew=1.2, label="true centre")
     a.plot(0.0, 0.0, ".", color="k", ms=4, label="S0 origin (sensor at q$_{ref}$)")
+
+    def gap_mm(p, q):
+        return mm * np.linalg.norm(p - q)
+
     lines = [
-        f"|circle centre - identified| = {mm * np.linalg.norm(d.circle_centre - d.identified_centre):.2f} mm"
+        f"|circle centre - identified| = {gap_mm(d.circle_centre, d.identified_centre):.2f} mm"
     ]
     if d.truth_centre is not None:
         lines += [
-            f"|circle centre - true| = {mm * np.linalg.norm(d.circle_centre - d.truth_centre):.2f} mm",
-            f"|identified - true| = {mm * np.linalg.norm(d.identified_centre - d.truth_centre):.2f} mm",
+            f"|circle centre - true| = {gap_mm(d.circle_centre, d.truth_centre):.2f} mm",
+            f"|identified - true| = {gap_mm(d.identified_centre, d.truth_centre):.2f} mm",
         ]
     lines.append(f"{len(d.t)} samples over {d.t[-1] - d.t[0]:.2f} s, {d.iterations} passes")
     a.text(

@@ -46,7 +46,7 @@ def dh_table(dh, *, markdown=True) -> str:
     std = dh.parameter_std
     for i, (j, conv) in enumerate(zip(dh.model.joints, dh.conventions)):
 
-        def cell(value, k, scale):
+        def cell(value, k, scale, i=i):
             text = f"{value * scale:.3f}"
             return text if std is None else f"{text} +- {std[i, k] * scale:.3f}"
 
@@ -79,7 +79,8 @@ def report_markdown(result, figures=()) -> str:
         "",
         f"Campaign: `{c.path}` ({len(c.tests)} tests, triad {c.sensor.name!r}), "
         f"centre-of-rotation method `{result.method}`.",
-        f"Read in {result.timings['read_s']:.1f} s, identified in {result.timings['identify_s']:.1f} s.",
+        f"Read in {result.timings['read_s']:.1f} s, "
+        f"identified in {result.timings['identify_s']:.1f} s.",
         "",
         "Lines are written in S0, the sensor frame at the reference configuration "
         f"q_ref = {list(map(int, c.robot.reference_counts))} counts; a point is the point of "
@@ -98,9 +99,9 @@ def report_markdown(result, figures=()) -> str:
             "## Standard DH model",
             "",
             "A_i = Rot_z(theta_offset_i + q_i) Trans_z(d_i) Trans_x(a_i) Rot_x(alpha_i), "
-            "q_i = 2 pi counts_i / counts_per_revolution_i. The base is placed on axis 1 at the foot "
-            "of the common normal of axes 1 and 2 (d_1 = 0, theta_offset_1 = 0): the paper's s0 and "
-            "theta0 are arbitrary.",
+            "q_i = 2 pi counts_i / counts_per_revolution_i. The base is placed on axis 1 at the "
+            "foot of the common normal of axes 1 and 2 (d_1 = 0, theta_offset_1 = 0): the "
+            "paper's s0 and theta0 are arbitrary.",
             "",
             dh_table(result.dh),
             "",

@@ -6,7 +6,8 @@ origin) in S0, fixed in S. With the joint at theta (rad from q_ref), rate
 omega and acceleration alpha, accelerometer k at its centre of percussion
 x_k = d e_k reads
 
-    e_k . [alpha z x (x_k - p) + omega^2 (z z^T - I)(x_k - p)] + e_k . Rot(z, -theta) f0 + b_k + noise,
+    e_k . [alpha z x (x_k - p) + omega^2 (z z^T - I)(x_k - p)]
+        + e_k . Rot(z, -theta) f0 + b_k + noise,
 
 where f0 (m/s^2, in S0) is the specific force at rest at q_ref (gravity
 reversed; shared by all joints, since every test starts at q_ref) and b is

@@ -75,7 +75,8 @@ def _link(name: str, mass: float, centre, indent: str = "  ") -> str:
         f"{indent}  <inertial>\n"
         f'{indent}    <origin xyz="{_numbers(centre)}" rpy="0.0 0.0 0.0"/>\n'
         f'{indent}    <mass value="{float(mass)!r}"/>\n'
-        f'{indent}    <inertia ixx="{inertia!r}" ixy="0.0" ixz="0.0" iyy="{inertia!r}" iyz="0.0" izz="{inertia!r}"/>\n'
+        f'{indent}    <inertia ixx="{inertia!r}" ixy="0.0" ixz="0.0" '
+        f'iyy="{inertia!r}" iyz="0.0" izz="{inertia!r}"/>\n'
         f"{indent}  </inertial>\n"
         f"{indent}</link>\n"
     )
@@ -122,7 +123,8 @@ def model_to_urdf(
     if attach_to_world:
         out.append('  <link name="world"/>\n')
         out.append(
-            '  <joint name="base_mount" type="fixed">\n    <parent link="world"/>\n    <child link="link0"/>\n'
+            '  <joint name="base_mount" type="fixed">\n'
+            '    <parent link="world"/>\n    <child link="link0"/>\n'
         )
         out.append(f"    {_origin(model.base_matrix)}\n  </joint>\n")
     for i in range(n + 1):

@@ -54,7 +54,8 @@ def run(args) -> int:
     print(f"triadcal demo: simulating the '{scenario.name}' scenario into {campaign_dir}")
     summary = run_campaign(scenario, campaign_dir, jobs=args.jobs)
     print(
-        f"  {len(summary.tests)} tests, {summary.simulated_s:.0f} simulated s in {summary.wall_s:.0f} s"
+        f"  {len(summary.tests)} tests, {summary.simulated_s:.0f} simulated s "
+        f"in {summary.wall_s:.0f} s"
     )
     print(f"identifying with the '{args.method}' method")
     result = calibrate(campaign_dir, method=args.method)

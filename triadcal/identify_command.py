@@ -52,9 +52,8 @@ def run(args) -> int:
         print(f"triadcal identify: {exc}", file=sys.stderr)
         return 2
     print_summary(result)
-    print(
-        f"\nwrote {', '.join(written[:3])}{' and figures' if len(written) > 3 else ''} to {args.out}"
-    )
+    figures = " and figures" if len(written) > 3 else ""
+    print(f"\nwrote {', '.join(written[:3])}{figures} to {args.out}")
     return 0
 
 

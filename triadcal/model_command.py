@@ -20,7 +20,8 @@ def format_dh_table(model: DHModel) -> str:
     for i, j in enumerate(model.joints, start=1):
         lines.append(
             f"{i:6d} {j.a * 1e3:11.3f} {np.degrees(j.alpha):13.4f} {j.d * 1e3:11.3f} "
-            f"{np.degrees(j.theta_offset):13.4f}   [{np.degrees(j.q_min):5.0f}, {np.degrees(j.q_max):4.0f}]"
+            f"{np.degrees(j.theta_offset):13.4f}   "
+            f"[{np.degrees(j.q_min):5.0f}, {np.degrees(j.q_max):4.0f}]"
             f" {j.counts_per_revolution:15d}"
         )
     T = model.tool_matrix

@@ -66,6 +66,7 @@ def run(args) -> int:
         return 2
     print(
         f"campaign written to {summary.folder}: {len(summary.tests)} tests, "
-        f"{summary.simulated_s:.0f} simulated s in {summary.wall_s:.1f} s wall on {summary.jobs} processes"
+        f"{summary.simulated_s:.0f} simulated s in {summary.wall_s:.1f} s wall "
+        f"on {summary.jobs} processes"
     )
     return 0
