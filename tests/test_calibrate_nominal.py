@@ -57,5 +57,5 @@ def test_a_campaign_simulated_on_the_shipped_arm_gets_the_shipped_nominal(tmp_pa
     # What the simulator writes under 'simulation' (diagrams/campaign_runner.py).
     extra = {"simulation": {"true_robot": "sarcos-like-true-seed1", "seed": 0}}
     folder = _campaign(tmp_path / "campaign", extra)
-    result = calibrate(folder, validation_count=10)
+    result = calibrate(folder, method="direct", validation_count=10)
     assert result.nominal == nominal_model()
