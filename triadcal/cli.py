@@ -25,6 +25,11 @@ SUBCOMMANDS = (
         "triadcal.identify_command",
         "identify a campaign and write calibration.json and a report",
     ),
+    (
+        "study",
+        "triadcal.study_command",
+        "Monte Carlo trials (simulate, identify, validate) over a design grid, on Dask",
+    ),
 )
 
 

@@ -1,0 +1,8 @@
+# The paper's simulation (Canepa et al., Section 4): ten trials of the
+# whole protocol with a QA700 triad, identified with the paper's two
+# centre-of-rotation methods and with the direct fit. Every trial draws its
+# own noise, triad instance and true robot errors from the study seed.
+scenario: default
+trials: 10
+methods: [double-integration, encoder-velocity, direct]
+seed: 0

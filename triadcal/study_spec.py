@@ -1,0 +1,272 @@
+"""What a study is: a scenario, fixed and varied scenario keys, a number of
+trials per design point, the identification methods and a seed; and the
+trials it expands to.
+
+A design point is one combination of the varied keys' values (their
+Cartesian product, the first key varying slowest). Trial ``t`` of a study
+with N trials per point is replicate ``t % N`` of point ``t // N``. Every
+random seed of the scenario (each int field whose name ends in ``seed``:
+the noise, the true robot's errors, the triad instance) is drawn from the
+study seed and the replicate only (numpy ``SeedSequence``), unless the study
+sets or varies that key: replicate k sees the same robot, triad and noise
+seeds at every design point (common random numbers), whatever the order or
+the worker the trials run on.
+
+Shipped studies live in ``triadcal/studies/NAME.yaml``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import json
+import os
+import zlib
+from dataclasses import dataclass, field
+
+import numpy as np
+import yaml
+
+from diagrams.scenario import Scenario, check_scenario, load_scenario
+from identification.identify import METHODS
+from triadcal.dataclass_keys import (
+    ScenarioKeyError,
+    parse_value,
+    seed_keys,
+    split_values,
+    with_key,
+)
+
+STUDIES_FOLDER = os.path.join(os.path.dirname(__file__), "studies")
+
+#: Keys of a study YAML file.
+STUDY_FILE_KEYS = ("scenario", "trials", "methods", "seed", "correct_triad", "set", "vary")
+
+
+class StudySpecError(ValueError):
+    """A study file, key or value is malformed or cannot be simulated."""
+
+
+@dataclass
+class StudySpec:
+    """The arguments that decide a study's results.
+
+    scenario: shipped scenario name or scenario YAML file. set: key -> text
+    of a value given to every trial. vary: key -> texts of the values to
+    compare (insertion order is the grid's order). trials: replicates per
+    design point. methods: centre-of-rotation methods identified on every
+    trial. seed: the study seed. correct_triad: self-calibrate the triad
+    first (``identification.calibrate``).
+    """
+
+    scenario: str = "default"
+    trials: int = 10
+    methods: list[str] = field(default_factory=lambda: ["direct"])
+    seed: int = 0
+    correct_triad: bool = False
+    set: dict[str, str] = field(default_factory=dict)
+    vary: dict[str, list[str]] = field(default_factory=dict)
+
+    def as_dict(self) -> dict:
+        """Plain JSON-able dict (stored in STUDY/study.json)."""
+        return dataclasses.asdict(self)
+
+
+@dataclass
+class TrialTask:
+    """One trial: global index, design point index, replicate, trial seed
+    (uint32), the design values (key -> value as parsed) and the scenario to
+    simulate (seeds already drawn)."""
+
+    index: int
+    point: int
+    replicate: int
+    seed: int
+    design: dict
+    scenario: Scenario
+
+
+def study_names() -> list[str]:
+    """Names of the shipped studies."""
+    return sorted(f[:-5] for f in os.listdir(STUDIES_FOLDER) if f.endswith(".yaml"))
+
+
+def load_study_file(name_or_file: str) -> StudySpec:
+    """A shipped study by name, or a study YAML file by path.
+
+    Raises ``StudySpecError`` naming the file and the offending key.
+    """
+    path = name_or_file
+    if not os.path.exists(path):
+        path = os.path.join(STUDIES_FOLDER, f"{name_or_file}.yaml")
+        if not os.path.exists(path):
+            raise StudySpecError(
+                f"unknown study {name_or_file!r}: not a file, and not one of {study_names()}"
+            )
+    try:
+        with open(path, encoding="utf-8") as f:
+            data = yaml.safe_load(f) or {}
+    except yaml.YAMLError as exc:
+        raise StudySpecError(f"{path}: not valid YAML: {exc}") from None
+    if not isinstance(data, dict):
+        raise StudySpecError(f"{path}: expected a mapping of {', '.join(STUDY_FILE_KEYS)}")
+    unknown = sorted(set(data) - set(STUDY_FILE_KEYS))
+    if unknown:
+        raise StudySpecError(
+            f"{path}: unknown key(s) {', '.join(unknown)}; expected {', '.join(STUDY_FILE_KEYS)}"
+        )
+    spec = StudySpec()
+    if "scenario" in data:
+        spec.scenario = str(data["scenario"])
+        if not os.path.isabs(spec.scenario) and os.path.exists(
+            os.path.join(os.path.dirname(path), spec.scenario)
+        ):
+            spec.scenario = os.path.join(os.path.dirname(path), spec.scenario)
+    for key, kind in (("trials", int), ("seed", int), ("correct_triad", bool)):
+        if key in data:
+            if not isinstance(data[key], kind) or (kind is int and isinstance(data[key], bool)):
+                raise StudySpecError(f"{path}: {key} must be {kind.__name__}, got {data[key]!r}")
+            setattr(spec, key, data[key])
+    if "methods" in data:
+        methods = data["methods"]
+        if isinstance(methods, str):
+            methods = split_values(methods)
+        spec.methods = [str(m) for m in methods]
+    for key in ("set", "vary"):
+        table = data.get(key) or {}
+        if not isinstance(table, dict):
+            raise StudySpecError(f"{path}: {key} must map scenario keys to values")
+        for k, v in table.items():
+            if key == "set":
+                spec.set[str(k)] = _text(v)
+            else:
+                values = v if isinstance(v, list) else split_values(str(v))
+                spec.vary[str(k)] = [_text(x) for x in values]
+    return spec
+
+
+def _text(value) -> str:
+    """A YAML value back to the command-line text ``parse_value`` reads."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_text(v) for v in value) + "]"
+    return str(value)
+
+
+def parse_assignment(text: str, option: str) -> tuple[str, str]:
+    """``'KEY=VALUE'`` -> ``(KEY, VALUE)``; ``option`` names the CLI option in
+    the error."""
+    key, sep, value = text.partition("=")
+    if not sep or not key.strip():
+        raise StudySpecError(f"{option} expects KEY=VALUE, got {text!r}")
+    return key.strip(), value.strip()
+
+
+def check_spec(spec: StudySpec) -> None:
+    """Raise ``StudySpecError`` for a spec that cannot run."""
+    if spec.trials < 1:
+        raise StudySpecError(f"trials must be at least 1, got {spec.trials}")
+    if not spec.methods:
+        raise StudySpecError("no methods given")
+    for m in spec.methods:
+        if m not in METHODS:
+            raise StudySpecError(f"unknown method {m!r}; expected one of {', '.join(METHODS)}")
+    if len(set(spec.methods)) != len(spec.methods):
+        raise StudySpecError(f"a method is repeated in {spec.methods}")
+    for key, values in spec.vary.items():
+        if not values or any(v == "" for v in values):
+            raise StudySpecError(f"--vary {key}: give values, e.g. {key}=V1,V2")
+        if key in spec.set:
+            raise StudySpecError(f"key {key!r} is both set and varied")
+
+
+def base_scenario(spec: StudySpec) -> Scenario:
+    """The study's scenario with its ``set`` keys applied."""
+    scenario = load_scenario(spec.scenario)
+    for key, text in spec.set.items():
+        scenario = with_key(scenario, key, _parse(scenario, key, text, "--set"))
+    return scenario
+
+
+def _parse(scenario, key, text, option):
+    try:
+        return parse_value(scenario, key, text)
+    except ScenarioKeyError as exc:
+        raise StudySpecError(f"{option} {exc}") from None
+
+
+def design_points(spec: StudySpec, base: Scenario) -> list[tuple[dict, Scenario]]:
+    """The grid: (key -> value, scenario) per design point, the first varied
+    key slowest. Every point is checked with ``check_scenario``."""
+    keys = list(spec.vary)
+    parsed = [[_parse(base, k, text, "--vary") for text in spec.vary[k]] for k in keys]
+    for k, values in zip(keys, parsed):
+        shown = [display_value(v) for v in values]
+        if len(set(shown)) != len(shown):
+            raise StudySpecError(f"--vary {k}: a value is repeated in {shown}")
+    points = []
+    for combo in itertools.product(*parsed):
+        scenario = base
+        for k, v in zip(keys, combo):
+            scenario = with_key(scenario, k, v)
+        design = dict(zip(keys, combo))
+        label = ", ".join(f"{k}={display_value(v)}" for k, v in design.items()) or "the scenario"
+        try:
+            check_scenario(scenario, f"design point {label}")
+        except ValueError as exc:
+            raise StudySpecError(str(exc)) from None
+        points.append((design, scenario))
+    return points
+
+
+def display_value(value):
+    """A design value as stored in the results: scalars as they are, lists
+    and tuples as text like ``[1, 2]``, enums by name."""
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(str(display_value(v)) for v in value) + "]"
+    if hasattr(value, "name") and hasattr(value, "value"):
+        return value.name
+    return value
+
+
+def trial_seed(study_seed: int, replicate: int) -> int:
+    """Seed (uint32) of replicate ``replicate`` of a study with ``study_seed``."""
+    return int(np.random.SeedSequence([int(study_seed), int(replicate)]).generate_state(1)[0])
+
+
+def key_seed(seed: int, key: str) -> int:
+    """Seed (uint32) of the scenario seed field ``key`` in a trial with ``seed``."""
+    word = zlib.crc32(key.encode("utf-8"))
+    return int(np.random.SeedSequence([int(seed), word]).generate_state(1)[0])
+
+
+def plan_trials(spec: StudySpec) -> list[TrialTask]:
+    """Every trial of the study, in index order."""
+    check_spec(spec)
+    base = base_scenario(spec)
+    fixed = set(spec.set) | set(spec.vary)
+    drawn = [k for k in seed_keys(base) if k not in fixed]
+    tasks = []
+    for p, (design, scenario) in enumerate(design_points(spec, base)):
+        for r in range(spec.trials):
+            seed = trial_seed(spec.seed, r)
+            s = scenario
+            for k in drawn:
+                s = with_key(s, k, key_seed(seed, k))
+            tasks.append(
+                TrialTask(
+                    p * spec.trials + r,
+                    p,
+                    r,
+                    seed,
+                    {k: display_value(v) for k, v in design.items()},
+                    s,
+                )
+            )
+    return tasks
+
+
+def scenario_json(scenario: Scenario) -> str:
+    """The scenario as canonical JSON text (for the refusal check)."""
+    return json.dumps(dataclasses.asdict(scenario), sort_keys=True, default=str)
