@@ -29,9 +29,16 @@ class Inner:
 
 
 @dataclass
+class Channel:
+    name: str = "c"
+    cutoff_hz: float = 250.0
+
+
+@dataclass
 class Outer:
     name: str = "x"
     inner: Inner = field(default_factory=Inner)
+    channels: list[Channel] = field(default_factory=lambda: [Channel("a"), Channel("b")])
     joints: list[int] = field(default_factory=list)
     limit: float | None = None
     flag: bool = False
@@ -46,6 +53,10 @@ def test_leaf_keys_get_and_with_key():
         "inner.bits",
         "inner.kind",
         "inner.instance_seed",
+        "channels[0].name",
+        "channels[0].cutoff_hz",
+        "channels[1].name",
+        "channels[1].cutoff_hz",
         "joints",
         "limit",
         "flag",
@@ -55,6 +66,10 @@ def test_leaf_keys_get_and_with_key():
     assert changed.inner.rate_hz == 2000.0 and get_key(changed, "inner.bits") == 16
     assert o.inner.rate_hz == 500.0  # the original is untouched
     assert seed_keys(o) == ["inner.instance_seed", "seed"]
+    changed = with_key(o, "channels[1].cutoff_hz", 100.0)
+    assert [c.cutoff_hz for c in changed.channels] == [250.0, 100.0]
+    assert [c.cutoff_hz for c in o.channels] == [250.0, 250.0]
+    assert parse_value(o, "channels[0].cutoff_hz", "1e2") == 100.0
 
 
 def test_parse_value_to_the_field_type():
@@ -89,6 +104,12 @@ def test_unknown_and_group_keys_are_clear_errors():
         parse_value(Outer(), "inner", "1")
     with pytest.raises(ScenarioKeyError, match="not a group"):
         parse_value(Outer(), "seed.x", "1")
+    with pytest.raises(ScenarioKeyError, match=r"channels has 2 items"):
+        parse_value(Outer(), "channels[2].name", "x")
+    with pytest.raises(ScenarioKeyError, match=r"group.*channels\[0\].cutoff_hz"):
+        parse_value(Outer(), "channels", "x")
+    with pytest.raises(ScenarioKeyError, match="malformed key"):
+        parse_value(Outer(), "inner..bits", "1")
 
 
 def test_every_scenario_key_parses_back_its_own_value():

@@ -1,8 +1,9 @@
 """Dotted keys into nested dataclasses: list them, read them, replace them,
 and parse command-line text to a field's declared type.
 
-A key such as ``triad.preset`` or ``ad.sample_rate_hz`` walks the fields of
-a dataclass instance (``Scenario``) down to a leaf field. Nothing here knows
+A key such as ``triad.preset`` or ``static.step_deg`` walks the fields of a
+dataclass instance (``Scenario``) down to a leaf field; lists of dataclasses
+are entered by index, as in ``ad.channels[0].cutoff_hz``. Nothing here knows
 the scenario's field names: keys are found from the dataclasses themselves,
 so the study follows the scenario as it changes.
 """
@@ -11,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import re
 import types
 import typing
 
@@ -29,18 +31,88 @@ def _hints(cls) -> dict:
         return {f.name: f.type for f in dataclasses.fields(cls)}
 
 
+_TOKEN = re.compile(r"\.?([A-Za-z_]\w*)|\[(\d+)\]")
+
+
+def _tokens(key: str) -> list:
+    """``'ad.channels[0].cutoff_hz'`` -> ``['ad', 'channels', 0, 'cutoff_hz']``."""
+    tokens, pos = [], 0
+    while pos < len(key):
+        m = _TOKEN.match(key, pos)
+        if not m or (pos == 0 and key.startswith(".")):
+            raise ScenarioKeyError(f"malformed key {key!r} at character {pos + 1}")
+        tokens.append(m.group(1) if m.group(1) is not None else int(m.group(2)))
+        pos = m.end()
+    if not tokens:
+        raise ScenarioKeyError("empty key")
+    return tokens
+
+
+def _is_group(value) -> bool:
+    """A dataclass instance, or a non-empty list of them."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return True
+    return (
+        isinstance(value, (list, tuple))
+        and len(value) > 0
+        and all(dataclasses.is_dataclass(v) for v in value)
+    )
+
+
 def leaf_keys(obj, prefix: str = "") -> list[str]:
-    """Every dotted key of a leaf (non-dataclass) field of the dataclass
-    instance ``obj``, depth first in field order."""
+    """Every dotted key of a leaf field of the dataclass instance ``obj``,
+    depth first in field order; lists of dataclasses are entered by index
+    (``ad.channels[0].cutoff_hz``)."""
     keys = []
     for f in dataclasses.fields(obj):
         value = getattr(obj, f.name)
         key = f"{prefix}{f.name}"
-        if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        if dataclasses.is_dataclass(value):
             keys += leaf_keys(value, key + ".")
+        elif _is_group(value):
+            for i, item in enumerate(value):
+                keys += leaf_keys(item, f"{key}[{i}].")
         else:
             keys.append(key)
     return keys
+
+
+def _walk(obj, key: str):
+    """(value, declared type) of leaf ``key``; ``ScenarioKeyError`` naming
+    the unknown part and what is there."""
+    tokens = _tokens(key)
+    node, tp, where = obj, type(obj), "the scenario"
+    for tok in tokens:
+        if isinstance(tok, str):
+            if not dataclasses.is_dataclass(node):
+                raise ScenarioKeyError(f"unknown key {key!r}: {where} is not a group")
+            names = [f.name for f in dataclasses.fields(node)]
+            if tok not in names:
+                raise ScenarioKeyError(
+                    f"unknown key {key!r}: {where} has no field {tok!r} "
+                    f"(fields: {', '.join(names)})"
+                )
+            tp = _hints(type(node))[tok]
+            node = getattr(node, tok)
+            where = tok if where == "the scenario" else f"{where}.{tok}"
+        else:
+            if not isinstance(node, (list, tuple)):
+                raise ScenarioKeyError(f"unknown key {key!r}: {where} is not a list")
+            if tok >= len(node):
+                raise ScenarioKeyError(
+                    f"unknown key {key!r}: {where} has {len(node)} items (0..{len(node) - 1})"
+                )
+            args = typing.get_args(tp)
+            tp = args[0] if args else type(node[tok])
+            node = node[tok]
+            where = f"{where}[{tok}]"
+    if _is_group(node):
+        inner = node if dataclasses.is_dataclass(node) else node[0]
+        sub = f"{key}." if dataclasses.is_dataclass(node) else f"{key}[0]."
+        raise ScenarioKeyError(
+            f"key {key!r} is a group, not a value; use one of {', '.join(leaf_keys(inner, sub))}"
+        )
+    return node, tp
 
 
 def field_type(obj, key: str):
@@ -48,47 +120,31 @@ def field_type(obj, key: str):
 
     Raises ``ScenarioKeyError`` naming the unknown part and the keys there.
     """
-    parts = key.split(".")
-    node = obj
-    for i, name in enumerate(parts):
-        names = [f.name for f in dataclasses.fields(node)]
-        where = ".".join(parts[:i]) or "the scenario"
-        if name not in names:
-            raise ScenarioKeyError(
-                f"unknown key {key!r}: {where} has no field {name!r} (fields: {', '.join(names)})"
-            )
-        value = getattr(node, name)
-        if i == len(parts) - 1:
-            if dataclasses.is_dataclass(value):
-                raise ScenarioKeyError(
-                    f"key {key!r} is a group, not a value; use one of "
-                    f"{', '.join(leaf_keys(value, key + '.'))}"
-                )
-            return _hints(type(node))[name]
-        if not dataclasses.is_dataclass(value):
-            raise ScenarioKeyError(
-                f"unknown key {key!r}: {'.'.join(parts[: i + 1])} is not a group"
-            )
-        node = value
-    raise ScenarioKeyError(f"empty key {key!r}")
+    return _walk(obj, key)[1]
 
 
 def get_key(obj, key: str):
     """The value of leaf ``key`` in ``obj``."""
-    field_type(obj, key)
-    for name in key.split("."):
-        obj = getattr(obj, name)
-    return obj
+    return _walk(obj, key)[0]
 
 
 def with_key(obj, key: str, value):
     """A copy of the dataclass instance ``obj`` with leaf ``key`` set to
-    ``value`` (the groups on the way are copied, ``obj`` is untouched)."""
-    field_type(obj, key)
-    name, _, rest = key.partition(".")
-    if not rest:
-        return dataclasses.replace(obj, **{name: value})
-    return dataclasses.replace(obj, **{name: with_key(getattr(obj, name), rest, value)})
+    ``value`` (the groups and lists on the way are copied, ``obj`` is
+    untouched)."""
+    _walk(obj, key)
+    return _replace(obj, _tokens(key), value)
+
+
+def _replace(node, tokens, value):
+    if not tokens:
+        return value
+    tok, rest = tokens[0], tokens[1:]
+    if isinstance(tok, str):
+        return dataclasses.replace(node, **{tok: _replace(getattr(node, tok), rest, value)})
+    items = list(node)
+    items[tok] = _replace(items[tok], rest, value)
+    return type(node)(items) if isinstance(node, tuple) else items
 
 
 def parse_value(obj, key: str, text: str):
@@ -177,7 +233,9 @@ def seed_keys(obj) -> list[str]:
     """Leaf keys of ``obj`` that are random seeds: int fields whose name ends
     in ``seed``."""
     return [
-        k for k in leaf_keys(obj) if k.split(".")[-1].endswith("seed") and field_type(obj, k) is int
+        k
+        for k in leaf_keys(obj)
+        if re.split(r"[.\[]", k)[-1].endswith("seed") and field_type(obj, k) is int
     ]
 
 

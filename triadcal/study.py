@@ -37,6 +37,7 @@ from dataclasses import dataclass
 
 from kinematics.atomic_io import write_text_atomic
 from triadcal.study_results import (
+    failed_trials,
     finished_trials,
     write_figures,
     write_results,
@@ -327,6 +328,7 @@ def run_study(
     keep_campaigns: bool = False,
     scratch: str | None = None,
     max_trials: int | None = None,
+    retry_failed: bool = False,
     progress: bool = True,
 ) -> StudyOutcome:
     """Run the missing trials of study ``spec`` into ``out_dir``.
@@ -350,6 +352,9 @@ def run_study(
     max_trials : int, optional
         Run at most this many of the missing trials, then stop (a study in
         parts).
+    retry_failed : bool
+        Run again the finished trials that have an error (e.g. a worker
+        that could not import this package); their rows are replaced.
     progress : bool
         Draw a progress bar on stderr.
 
@@ -365,6 +370,8 @@ def run_study(
     if scratch is None:
         shutil.rmtree(scratch_root, ignore_errors=True)  # a killed run's leftovers
     done = finished_trials(out_dir)
+    if retry_failed:
+        done -= failed_trials(out_dir, done)
     # Replicate-major: a partial study covers every design point evenly.
     todo = sorted((t for t in tasks if t.index not in done), key=lambda t: (t.replicate, t.point))
     if max_trials is not None:

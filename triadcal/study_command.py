@@ -1,6 +1,7 @@
 """``triadcal study``: Monte Carlo trials of simulate + identify + validate
 over a design grid of scenario keys, on Dask."""
 
+import signal
 import sys
 
 from diagrams.scenario import ScenarioError, scenario_names
@@ -71,6 +72,11 @@ def add_arguments(parser) -> None:
         type=int,
         help="run at most this many of the missing trials, then stop (rerun to continue)",
     )
+    parser.add_argument(
+        "--retry-failed",
+        action="store_true",
+        help="run again the finished trials that recorded an error",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -97,7 +103,14 @@ def spec_from_args(args) -> StudySpec:
     return spec
 
 
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
 def run(args) -> int:
+    # A terminated study shuts its cluster down and rebuilds its results
+    # like an interrupted one (the finished trials are already on disk).
+    signal.signal(signal.SIGTERM, _interrupt)
     if args.workers is not None and args.workers < 1:
         print("triadcal study: --workers must be at least 1", file=sys.stderr)
         return 2
@@ -111,6 +124,7 @@ def run(args) -> int:
             keep_campaigns=args.keep_campaigns,
             scratch=args.scratch,
             max_trials=args.max_trials,
+            retry_failed=args.retry_failed,
             progress=not args.quiet,
         )
     except (StudySpecError, StudyFolderError, ScenarioError, ScenarioKeyError) as exc:

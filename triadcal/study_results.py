@@ -66,6 +66,16 @@ def finished_trials(study_dir) -> set[int]:
     return done
 
 
+def failed_trials(study_dir, indices) -> set[int]:
+    """Those of the finished trials ``indices`` that have a row with an error."""
+    failed = set()
+    for i in indices:
+        errors = pq.read_table(trial_file(study_dir, i), columns=["error"]).column("error")
+        if any(e for e in errors.to_pylist()):
+            failed.add(i)
+    return failed
+
+
 def _table_bytes(table: pa.Table) -> bytes:
     sink = io.BytesIO()
     pq.write_table(table, sink)
