@@ -205,3 +205,18 @@ def test_rerun_with_other_arguments_is_refused(tmp_path):
     (tmp_path / "other" / "file.txt").write_text("x")
     with pytest.raises(StudyFolderError, match="holds no study.json"):
         prepare_study_folder(str(tmp_path / "other"), spec)
+
+
+def test_study_file_errors_name_file_line_and_column(tmp_path):
+    path = tmp_path / "s.yaml"
+    path.write_text(
+        "scenario: quick\ntrials: 2\nvary:\n  triad.preset: [qa700]\n  static.stepp: [1]\n"
+    )
+    with pytest.raises(StudySpecError, match=r"s.yaml, line 5, column 3: --vary .*static.stepp"):
+        load_study_file(str(path))
+    path.write_text("scenario: quick\ntrails: 2\n")
+    with pytest.raises(StudySpecError, match=r"s.yaml, line 2, column 1: unknown key 'trails'"):
+        load_study_file(str(path))
+    path.write_text("scenario: quick\nmethods: [direct, circle]\n")
+    with pytest.raises(StudySpecError, match=r"line 2, column 1: unknown method 'circle'"):
+        load_study_file(str(path))

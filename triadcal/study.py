@@ -258,6 +258,12 @@ class _Progress:
         self.start = time.perf_counter()
         self._draw()
 
+    def close(self) -> None:
+        """End the line if the bar stopped before the last trial."""
+        if self.enabled and self.done < self.total:
+            sys.stderr.write("\n")
+            sys.stderr.flush()
+
     def step(self, failed: bool) -> None:
         self.done += 1
         self.failed += int(failed)
@@ -413,8 +419,7 @@ def _run_tasks(
     progress,
     design_keys,
 ):
-    from distributed import as_completed
-
+    """Submit ``todo`` to a Dask cluster and collect the rows as trials finish."""
     t0 = time.perf_counter()
     client, cluster = _connect(workers, scheduler)
     try:
@@ -439,23 +444,37 @@ def _run_tasks(
             )
             futures[future] = task
         bar = _Progress(len(todo), outcome.already_done, progress)
-        last_rebuild = time.perf_counter()
-        for future in as_completed(list(futures)):
-            task = futures.pop(future)
-            try:
-                rows = future.result()
-            except Exception as exc:  # the worker died or the task was lost
-                rows = failed_rows(task, spec.methods, _error_text("worker", exc))
-            write_trial_rows(out_dir, task.index, rows)
-            failed = any(r["error"] for r in rows)
-            outcome.ran += 1
-            outcome.failed += int(failed)
-            outcome.wall_s = time.perf_counter() - start
-            bar.step(failed)
-            if time.perf_counter() - last_rebuild > RESULTS_REBUILD_INTERVAL_S:
-                write_results(out_dir, design_keys, spec.methods)
-                last_rebuild = time.perf_counter()
+        try:
+            _collect(spec, out_dir, futures, outcome, bar, start, design_keys)
+        finally:
+            bar.close()
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+def _collect(spec, out_dir, futures, outcome, bar, start, design_keys):
+    """Write each trial's rows as its future completes."""
+    from distributed import as_completed
+
+    last_rebuild, rebuild_s = time.perf_counter(), 0.0
+    for future in as_completed(list(futures)):
+        task = futures.pop(future)
+        try:
+            rows = future.result()
+        except Exception as exc:  # the worker died or the task was lost
+            rows = failed_rows(task, spec.methods, _error_text("worker", exc))
+        write_trial_rows(out_dir, task.index, rows)
+        failed = any(r["error"] for r in rows)
+        outcome.ran += 1
+        outcome.failed += int(failed)
+        outcome.wall_s = time.perf_counter() - start
+        bar.step(failed)
+        # At most every RESULTS_REBUILD_INTERVAL_S, and never more than a
+        # tenth of the time on rebuilding (large studies).
+        since = time.perf_counter() - last_rebuild
+        if since > max(RESULTS_REBUILD_INTERVAL_S, 10.0 * rebuild_s):
+            t = time.perf_counter()
+            write_results(out_dir, design_keys, spec.methods)
+            last_rebuild, rebuild_s = time.perf_counter(), time.perf_counter() - t

@@ -44,7 +44,15 @@ STUDY_FILE_KEYS = ("scenario", "trials", "methods", "seed", "correct_triad", "se
 
 
 class StudySpecError(ValueError):
-    """A study file, key or value is malformed or cannot be simulated."""
+    """A study file, key or value is malformed or cannot be simulated.
+
+    ``key`` names the study key at fault when known: ``trials``,
+    ``methods``, ``set.KEY`` or ``vary.KEY``.
+    """
+
+    def __init__(self, message: str, key: str | None = None):
+        super().__init__(message)
+        self.key = key
 
 
 @dataclass
@@ -105,15 +113,18 @@ def load_study_file(name_or_file: str) -> StudySpec:
             )
     try:
         with open(path, encoding="utf-8") as f:
-            data = yaml.safe_load(f) or {}
+            text = f.read()
+        data = yaml.safe_load(text) or {}
+        marks = _key_marks(yaml.compose(text))
     except yaml.YAMLError as exc:
         raise StudySpecError(f"{path}: not valid YAML: {exc}") from None
     if not isinstance(data, dict):
         raise StudySpecError(f"{path}: expected a mapping of {', '.join(STUDY_FILE_KEYS)}")
-    unknown = sorted(set(data) - set(STUDY_FILE_KEYS))
+    unknown = [k for k in data if k not in STUDY_FILE_KEYS]
     if unknown:
         raise StudySpecError(
-            f"{path}: unknown key(s) {', '.join(unknown)}; expected {', '.join(STUDY_FILE_KEYS)}"
+            f"{_where(path, marks, str(unknown[0]))}: unknown key {unknown[0]!r}; expected "
+            f"{', '.join(STUDY_FILE_KEYS)}"
         )
     spec = StudySpec()
     if "scenario" in data:
@@ -125,7 +136,9 @@ def load_study_file(name_or_file: str) -> StudySpec:
     for key, kind in (("trials", int), ("seed", int), ("correct_triad", bool)):
         if key in data:
             if not isinstance(data[key], kind) or (kind is int and isinstance(data[key], bool)):
-                raise StudySpecError(f"{path}: {key} must be {kind.__name__}, got {data[key]!r}")
+                raise StudySpecError(
+                    f"{_where(path, marks, key)}: {key} must be {kind.__name__}, got {data[key]!r}"
+                )
             setattr(spec, key, data[key])
     if "methods" in data:
         methods = data["methods"]
@@ -135,14 +148,44 @@ def load_study_file(name_or_file: str) -> StudySpec:
     for key in ("set", "vary"):
         table = data.get(key) or {}
         if not isinstance(table, dict):
-            raise StudySpecError(f"{path}: {key} must map scenario keys to values")
+            raise StudySpecError(f"{_where(path, marks, key)}: {key} must map keys to values")
         for k, v in table.items():
             if key == "set":
                 spec.set[str(k)] = _text(v)
             else:
                 values = v if isinstance(v, list) else split_values(str(v))
                 spec.vary[str(k)] = [_text(x) for x in values]
+    # Check it now, so an error names the file, line and column.
+    try:
+        plan_trials(spec)
+    except StudySpecError as exc:
+        raise StudySpecError(f"{_where(path, marks, exc.key)}: {exc}", exc.key) from None
+    except ValueError as exc:  # the scenario
+        raise StudySpecError(f"{_where(path, marks, 'scenario')}: {exc}") from None
     return spec
+
+
+def _key_marks(node) -> dict:
+    """(line, column), 1-based, of each top-level key of a composed YAML
+    mapping and of the keys under ``set`` and ``vary`` (as ``set.KEY``)."""
+    marks = {}
+    if isinstance(node, yaml.MappingNode):
+        for k, v in node.value:
+            marks[str(k.value)] = (k.start_mark.line + 1, k.start_mark.column + 1)
+            if k.value in ("set", "vary") and isinstance(v, yaml.MappingNode):
+                for k2, _ in v.value:
+                    marks[f"{k.value}.{k2.value}"] = (
+                        k2.start_mark.line + 1,
+                        k2.start_mark.column + 1,
+                    )
+    return marks
+
+
+def _where(path, marks, key) -> str:
+    if key in marks:
+        line, column = marks[key]
+        return f"{path}, line {line}, column {column}"
+    return path
 
 
 def _text(value) -> str:
@@ -166,19 +209,21 @@ def parse_assignment(text: str, option: str) -> tuple[str, str]:
 def check_spec(spec: StudySpec) -> None:
     """Raise ``StudySpecError`` for a spec that cannot run."""
     if spec.trials < 1:
-        raise StudySpecError(f"trials must be at least 1, got {spec.trials}")
+        raise StudySpecError(f"trials must be at least 1, got {spec.trials}", "trials")
     if not spec.methods:
-        raise StudySpecError("no methods given")
+        raise StudySpecError("no methods given", "methods")
     for m in spec.methods:
         if m not in METHODS:
-            raise StudySpecError(f"unknown method {m!r}; expected one of {', '.join(METHODS)}")
+            raise StudySpecError(
+                f"unknown method {m!r}; expected one of {', '.join(METHODS)}", "methods"
+            )
     if len(set(spec.methods)) != len(spec.methods):
-        raise StudySpecError(f"a method is repeated in {spec.methods}")
+        raise StudySpecError(f"a method is repeated in {spec.methods}", "methods")
     for key, values in spec.vary.items():
         if not values or any(v == "" for v in values):
-            raise StudySpecError(f"--vary {key}: give values, e.g. {key}=V1,V2")
+            raise StudySpecError(f"--vary {key}: give values, e.g. {key}=V1,V2", f"vary.{key}")
         if key in spec.set:
-            raise StudySpecError(f"key {key!r} is both set and varied")
+            raise StudySpecError(f"key {key!r} is both set and varied", f"vary.{key}")
 
 
 def base_scenario(spec: StudySpec) -> Scenario:
@@ -193,7 +238,7 @@ def _parse(scenario, key, text, option):
     try:
         return parse_value(scenario, key, text)
     except ScenarioKeyError as exc:
-        raise StudySpecError(f"{option} {exc}") from None
+        raise StudySpecError(f"{option} {exc}", f"{option.lstrip('-')}.{key}") from None
 
 
 def design_points(spec: StudySpec, base: Scenario) -> list[tuple[dict, Scenario]]:
@@ -204,7 +249,7 @@ def design_points(spec: StudySpec, base: Scenario) -> list[tuple[dict, Scenario]
     for k, values in zip(keys, parsed):
         shown = [display_value(v) for v in values]
         if len(set(shown)) != len(shown):
-            raise StudySpecError(f"--vary {k}: a value is repeated in {shown}")
+            raise StudySpecError(f"--vary {k}: a value is repeated in {shown}", f"vary.{k}")
     points = []
     for combo in itertools.product(*parsed):
         scenario = base
