@@ -176,9 +176,9 @@ def test_bad_study_arguments_are_clear_errors():
         plan_trials(StudySpec(scenario="quick", trials=1, vary={"triad.presett": ["qa700"]}))
     with pytest.raises(StudySpecError, match="unknown method"):
         plan_trials(StudySpec(scenario="quick", trials=1, methods=["circle"]))
-    # 2 kHz does not divide the 1 kHz plant rate: refused before anything runs.
-    with pytest.raises(StudySpecError, match=r"design point ad.sample_rate_hz=2000.0"):
-        plan_trials(StudySpec(scenario="quick", trials=1, vary={"ad.sample_rate_hz": ["2000"]}))
+    # A 2 kHz A/D is no whole number of 1 ms plant steps: refused before anything runs.
+    with pytest.raises(StudySpecError, match=r"design point ad.sample_period=0.0005"):
+        plan_trials(StudySpec(scenario="quick", trials=1, vary={"ad.sample_period": ["0.0005"]}))
 
 
 def test_shipped_studies_plan():
@@ -187,12 +187,13 @@ def test_shipped_studies_plan():
     design = load_study_file("design")
     tasks = plan_trials(design)
     assert len(tasks) == 4 * design.trials
-    assert {(t.design["triad.preset"], t.design["ad.sample_rate_hz"]) for t in tasks} == {
-        ("qa700", 500.0),
-        ("qa700", 2000.0),
-        ("qa3000", 500.0),
-        ("qa3000", 2000.0),
+    assert {(t.design["triad.preset"], t.design["ad.sample_period"]) for t in tasks} == {
+        ("qa700", 0.002),
+        ("qa700", 0.0005),
+        ("qa3000", 0.002),
+        ("qa3000", 0.0005),
     }
+    assert all(t.scenario.plant_time_step_s == 0.0005 for t in tasks)
 
 
 def test_rerun_with_other_arguments_is_refused(tmp_path):

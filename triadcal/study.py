@@ -35,7 +35,7 @@ import time
 import traceback
 from dataclasses import dataclass
 
-from kinematics.atomic_io import write_text_atomic
+from formats.atomic import write_text_atomic
 from triadcal.study_results import (
     failed_trials,
     finished_trials,
