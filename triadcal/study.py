@@ -319,7 +319,7 @@ def _connect(workers: int | None, scheduler: str | None):
         n_workers=workers or os.cpu_count() or 1,
         threads_per_worker=1,
         processes=True,
-        dashboard_address=None,
+        dashboard_address=":0",  # any free port: no clash with other clusters
         silence_logs=logging.ERROR,
     )
     return Client(cluster), cluster
