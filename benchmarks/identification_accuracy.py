@@ -5,13 +5,14 @@ Usage::
     python benchmarks/identification_accuracy.py CAMPAIGN_DIR
     python benchmarks/identification_accuracy.py --synthetic OUT_DIR   # closed-form campaign
 
-Prints, per joint and centre-of-rotation method, the axis error (mrad) and
-the point error (mm) against truth.yaml, the estimators' own standard
-deviations, the triad-to-encoder lag used (ms) and the identification wall
-time. Every method uses the lag that minimises the direct fit's residual;
-the paper's methods also run as in the paper, with no lag ("-nolag").
-Targets (project issue 4): axis <= 0.3 mrad; paper's methods <= 3 mm
-(Canepa et al., sec. 4); direct <= 0.5 mm; all tests identified in < 10 s.
+Prints one table, per joint and method (the whole-campaign fit
+``campaign`` and the per-joint ``direct`` and paper's methods): the axis
+error (mrad) and the point error (mm) against truth.yaml, the reported
+standard deviations, error / std, the Cramer-Rao bound of the white noise
+(``campaign`` only), the triad-to-encoder lag used (ms) and the wall time;
+then RMS and max per method. The per-joint methods use the lag that
+minimises the direct fit's residual; the paper's methods also run as in the
+paper, with no lag ("-nolag").
 """
 
 from __future__ import annotations
@@ -96,25 +97,47 @@ def main(argv=None):
         ap.error(f"{args.campaign}: no truth.yaml, nothing to compare against")
     print(f"campaign {args.campaign}: {len(cam.tests)} tests, read in {t_read:.2f} s")
     print(
-        f"{'joint':>5} {'method':>22} {'axis mrad':>10} {'std mrad':>9} {'point mm':>9} "
-        f"{'std mm':>8} {'lag ms':>7} {'time s':>7}"
+        f"{'joint':>5} {'method':>24} {'axis mrad':>9} {'std':>7} {'err/std':>7} {'crlb':>7}"
+        f" {'point mm':>9} {'std':>7} {'err/std':>7} {'crlb':>7} {'lag ms':>6} {'time s':>7}"
     )
-    runs = [(m, None) for m in METHODS] + [(m, 0.0) for m in METHODS if m != "direct"]
+    paper = [m for m in METHODS if m not in ("direct", "campaign")]
+    runs = [(m, None) for m in METHODS] + [(m, 0.0) for m in paper]
+    summary = []
     for method, delay in runs:
         t0 = time.perf_counter()
         estimates = identify_campaign(cam, method, IdentifyOptions(accel_delay_s=delay))
         wall = time.perf_counter() - t0
         label = method + ("-nolag" if delay == 0.0 else "")
+        axis_err, point_err = [], []
         for e in estimates:
             tj = cam.truth.joint(e.joint)
-            axis_mrad = 1e3 * angle_between(e.direction, tj.axis_direction)
-            point_mm = 1e3 * np.linalg.norm(e.point - tj.axis_point)
+            ea = angle_between(e.direction, tj.axis_direction)
+            ep = float(np.linalg.norm(e.point - tj.axis_point))
+            axis_err.append(ea)
+            point_err.append(ep)
+            fit = getattr(e, "campaign_fit", None)
+            if fit is not None:
+                ca = f"{1e3 * np.sqrt(np.trace(fit.direction_crlb[e.joint])):>7.4f}"
+                cp = f"{1e3 * np.sqrt(np.trace(fit.point_crlb[e.joint])):>7.4f}"
+            else:
+                ca = cp = f"{'-':>7}"
             print(
-                f"{e.joint:>5} {label:>22} {axis_mrad:>10.4f} {1e3 * e.direction_std_rad:>9.4f} "
-                f"{point_mm:>9.4f} {1e3 * e.point_std_m:>8.4f} {1e3 * e.centre.delay_s:>7.2f} "
-                f"{e.wall_time_s:>7.3f}"
+                f"{e.joint:>5} {label:>24} {1e3 * ea:>9.4f} {1e3 * e.direction_std_rad:>7.4f}"
+                f" {ea / e.direction_std_rad:>7.2f} {ca} {1e3 * ep:>9.4f}"
+                f" {1e3 * e.point_std_m:>7.4f} {ep / e.point_std_m:>7.2f} {cp}"
+                f" {1e3 * e.centre.delay_s:>6.2f} {e.wall_time_s:>7.3f}"
             )
-        print(f"{'all':>5} {label:>22} {'':>10} {'':>9} {'':>9} {'':>8} {'':>7} {wall:>7.3f}")
+        summary.append((label, axis_err, point_err, wall))
+    print()
+    print(
+        f"{'method':>24} {'axis rms mrad':>13} {'max':>7} {'point rms mm':>12} {'max':>7} {'time s':>7}"
+    )
+    for label, ea, ep, wall in summary:
+        ea, ep = 1e3 * np.asarray(ea), 1e3 * np.asarray(ep)
+        print(
+            f"{label:>24} {np.sqrt(np.mean(ea**2)):>13.4f} {ea.max():>7.4f}"
+            f" {np.sqrt(np.mean(ep**2)):>12.4f} {ep.max():>7.4f} {wall:>7.2f}"
+        )
 
 
 if __name__ == "__main__":

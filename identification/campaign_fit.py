@@ -56,6 +56,7 @@ Units: m, rad, s, m/s^2; lines in S0. Formats: docs/formats/campaign.md.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 
@@ -78,6 +79,11 @@ LOWPASS_HZ = 4.0
 
 #: Order of that Butterworth filter (run forward and backward).
 LOWPASS_ORDER = 4
+
+#: Rows within this many low-pass periods of a place where the encoder
+#: smoothing misses the motion are left out (assumption: the filter's
+#: response to a step has settled to well below the noise by then).
+REACH_PERIODS = 1.5
 
 #: Batch length for the residuals' long-run variance, s (assumption: longer
 #: than the encoder smoothing window and the arm's ringing, short against a
@@ -529,7 +535,7 @@ def _prepare_dynamic(rec, ref, cpr, options):
     t, y = t[inside], y[inside]
     sos = butter(LOWPASS_ORDER, options.lowpass_hz, fs=rate, output="sos")
     # Leave out rows the filter carries a rough place (or the record's ends) into.
-    reach = 1.5 / options.lowpass_hz
+    reach = REACH_PERIODS / options.lowpass_hz
     rough_t = m.t[m.rough]
     keep = np.ones(t.size, dtype=bool)
     if rough_t.size:
@@ -623,6 +629,8 @@ def fit_campaign(campaign, start, options=None):
         robot.joints, joints, dyn_joints, start, options, campaign.sensor.local_gravity_m_s2
     )
     x = prob.build(statics, dynamics)
+    for g in statics:
+        g.var = g.var + _quantisation_variance(prob, x, g, 2 * np.pi / cpr)
     groups = statics + dynamics
     sigma = {g.test: _white_sigma(g) for g in groups}
     robust = {g.test: np.ones(g.y.shape) for g in groups}
@@ -650,6 +658,21 @@ def fit_campaign(campaign, start, options=None):
     result = _result(prob, x, _inverse(h), _inverse(h_white), groups, inflation)
     result.iterations = iterations
     return result
+
+
+def _quantisation_variance(prob, x, g, resolution_rad):
+    """Variance (W, 3) that the encoders' quantisation adds to still-window
+    means, (m/s^2)^2: within a window the counts do not change, so the floor
+    of each joint's angle (uniform over one count, variance h^2 / 12, h in
+    rad) does not average out; it moves the modelled gravity by
+    dy/dq_j h_j."""
+    base = prob.readings(x, prob.forces(x, g), g.test)[0]
+    var = np.zeros_like(base)
+    for j, h in enumerate(resolution_rad):
+        moved = dataclasses.replace(g, dq=g.dq + np.eye(g.dq.shape[1])[j] * 1e-6)
+        slope = (prob.readings(x, prob.forces(x, moved), g.test)[0] - base) / 1e-6
+        var += slope**2 * h**2 / 12.0
+    return var
 
 
 def _white_sigma(g):
@@ -872,8 +895,6 @@ def identify_with_campaign_fit(campaign, options):
         In joint order, ``method="campaign"``; ``.campaign_fit`` holds the
         whole :class:`CampaignFit`.
     """
-    import dataclasses
-
     from identification.identify import identify_joint
 
     t0 = time.perf_counter()

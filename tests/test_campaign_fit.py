@@ -1,0 +1,154 @@
+"""The whole-campaign fit against closed-form campaigns with known answers."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from formats.campaign import Campaign
+from identification.campaign_fit import CampaignFitOptions
+from identification.chain_model import chain_poses, triad_specific_force
+from identification.identify import IdentifyOptions, identify_campaign
+from identification.synthetic import SyntheticProtocol, synthetic_campaign
+from kinematics.transforms import angle_between
+from tests.distorted_triad import distorted_campaign
+
+G = 9.80665
+F0 = G * np.array([0.2, -0.3, 0.93]) / np.linalg.norm([0.2, -0.3, 0.93])
+LINES = [
+    (np.array([0.9, 0.3, 0.3]), np.array([0.1, -0.4, -0.5])),
+    (np.array([-0.2, 0.95, 0.2]), np.array([0.3, 0.1, -0.45])),
+    (np.array([0.3, -0.1, 0.9]), np.array([-0.35, 0.2, -0.2])),
+]
+LINES = [(z / np.linalg.norm(z), p) for z, p in LINES]
+# A QA700-like triad (Canepa et al., Table 1): symmetric gain error of a few
+# 1e-4, second order near its 4.8e-6 s^2/m bound, bias of tens of mm/s^2.
+TRIAD = dict(
+    gain=np.eye(3) + np.array([[2e-4, 3e-4, -2e-4], [3e-4, -1.5e-4, 1e-4], [-2e-4, 1e-4, 1e-4]]),
+    second_order=np.array([4e-6, -3e-6, 2e-6]),
+    bias=np.array([0.05, -0.03, 0.02]),
+)
+NOISE = 0.5e-3  # m/s^2 per sample, the paper's environmental noise (sec. 4)
+PROTOCOL = SyntheticProtocol(
+    n_steps=24, settle_s=0.2, collect_s=1.0, settle_amplitude_m_s2=0.0, rest_s=1.0, f0_hz=0.25
+)
+
+
+def _campaign(seed=1, lag_s=0.0005, d=0.0185, spikes=0):
+    robot, sensor, tests, truth = distorted_campaign(
+        LINES, f0=F0, d=d, triad=TRIAD, noise_std=NOISE, seed=seed, lag_s=lag_s, protocol=PROTOCOL
+    )
+    if spikes:
+        rng = np.random.default_rng(seed + 100)
+        rec = tests[1]  # joint 1's dynamic test
+        acc = rec.accel.copy()
+        at = rng.choice(acc.shape[0], spikes, replace=False)
+        acc[at, rng.integers(0, 3, spikes)] += 3.0  # m/s^2, short knocks
+        tests[1] = dataclasses.replace(rec, accel=acc)
+    return Campaign(path="synthetic", robot=robot, sensor=sensor, tests=tests, truth=truth, raw={})
+
+
+def test_generator_agrees_with_the_synthetic_module():
+    # Ideal triad: the whole-vector generator gives the synthetic module's readings.
+    ideal = dict(gain=np.eye(3), second_order=np.zeros(3), bias=np.zeros(3))
+    _, _, tests, _ = distorted_campaign(
+        LINES, f0=F0, d=0.0182, triad=ideal, noise_std=0.0, seed=0, protocol=PROTOCOL
+    )
+    _, _, ref, _ = synthetic_campaign(LINES, f0=F0, percussion_offset_m=0.0182, protocol=PROTOCOL)
+    for a, b in zip(tests, ref):
+        np.testing.assert_allclose(a.accel, b.accel, atol=1e-12)
+
+
+def test_chain_model_against_finite_differences_of_poses():
+    # Specific force of the chain model against second differences of the
+    # sensing points' positions (an independent route to the accelerations).
+    rng = np.random.default_rng(0)
+    z = rng.normal(size=(5, 3))
+    z /= np.linalg.norm(z, axis=1)[:, None]
+    p = 0.3 * rng.normal(size=(5, 3))
+
+    def q(t):
+        return np.stack([0.3 * np.sin(1.3 * t + i) + 0.1 * i * t**2 for i in range(5)], axis=-1)
+
+    t, h, d = np.array([0.4, 1.1, 2.0]), 1e-4, 0.02
+    f0 = np.array([0.0, 0.0, G])
+
+    def points(tt):
+        rot, org, _, _ = chain_poses(z, p, q(tt))
+        return org[:, None, :] + np.einsum("nij,kj->nki", rot, d * np.eye(3)), rot
+
+    x0, rot = points(t)
+    acc = (points(t + h)[0] - 2 * x0 + points(t - h)[0]) / h**2
+    expected = np.einsum("nji,j->ni", rot, f0)[:, None, :] + np.einsum("nji,nkj->nki", rot, acc)
+    qd = (q(t + h) - q(t - h)) / (2 * h)
+    qdd = (q(t + h) - 2 * q(t) + q(t - h)) / h**2
+    got = triad_specific_force(z, p, f0, d, q(t), qd, qdd)
+    # Second differences at h = 1e-4 s: truncation ~ h^2 |d4x/dt4|, rounding ~ eps |x| / h^2.
+    np.testing.assert_allclose(got, expected, atol=1e-6)
+
+
+@pytest.fixture(scope="module")
+def distorted_fit():
+    cam = _campaign()
+    return cam, identify_campaign(cam, "campaign")
+
+
+def test_lines_within_reported_uncertainty(distorted_fit):
+    cam, estimates = distorted_fit
+    for e in estimates:
+        tj = cam.truth.joint(e.joint)
+        ea = angle_between(e.direction, tj.axis_direction)
+        ep = np.linalg.norm(e.point - tj.axis_point)
+        # 4 sigma of the reported (2-D) uncertainty.
+        assert ea < 4 * e.direction_std_rad, (e.joint, ea, e.direction_std_rad)
+        assert ep < 4 * e.point_std_m, (e.joint, ep, e.point_std_m)
+        # The data are informative: white noise of 0.5 mm/s^2 over ~1e4
+        # samples a test leaves micro-radians and micrometres.
+        assert e.direction_std_rad < 3e-5 and e.point_std_m < 3e-5
+
+
+def test_triad_lag_and_percussion_offset_recovered(distorted_fit):
+    cam, estimates = distorted_fit
+    fit = estimates[0].campaign_fit
+    assert abs(fit.lag_s - 0.0005) < 4 * fit.lag_std_s + 1e-6
+    assert abs(fit.percussion_offset_m - 0.0185) < 4 * fit.percussion_offset_std_m
+    # d moved from its prior (18.2 +- 0.25 mm) towards the truth.
+    assert fit.percussion_offset_std_m < 0.00025
+    np.testing.assert_allclose(fit.bias, TRIAD["bias"], atol=2e-3)
+    np.testing.assert_allclose(fit.gain, TRIAD["gain"], atol=1e-4)
+    # The covariance's white-noise part never exceeds the whole.
+    for j in fit.joints:
+        assert np.trace(fit.point_crlb[j]) <= np.trace(fit.point_cov[j]) * (1 + 1e-9)
+        assert fit.dominant_source[j]
+
+
+def test_per_joint_direct_is_biased_by_the_gain(distorted_fit):
+    # The same data through the per-joint direct method: its axes carry the
+    # triad's gain error (a few 1e-4), far beyond the campaign fit's.
+    cam, estimates = distorted_fit
+    direct = identify_campaign(cam, "direct")
+    worst_direct = max(
+        angle_between(e.direction, cam.truth.joint(e.joint).axis_direction) for e in direct
+    )
+    worst = max(
+        angle_between(e.direction, cam.truth.joint(e.joint).axis_direction) for e in estimates
+    )
+    assert worst < worst_direct / 3
+
+
+def test_robust_loss_survives_spikes():
+    cam = _campaign(seed=2, spikes=40)
+    options = IdentifyOptions(campaign=CampaignFitOptions(loss="huber"))
+    robust = identify_campaign(cam, "campaign", options)
+    plain = identify_campaign(cam, "campaign")
+    e_r = np.linalg.norm(robust[0].point - cam.truth.joint(1).axis_point)
+    e_p = np.linalg.norm(plain[0].point - cam.truth.joint(1).axis_point)
+    assert e_r < 4 * robust[0].point_std_m, (e_r, robust[0].point_std_m)
+    assert e_r < e_p
+
+
+def test_unknown_loss_is_refused():
+    with pytest.raises(ValueError, match="unknown loss"):
+        identify_campaign(
+            _campaign(), "campaign", IdentifyOptions(campaign=CampaignFitOptions(loss="l2"))
+        )
