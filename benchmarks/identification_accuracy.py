@@ -130,7 +130,8 @@ def main(argv=None):
         summary.append((label, axis_err, point_err, wall))
     print()
     print(
-        f"{'method':>24} {'axis rms mrad':>13} {'max':>7} {'point rms mm':>12} {'max':>7} {'time s':>7}"
+        f"{'method':>24} {'axis rms mrad':>13} {'max':>7} {'point rms mm':>12} {'max':>7}"
+        f" {'time s':>7}"
     )
     for label, ea, ep, wall in summary:
         ea, ep = 1e3 * np.asarray(ea), 1e3 * np.asarray(ep)
