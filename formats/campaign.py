@@ -1,9 +1,11 @@
-"""Reader of a calibration campaign folder (format ``triadcal-campaign/1``).
+"""Reader, writer and constants of a campaign folder (format ``triadcal-campaign/1``).
 
-The one path by which simulated and real data enter the identification. The
-contract is ``formats/campaign.md`` of the design notes: ``campaign.yaml``,
-``<test>.accel.csv`` and ``<test>.joints.csv`` for every test, and an optional
-``truth.yaml``.
+Documented in ``docs/formats/campaign.md``. The one path by which simulated
+and real data enter the identification: ``campaign.yaml``, then for every
+test ``<test>.accel.csv`` and ``<test>.joints.csv`` (or ``.parquet`` files
+with the same columns), and an optional ``truth.yaml`` (``formats.truth``).
+Tables are read by ``formats.campaign_table``; the data checks and their
+thresholds are in ``formats.campaign_checks``.
 
 Units and frames
 ----------------
@@ -12,21 +14,26 @@ joint readings in integer encoder counts from each joint's zero; joints are
 numbered 1..n from the base. Truth lines are in S0, the sensor frame at the
 reference configuration q_ref.
 
-Every malformed input raises :class:`CampaignFormatError` whose message names
-the file, the line (1-based, the header is line 1) and the column where
-known, and what was expected. Suspicious but usable data (accelerometer
-samples that look clipped) raise a :class:`CampaignWarning`.
+Every malformed input, and data that would give a wrong answer (readings in
+the wrong unit, absurd values, a gap in a dynamic test's motion), raises
+:class:`CampaignFormatError` whose message names the file, the line (1-based,
+the header is line 1) and the column where known, and what was expected.
+Suspicious but usable data (samples that look clipped, gaps that only remove
+still windows) raise a :class:`CampaignWarning`.
+
+Writing is atomic: files through a temporary name and a rename, a whole
+campaign folder built under a temporary name beside its destination.
 """
 
 from __future__ import annotations
 
 import os
 import shutil
-import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from formats import campaign_checks as checks
 from formats import yaml_lines as yl
 from formats.atomic import (
     check_output_folder,
@@ -34,53 +41,18 @@ from formats.atomic import (
     temporary_folder_beside,
     write_text_atomic,
 )
+from formats.campaign_errors import CampaignFormatError
+from formats.campaign_errors import CampaignWarning as CampaignWarning  # part of this API
+from formats.campaign_table import read_table
 from formats.truth import TRUTH_FILE, Truth, TruthFormatError, write_truth
 from formats.truth import read_truth as read_truth_file
 
 FORMAT = "triadcal-campaign/1"
 CAMPAIGN_FILE = "campaign.yaml"
-
-#: Largest lasting excursion (counts) of a joint that is not under test:
-#: its readings, after a running median over HELD_JOINT_MEDIAN_S, may stray
-#: this far from the first reading. Assumption: a held hydraulic joint gives
-#: a little under the reaction of the moving one (the simulated Sarcos-like
-#: arm: up to ~30 counts in the 150 deg, 0.5 Hz dynamic test, a few counts in
-#: static tests); 50 counts (0.8 mrad at 400,000 counts/rev) moves a triad
-#: 0.5 m away by 0.4 mm. Beyond that the test is not a one-joint test.
-MAX_OTHER_JOINT_MOTION_COUNTS = 50
-
-#: Window (s) of that running median: it passes the lasting deflection and
-#: removes the oil-column ringing (tens of Hz) that a sudden start excites.
-HELD_JOINT_MEDIAN_S = 0.1
-
-#: A held joint whose raw readings stray more than this many times
-#: MAX_OTHER_JOINT_MOTION_COUNTS is reported even if the median does not.
-HELD_JOINT_RAW_FACTOR = 10
-
-#: A joint under test whose readings span no more than this many counts is
-#: reported as never moved. Assumption (well above encoder dither).
-MIN_TEST_JOINT_MOTION_COUNTS = 10
-
-#: In a static test, if the low-passed specific force changes by less than
-#: this much (m/s^2) over the whole test, gravity cannot see the joint's axis
-#: (the axis is near vertical). Assumption: 0.1 m/s^2 is ~1 % of g, i.e. an
-#: axis within ~0.6 deg of vertical over a 60 deg sweep.
-MIN_STATIC_CHANGE_M_S2 = 0.1
-
-#: Consecutive identical samples at a column's extreme value that are
-#: reported as clipped. Assumption.
-SATURATION_RUN_LENGTH = 5
-
-
-class CampaignFormatError(ValueError):
-    """A campaign folder does not follow ``triadcal-campaign/1``.
-
-    The message names the file, the line and/or column, and what was expected.
-    """
-
-
-class CampaignWarning(UserWarning):
-    """Suspicious but readable campaign data (e.g. clipped accelerometer)."""
+#: Columns of ``<test>.accel.csv``: time (s), specific force (m/s^2, S) ...
+ACCEL_COLUMNS = ("t", "ax", "ay", "az")
+#: ... and the triad's temperature (deg C), optional.
+ACCEL_OPTIONAL_COLUMNS = ("temperature",)
 
 
 @dataclass
@@ -137,12 +109,16 @@ class SensorInfo:
         One standard deviation of d (m).
     local_gravity_m_s2 : float
         Magnitude of gravity (m/s^2) where the data was taken.
+    range_m_s2 : float or None
+        Full scale (m/s^2) of the triad and its A/D, when the campaign states
+        it: no reading can be larger in magnitude.
     """
 
     name: str
     percussion_offset_m: float
     percussion_offset_std_m: float
     local_gravity_m_s2: float
+    range_m_s2: float | None = None
 
 
 @dataclass
@@ -167,6 +143,9 @@ class TestRecord:
         Joint sample times (s) on the same clock, strictly increasing.
     counts : ndarray, shape (M, n), int64
         Joint readings (counts) of all joints.
+    gaps : list of formats.campaign_checks.Gap
+        Stretches without samples found in either file (empty for data
+        written here).
     """
 
     __test__ = False  # not a pytest test class
@@ -179,6 +158,7 @@ class TestRecord:
     temperature: np.ndarray | None
     t_joints: np.ndarray
     counts: np.ndarray
+    gaps: list = field(default_factory=list)
 
 
 @dataclass
@@ -224,215 +204,37 @@ class Campaign:
         return sorted(static & dynamic)
 
 
-# --------------------------------------------------------------------------
-# YAML reading
-# --------------------------------------------------------------------------
-
-
-# --------------------------------------------------------------------------
-# CSV reading
-# --------------------------------------------------------------------------
-
-
-def _scan_for_bad_line(text, fname, columns):
-    """Slow path: find the first malformed data line and raise."""
-    ncol = len(columns)
-    for lineno, line in enumerate(text.split("\n")[1:], start=2):
-        line = line.rstrip("\r")
-        if line.strip() == "":
-            continue
-        fields = line.split(",")
-        if len(fields) != ncol:
-            raise CampaignFormatError(
-                f"{fname}: line {lineno}: expected {ncol} comma-separated fields "
-                f"({','.join(columns)}), found {len(fields)}"
-            )
-        for j, fstr in enumerate(fields):
-            try:
-                float(fstr)
-            except ValueError:
-                raise CampaignFormatError(
-                    f"{fname}: line {lineno}, column {j + 1} ('{columns[j]}'): "
-                    f"expected a number, found {fstr.strip()!r}"
-                ) from None
-    raise CampaignFormatError(f"{fname}: could not parse the data rows (no single bad line found)")
-
-
-def read_csv_table(path, required, optional=()):
-    """Read a comma-separated table with a header line.
-
-    Parameters
-    ----------
-    path : str
-        CSV file.
-    required : sequence of str
-        Column names that must be present.
-    optional : sequence of str
-        Column names that may be present.
-
-    Returns
-    -------
-    columns : dict of str -> ndarray, shape (rows,)
-        float64 values of every known column found.
-
-    Raises
-    ------
-    CampaignFormatError
-        Missing file or column, unknown column, a line with the wrong number
-        of fields, a field that is not a number, NaN or infinity. The message
-        names the file, line (header = line 1) and column.
-    """
-    fname = os.path.basename(path)
-    text = yl.read_text(path, CampaignFormatError)
-    nl = text.find("\n")
-    header_line = (text if nl < 0 else text[:nl]).rstrip("\r")
-    header = [h.strip() for h in header_line.split(",")]
-    if header == [""]:
-        raise CampaignFormatError(f"{fname}: line 1: expected a header line '{','.join(required)}'")
-    for j, h in enumerate(header):
-        if h not in required and h not in optional:
-            raise CampaignFormatError(
-                f"{fname}: line 1, column {j + 1}: unexpected column '{h}' "
-                f"(expected {', '.join(list(required) + list(optional))})"
-            )
-        if header.index(h) != j:
-            raise CampaignFormatError(
-                f"{fname}: line 1, column {j + 1}: column '{h}' appears twice"
-            )
-    for r in required:
-        if r not in header:
-            raise CampaignFormatError(f"{fname}: line 1: missing required column '{r}'")
-    ncol = len(header)
-    body = "" if nl < 0 else text[nl + 1 :]
-    body = body.rstrip()
-    if body == "":
-        raise CampaignFormatError(f"{fname}: no data rows after the header")
-    # Fast path: count fields per line from the byte layout, parse with numpy.
-    raw = np.frombuffer(body.encode("utf-8"), dtype=np.uint8)
-    newlines = np.flatnonzero(raw == 10)
-    comma_at = np.flatnonzero(raw == 44)
-    nrows = newlines.size + 1
-    per_line = np.diff(np.searchsorted(comma_at, np.concatenate(([0], newlines, [raw.size]))))
-    if np.any(per_line != ncol - 1):
-        _scan_for_bad_line(text, fname, header)
-    with warnings.catch_warnings():
-        warnings.simplefilter("error", DeprecationWarning)
-        try:
-            values = np.fromstring(body.replace("\n", ","), sep=",")
-        except (DeprecationWarning, ValueError):
-            values = None
-    if values is None or values.size != nrows * ncol:
-        _scan_for_bad_line(text, fname, header)
-    values = values.reshape(nrows, ncol)
-    bad = ~np.isfinite(values)
-    if bad.any():
-        row, col = np.argwhere(bad)[0]
-        raise CampaignFormatError(
-            f"{fname}: line {row + 2}, column {col + 1} ('{header[col]}'): "
-            f"expected a finite number, found {values[row, col]}"
-        )
-    return {h: values[:, j] for j, h in enumerate(header)}
-
-
-def _check_increasing(t, fname):
-    d = np.diff(t)
-    if np.any(d <= 0):
-        i = int(np.flatnonzero(d <= 0)[0])
-        raise CampaignFormatError(
-            f"{fname}: line {i + 3}, column 1 ('t'): time must strictly increase, "
-            f"found {t[i + 1]!r} after {t[i]!r}"
-        )
-
-
-def _warn_saturation(accel, fname, names, run_length):
-    """Warn about runs of identical samples at a column's extreme value.
-
-    A run is reported when it is at least ``run_length`` samples long, sits
-    at the column's maximum or minimum, has samples on both sides, and both
-    neighbouring samples are more than ten typical (median non-zero) sample
-    steps away from it: a flat top reached and left steeply, as an A/D or
-    amplifier clip looks, rather than the quantized dither of a still sensor
-    or a rest at the start or end of a record.
-    """
-    for k, name in enumerate(names):
-        x = accel[:, k]
-        steps = np.abs(np.diff(x))
-        nz = steps[steps > 0]
-        if nz.size == 0:
-            continue
-        typical = float(np.median(nz))
-        for extreme in (x.max(), x.min()):
-            at = x == extreme
-            if at.sum() < run_length:
-                continue
-            edges = np.diff(np.concatenate(([0], at.astype(np.int8), [0])))
-            starts = np.flatnonzero(edges == 1)
-            stops = np.flatnonzero(edges == -1)
-            for s, e in zip(starts, stops):
-                if e - s < run_length or s == 0 or e == x.size:
-                    continue
-                if min(abs(x[s - 1] - extreme), abs(x[e] - extreme)) > 10.0 * typical:
-                    warnings.warn(
-                        f"{fname}: lines {s + 2}-{e + 1}, column '{name}': {e - s} identical "
-                        f"samples at the column's extreme {float(extreme)!r} m/s^2; the accelerometer "
-                        f"may be saturated or clipped there",
-                        CampaignWarning,
-                        stacklevel=3,
-                    )
-                    break
-
-
-def _static_change(t, accel, chunk_s=0.5):
-    """Largest distance (m/s^2) between per-chunk medians of a static test."""
-    span = t[-1] - t[0]
-    nchunk = max(1, int(span / chunk_s))
-    edges = np.searchsorted(t, t[0] + np.arange(nchunk + 1) * (span / nchunk))
-    meds = []
-    for a, b in zip(edges[:-1], edges[1:]):
-        if b > a:
-            meds.append(np.median(accel[a:b], axis=0))
-    meds = np.array(meds)
-    if len(meds) < 2:
-        return 0.0
-    centre = np.median(meds, axis=0)
-    return float(2.0 * np.max(np.linalg.norm(meds - centre, axis=1)))
-
-
-def _running_median(values, t, window_s):
-    """Running median of ``values`` over ``window_s`` seconds of samples at
-    the times ``t`` (s)."""
-    from scipy.ndimage import median_filter
-
-    step = float(np.median(np.diff(t))) if len(t) > 1 else window_s
-    size = max(1, int(round(window_s / step)) | 1)
-    return median_filter(values, size=size, mode="nearest")
-
-
 def read_test(
     folder,
     name,
     joint,
     kind,
     robot,
+    sensor=None,
     *,
-    max_other_joint_motion_counts=MAX_OTHER_JOINT_MOTION_COUNTS,
-    min_test_joint_motion_counts=MIN_TEST_JOINT_MOTION_COUNTS,
-    min_static_change_m_s2=MIN_STATIC_CHANGE_M_S2,
-    saturation_run_length=SATURATION_RUN_LENGTH,
+    max_other_joint_motion_counts=checks.MAX_OTHER_JOINT_MOTION_COUNTS,
+    min_test_joint_motion_counts=checks.MIN_TEST_JOINT_MOTION_COUNTS,
+    min_static_change_m_s2=checks.MIN_STATIC_CHANGE_M_S2,
+    saturation_run_length=checks.SATURATION_RUN_LENGTH,
+    check_gravity=True,
 ):
-    """Read and check one test's two CSV files.
+    """Read and check one test's two data files.
 
     Parameters
     ----------
     folder : str
         Campaign folder.
     name : str
-        File stem (``<name>.accel.csv``, ``<name>.joints.csv``).
+        File stem: ``<name>.accel.csv`` and ``<name>.joints.csv`` (or
+        ``.parquet`` files with the same columns).
     joint : int
         1-based joint under test.
     kind : str
         ``"static"`` or ``"dynamic"``.
     robot : RobotInfo
+    sensor : SensorInfo, optional
+        For the gravity (units) check and the A/D range; without it those
+        two checks are skipped.
     max_other_joint_motion_counts : int
         Largest lasting excursion (counts) allowed on joints other than
         ``joint``, after a running median over ``HELD_JOINT_MEDIAN_S``; raw
@@ -445,78 +247,74 @@ def read_test(
         0 to disable.
     saturation_run_length : int
         Length of identical-extreme runs reported as clipping (warning).
+    check_gravity : bool
+        Refuse readings whose magnitude at rest is not local gravity.
 
     Returns
     -------
     TestRecord
+
+    Raises
+    ------
+    CampaignFormatError
+        See ``docs/formats/campaign.md``; the message names file, line, column.
+
+    Warns
+    -----
+    CampaignWarning
+        Clipped samples; gaps in time that leave the test usable.
     """
     n = robot.joints
-    afile = f"{name}.accel.csv"
-    jfile = f"{name}.joints.csv"
-    acc = read_csv_table(os.path.join(folder, afile), ["t", "ax", "ay", "az"], ["temperature"])
     qnames = [f"q{i}" for i in range(1, n + 1)]
-    jt = read_csv_table(os.path.join(folder, jfile), ["t"] + qnames)
-    _check_increasing(acc["t"], afile)
-    _check_increasing(jt["t"], jfile)
-    q = np.column_stack([jt[c] for c in qnames])
-    frac = q != np.round(q)
-    if frac.any():
-        row, col = np.argwhere(frac)[0]
-        raise CampaignFormatError(
-            f"{jfile}: line {row + 2}, column {col + 2} ('{qnames[col]}'): "
-            f"expected an integer count, found {q[row, col]!r}"
+    acc = read_table(folder, f"{name}.accel", ACCEL_COLUMNS, ACCEL_OPTIONAL_COLUMNS)
+    jt = read_table(folder, f"{name}.joints", ["t"] + qnames, integer_columns=qnames)
+    checks.check_times(acc)
+    checks.check_times(jt)
+    limit, what = checks.finite_limit(None if sensor is None else sensor.range_m_s2)
+    checks.check_values(acc, ["ax", "ay", "az"], limit, what)
+    if "temperature" in acc.columns:
+        checks.check_values(
+            acc, ["temperature"], checks.MAX_ABS_VALUE, "any plausible temperature in deg C"
         )
-    counts = q.astype(np.int64)
-    for i in range(n):
-        dev = np.abs(counts[:, i] - counts[0, i])
-        if i == joint - 1:
-            if dev.max() <= min_test_joint_motion_counts:
-                raise CampaignFormatError(
-                    f"{jfile}: column {i + 2} ('{qnames[i]}'): joint {joint} is under test but "
-                    f"never moved (its readings span {int(counts[:, i].max() - counts[:, i].min())} "
-                    f"counts, expected more than {min_test_joint_motion_counts})"
-                )
-        else:
-            lasting = np.abs(
-                _running_median(counts[:, i], jt["t"], HELD_JOINT_MEDIAN_S) - counts[0, i]
-            )
-            worst = None
-            if lasting.max() > max_other_joint_motion_counts:
-                worst = int(np.argmax(lasting > max_other_joint_motion_counts)), "lasting "
-            elif dev.max() > HELD_JOINT_RAW_FACTOR * max_other_joint_motion_counts:
-                worst = (
-                    int(np.argmax(dev > HELD_JOINT_RAW_FACTOR * max_other_joint_motion_counts)),
-                    "",
-                )
-            if worst is not None:
-                row, what = worst
-                raise CampaignFormatError(
-                    f"{jfile}: line {row + 2}, column {i + 2} ('{qnames[i]}'): joint {i + 1} must stay "
-                    f"still while joint {joint} is tested, but it moved {int(dev[row])} counts from its "
-                    f"first reading ({what}motion allowed: {max_other_joint_motion_counts} counts after a "
-                    f"{HELD_JOINT_MEDIAN_S} s running median; a larger tolerance can be given as "
-                    f"max_other_joint_motion_counts)"
-                )
-    accel = np.column_stack([acc["ax"], acc["ay"], acc["az"]])
-    _warn_saturation(accel, afile, ["ax", "ay", "az"], saturation_run_length)
-    if kind == "static" and min_static_change_m_s2 > 0:
-        change = _static_change(acc["t"], accel)
-        if change < min_static_change_m_s2:
-            raise CampaignFormatError(
-                f"{afile}: columns 'ax','ay','az': in this static test of joint {joint} the specific "
-                f"force changes by only {change:.3g} m/s^2 (expected more than "
-                f"{min_static_change_m_s2} m/s^2): gravity cannot see joint {joint}'s axis, "
-                f"which is near vertical; its direction cannot be identified from this test"
-            )
+    checks.check_counts(jt, qnames, robot.counts_per_revolution)
+    counts = jt.integer_matrix(qnames)
+    checks.check_joint_motion(
+        jt,
+        counts,
+        qnames,
+        joint,
+        max_other_joint_motion_counts=max_other_joint_motion_counts,
+        min_test_joint_motion_counts=min_test_joint_motion_counts,
+    )
+    t_accel, t_joints = acc.columns["t"], jt.columns["t"]
+    accel = np.column_stack([acc.columns["ax"], acc.columns["ay"], acc.columns["az"]])
+    c = counts[:, joint - 1]
+    if sensor is not None and check_gravity:
+        rest = checks.rest_samples(t_accel, t_joints, c)
+        checks.check_gravity(acc, accel, rest, sensor.local_gravity_m_s2, kind, joint)
+    gaps = checks.find_gaps(acc) + checks.find_gaps(jt)
+    checks.check_gaps(
+        gaps,
+        kind,
+        joint,
+        t_joints,
+        c,
+        int(robot.reference_counts[joint - 1]),
+        int(robot.counts_per_revolution[joint - 1]),
+    )
+    checks.warn_saturation(acc, accel, ["ax", "ay", "az"], saturation_run_length)
+    if kind == "static":
+        checks.check_static_change(acc, accel, joint, min_static_change_m_s2)
     return TestRecord(
         name=name,
         joint=joint,
         kind=kind,
-        t_accel=acc["t"],
+        t_accel=t_accel,
         accel=accel,
-        temperature=acc.get("temperature"),
-        t_joints=jt["t"],
+        temperature=acc.columns.get("temperature"),
+        t_joints=t_joints,
         counts=counts,
+        gaps=gaps,
     )
 
 
@@ -621,6 +419,7 @@ def read_campaign_header(folder) -> CampaignHeader:
         percussion_offset_m=sensor_float("percussion_offset_m"),
         percussion_offset_std_m=sensor_float("percussion_offset_std_m"),
         local_gravity_m_s2=sensor_float("local_gravity_m_s2", positive=True),
+        range_m_s2=sensor_float("range_m_s2", positive=True) if "range_m_s2" in sen else None,
     )
 
     tl = yl.require(doc, "tests", fname, "", node, err)
@@ -680,7 +479,7 @@ def read_campaign(folder, *, read_truth=True, **test_checks):
     """
     header = read_campaign_header(folder)
     tests = [
-        read_test(folder, e.name, e.joint, e.kind, header.robot, **test_checks)
+        read_test(folder, e.name, e.joint, e.kind, header.robot, header.sensor, **test_checks)
         for e in header.tests
     ]
     truth = None
@@ -850,6 +649,8 @@ def campaign_to_dict(robot, sensor, tests, extra=None) -> dict:
         },
         "tests": [{"name": r.name, "joint": int(r.joint), "kind": r.kind} for r in tests],
     }
+    if getattr(sensor, "range_m_s2", None) is not None:
+        doc["sensor"]["range_m_s2"] = float(sensor.range_m_s2)
     if extra:
         doc.update(extra)
     return doc

@@ -1,0 +1,370 @@
+"""One data file of a campaign test (CSV, or Parquet with the same columns)
+read into numpy columns, with the file's own line numbers for messages.
+
+The CSV dialect of ``triadcal-campaign/1`` (``docs/formats/campaign.md``):
+UTF-8 or ASCII text, a header line of column names, then one row a sample,
+fields separated by commas, ``.`` as the decimal point, no quotes, numbers
+written as ``-1.25``, ``3e-4`` or ``+7`` (spaces around a field are allowed),
+LF or CR LF line ends, blank lines only at the end. Integer columns (joint
+counts) hold integers; ``1000`` and ``1000.0`` are both accepted.
+
+Clean files are parsed by ``pyarrow.csv`` (columnar, multi-threaded); a file
+it refuses is scanned line by line to report the first bad line and column
+exactly. A Parquet file (``<test>.accel.parquet``, ``<test>.joints.parquet``)
+holds the same columns with numeric types; its messages name rows (1-based)
+instead of lines.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from dataclasses import dataclass
+
+import numpy as np
+
+from formats.campaign_errors import CampaignFormatError
+
+#: Bytes read to find the header line; a longer first line is refused.
+MAX_HEADER_BYTES = 65536
+
+#: The decimal number syntax of a field (after stripping spaces). NaN and
+#: infinity parse too, and are then refused as non-finite with their line.
+NUMBER_RE = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|[+-]?(?:nan|inf|infinity)", re.I)
+
+_UTF8_BOM = b"\xef\xbb\xbf"
+
+
+@dataclass
+class Table:
+    """The columns of one data file.
+
+    Attributes
+    ----------
+    fname : str
+        File name (no folder), for messages.
+    header : list of str
+        Column names in file order.
+    columns : dict of str -> ndarray, shape (rows,)
+        float64 columns, and int64 for the integer columns asked for.
+    integers : (list of str, ndarray of shape (rows, k), int64)
+        The integer columns' names in file order and the matrix (column-major)
+        whose columns the integer entries of ``columns`` are views of.
+    parquet : bool
+        Whether the file is Parquet (messages name rows, not lines).
+    """
+
+    fname: str
+    header: list
+    columns: dict
+    integers: tuple = ((), None)
+    parquet: bool = False
+
+    def integer_matrix(self, names):
+        """The integer columns ``names`` as one (rows, k) int64 array; no copy
+        when they are all the file's integer columns in file order."""
+        have, matrix = self.integers
+        if list(names) == list(have) and matrix is not None:
+            return matrix
+        return np.column_stack([self.columns[n] for n in names]).astype(np.int64)
+
+    @property
+    def rows(self) -> int:
+        """Number of data rows."""
+        return len(next(iter(self.columns.values())))
+
+    def line(self, row) -> str:
+        """Where data row ``row`` (0-based) is: ``line N`` of a CSV (the
+        header is line 1) or ``row N`` (1-based) of a Parquet file."""
+        return f"row {int(row) + 1}" if self.parquet else f"line {int(row) + 2}"
+
+    def column(self, name) -> str:
+        """``column K ('name')``, K 1-based in file order."""
+        return f"column {self.header.index(name) + 1} ('{name}')"
+
+    def at(self, row, name) -> str:
+        """``fname: line N, column K ('name')``."""
+        return f"{self.fname}: {self.line(row)}, {self.column(name)}"
+
+
+def plain(x) -> str:
+    """A number as plain text for messages: integers as integers, floats by
+    ``repr`` of the Python float (never a numpy repr)."""
+    if isinstance(x, (int, np.integer)):
+        return str(int(x))
+    x = float(x)
+    return str(int(x)) if x.is_integer() and abs(x) < 1e15 else repr(x)
+
+
+def _check_header(header, fname, required, optional):
+    if header == [""]:
+        raise CampaignFormatError(f"{fname}: line 1: expected a header line '{','.join(required)}'")
+    for j, h in enumerate(header):
+        if h not in required and h not in optional:
+            raise CampaignFormatError(
+                f"{fname}: line 1, column {j + 1}: unexpected column '{h}' "
+                f"(expected {', '.join(list(required) + list(optional))})"
+            )
+        if header.index(h) != j:
+            raise CampaignFormatError(
+                f"{fname}: line 1, column {j + 1}: column '{h}' appears twice"
+            )
+    for r in required:
+        if r not in header:
+            raise CampaignFormatError(f"{fname}: line 1: missing required column '{r}'")
+
+
+def _read_header(path, fname):
+    """(header names, byte length of the header line incl. its newline)."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(MAX_HEADER_BYTES)
+    except FileNotFoundError:
+        raise CampaignFormatError(
+            f"{fname}: file not found in {os.path.dirname(path) or '.'}"
+        ) from None
+    except IsADirectoryError:
+        raise CampaignFormatError(f"{fname}: is a folder, expected a file") from None
+    nl = head.find(b"\n")
+    if nl < 0 and len(head) == MAX_HEADER_BYTES:
+        raise CampaignFormatError(f"{fname}: line 1: no end of the header line")
+    line = head if nl < 0 else head[:nl]
+    if line.startswith(_UTF8_BOM):
+        line = line[len(_UTF8_BOM) :]
+    try:
+        text = line.decode("utf-8").rstrip("\r")
+    except UnicodeDecodeError as exc:
+        raise CampaignFormatError(
+            f"{fname}: line 1: byte {exc.start} is not UTF-8 text; the file must be UTF-8 "
+            f"(or ASCII) text"
+        ) from None
+    return [h.strip() for h in text.split(",")], (len(head) if nl < 0 else nl + 1)
+
+
+def _to_numpy(chunked, out=None):
+    """A pyarrow ChunkedArray as one numpy array (copied once), or written
+    into ``out``."""
+    if out is None:
+        if chunked.num_chunks == 1:
+            return np.ascontiguousarray(chunked.chunk(0).to_numpy())
+        out = np.empty(len(chunked), dtype=chunked.type.to_pandas_dtype())
+    k = 0
+    for chunk in chunked.chunks:
+        out[k : k + len(chunk)] = chunk.to_numpy()
+        k += len(chunk)
+    return out
+
+
+def _integer_matrix(rows, count):
+    """An empty (rows, count) int64 array in column-major order, so that each
+    column is contiguous and filled without a second copy."""
+    return np.empty((count, rows), dtype=np.int64).T
+
+
+def _arrow_columns(path, header, integer_columns):
+    """(columns, integer matrix) parsed by pyarrow.csv, or None if it refuses
+    the file. The integer columns are views of the matrix's columns."""
+    import pyarrow as pa
+    import pyarrow.csv as pcsv
+
+    types = {h: pa.int64() if h in integer_columns else pa.float64() for h in header}
+    try:
+        table = pcsv.read_csv(
+            path,
+            read_options=pcsv.ReadOptions(skip_rows=1, column_names=header),
+            parse_options=pcsv.ParseOptions(quote_char=False, ignore_empty_lines=False),
+            convert_options=pcsv.ConvertOptions(
+                column_types=types,
+                null_values=[],
+                strings_can_be_null=False,
+                quoted_strings_can_be_null=False,
+            ),
+        )
+    except (pa.ArrowInvalid, pa.ArrowNotImplementedError):
+        return None
+    ints = [h for h in header if h in integer_columns]
+    matrix = _integer_matrix(table.num_rows, len(ints))
+    out = {}
+    for h in header:
+        if h in integer_columns:
+            out[h] = _to_numpy(table.column(h), matrix[:, ints.index(h)])
+        else:
+            out[h] = _to_numpy(table.column(h))
+    del table
+    return out, matrix
+
+
+def _scan_columns(path, fname, header, integer_columns):
+    """Exact line-by-line parse; raises at the first bad line and column."""
+    with open(path, "rb") as f:
+        data = f.read()
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        raise CampaignFormatError(
+            f"{fname}: line {line}: byte {exc.start} (0x{data[exc.start]:02x}) is not UTF-8 "
+            f"text; the file must be UTF-8 (or ASCII) text"
+        ) from None
+    lines = text.split("\n")
+    if lines and lines[-1] == "":
+        lines.pop()
+    while len(lines) > 1 and lines[-1].strip() == "":
+        lines.pop()  # blank lines at the end
+    ncol = len(header)
+    values = np.empty((max(0, len(lines) - 1), ncol))
+    for k, line in enumerate(lines[1:]):
+        lineno = k + 2
+        fields = line.rstrip("\r").split(",")
+        if line.strip() == "":
+            raise CampaignFormatError(
+                f"{fname}: line {lineno}: empty line (blank lines are allowed only at the end)"
+            )
+        if len(fields) != ncol:
+            raise CampaignFormatError(
+                f"{fname}: line {lineno}: expected {ncol} comma-separated fields "
+                f"({','.join(header)}), found {len(fields)}"
+            )
+        for j, fstr in enumerate(fields):
+            s = fstr.strip()
+            if not NUMBER_RE.fullmatch(s):
+                raise CampaignFormatError(
+                    f"{fname}: line {lineno}, column {j + 1} ('{header[j]}'): "
+                    f"expected a number, found {s!r}"
+                )
+            values[k, j] = float(s)
+    out = {}
+    ints = [h for h in header if h in integer_columns]
+    matrix = _integer_matrix(values.shape[0], len(ints))
+    for j, h in enumerate(header):
+        col = values[:, j].copy()
+        if h in integer_columns:
+            finite = np.isfinite(col)
+            frac = ~finite | (col != np.round(col)) | (np.abs(col) >= 2.0**63)
+            if frac.any():
+                row = int(np.flatnonzero(frac)[0])
+                raise CampaignFormatError(
+                    f"{fname}: line {row + 2}, column {j + 1} ('{h}'): "
+                    f"expected an integer count, found {plain(col[row])}"
+                )
+            matrix[:, ints.index(h)] = col
+            col = matrix[:, ints.index(h)]
+        out[h] = col
+    return out, matrix
+
+
+def read_csv_table(path, required, optional=(), integer_columns=()):
+    """Read a campaign CSV file.
+
+    Parameters
+    ----------
+    path : str
+        The CSV file.
+    required : sequence of str
+        Column names that must be present.
+    optional : sequence of str
+        Column names that may be present.
+    integer_columns : sequence of str
+        Columns that must hold integers (returned as int64).
+
+    Returns
+    -------
+    Table
+        float64 columns (int64 for ``integer_columns``), NaN and infinity
+        included: the caller checks values.
+
+    Raises
+    ------
+    CampaignFormatError
+        Missing file or column, unknown or repeated column, no data rows,
+        a line with the wrong number of fields, a field that is not a number
+        or not an integer, bytes that are not UTF-8. The message names the
+        file, line (header = line 1) and column.
+    """
+    fname = os.path.basename(path)
+    header, header_bytes = _read_header(path, fname)
+    _check_header(header, fname, required, optional)
+    if os.path.getsize(path) <= header_bytes:
+        raise CampaignFormatError(f"{fname}: no data rows after the header")
+    parsed = _arrow_columns(path, header, set(integer_columns))
+    if parsed is None:
+        parsed = _scan_columns(path, fname, header, set(integer_columns))
+    columns, matrix = parsed
+    if len(columns[header[0]]) == 0:
+        raise CampaignFormatError(f"{fname}: no data rows after the header")
+    ints = [h for h in header if h in integer_columns]
+    return Table(fname=fname, header=header, columns=columns, integers=(ints, matrix))
+
+
+def read_parquet_table(path, required, optional=(), integer_columns=()):
+    """Read a campaign Parquet file with the columns of its CSV counterpart.
+
+    Parameters and result as :func:`read_csv_table`; numeric column types
+    only (integer columns must be integers, or floats with integral values).
+    Messages name rows (1-based).
+    """
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    fname = os.path.basename(path)
+    try:
+        table = pq.read_table(path)
+    except (OSError, pa.ArrowException) as exc:
+        raise CampaignFormatError(f"{fname}: not a readable Parquet file ({exc})") from None
+    header = list(table.column_names)
+    for j, h in enumerate(header):
+        if h not in required and h not in optional:
+            raise CampaignFormatError(
+                f"{fname}: column {j + 1}: unexpected column '{h}' "
+                f"(expected {', '.join(list(required) + list(optional))})"
+            )
+    for r in required:
+        if r not in header:
+            raise CampaignFormatError(f"{fname}: missing required column '{r}'")
+    if table.num_rows == 0:
+        raise CampaignFormatError(f"{fname}: no data rows")
+    columns = {}
+    ints = [h for h in header if h in integer_columns]
+    matrix = _integer_matrix(table.num_rows, len(ints))
+    for j, h in enumerate(header):
+        col = table.column(h)
+        if not (pa.types.is_integer(col.type) or pa.types.is_floating(col.type)):
+            raise CampaignFormatError(
+                f"{fname}: column {j + 1} ('{h}'): expected a numeric column, found type {col.type}"
+            )
+        if col.null_count:
+            row = int(np.flatnonzero(col.is_null().to_numpy(zero_copy_only=False))[0])
+            raise CampaignFormatError(
+                f"{fname}: row {row + 1}, column {j + 1} ('{h}'): expected a number, found null"
+            )
+        values = col.to_numpy()
+        if h in integer_columns:
+            if not np.issubdtype(values.dtype, np.integer):
+                frac = ~np.isfinite(values) | (values != np.round(values))
+                frac |= np.abs(values) >= 2.0**63
+                if frac.any():
+                    row = int(np.flatnonzero(frac)[0])
+                    raise CampaignFormatError(
+                        f"{fname}: row {row + 1}, column {j + 1} ('{h}'): "
+                        f"expected an integer count, found {plain(values[row])}"
+                    )
+            matrix[:, ints.index(h)] = values
+            values = matrix[:, ints.index(h)]
+        else:
+            values = np.ascontiguousarray(values, dtype=np.float64)
+        columns[h] = values
+    return Table(fname=fname, header=header, columns=columns, integers=(ints, matrix), parquet=True)
+
+
+def read_table(folder, stem, required, optional=(), integer_columns=()):
+    """Read ``<stem>.csv`` or ``<stem>.parquet`` from ``folder`` (one of the
+    two must exist, not both)."""
+    csv = os.path.join(folder, f"{stem}.csv")
+    parquet = os.path.join(folder, f"{stem}.parquet")
+    if os.path.exists(parquet):
+        if os.path.exists(csv):
+            raise CampaignFormatError(
+                f"{stem}.csv and {stem}.parquet: both exist in {folder}; keep one"
+            )
+        return read_parquet_table(parquet, required, optional, integer_columns)
+    return read_csv_table(csv, required, optional, integer_columns)
