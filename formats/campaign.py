@@ -274,7 +274,10 @@ def read_test(
     checks.check_values(acc, ["ax", "ay", "az"], limit, what)
     if "temperature" in acc.columns:
         checks.check_values(
-            acc, ["temperature"], checks.MAX_ABS_VALUE, "any plausible temperature in deg C"
+            acc,
+            ["temperature"],
+            checks.MAX_ABS_VALUE,
+            f"beyond +-{checks.MAX_ABS_VALUE:g} deg C, no plausible temperature",
         )
     checks.check_counts(jt, qnames, robot.counts_per_revolution)
     counts = jt.integer_matrix(qnames)
@@ -414,10 +417,18 @@ def read_campaign_header(folder) -> CampaignHeader:
         value = yl.require(sen, key, fname, "sensor.", snode, err)
         return yl.finite_float(value, fname, snode, key, f"sensor.{key}", err, positive=positive)
 
+    def sensor_length(key):
+        value = sensor_float(key)
+        if value < 0:
+            raise yl.key_error(
+                fname, snode, key, f"'sensor.{key}' must be >= 0 (m), got {value!r}", err
+            )
+        return value
+
     sensor = SensorInfo(
         name=str(sen.get("name", "")),
-        percussion_offset_m=sensor_float("percussion_offset_m"),
-        percussion_offset_std_m=sensor_float("percussion_offset_std_m"),
+        percussion_offset_m=sensor_length("percussion_offset_m"),
+        percussion_offset_std_m=sensor_length("percussion_offset_std_m"),
         local_gravity_m_s2=sensor_float("local_gravity_m_s2", positive=True),
         range_m_s2=sensor_float("range_m_s2", positive=True) if "range_m_s2" in sen else None,
     )

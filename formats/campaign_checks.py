@@ -169,15 +169,14 @@ def check_values(table: Table, names, limit, what):
         over = np.abs(x) > limit
         if over.any():
             row = int(np.flatnonzero(over)[0])
-            raise CampaignFormatError(
-                f"{table.at(row, name)}: {plain(x[row])} is beyond {what} "
-                f"(+-{plain(limit)}); the value is absurd"
-            )
+            raise CampaignFormatError(f"{table.at(row, name)}: {plain(x[row])} is absurd: {what}")
 
 
 def check_times(table: Table):
     """Stamps finite, within MAX_ABS_TIME_S and strictly increasing."""
-    check_values(table, ["t"], MAX_ABS_TIME_S, "any plausible time stamp in s")
+    check_values(
+        table, ["t"], MAX_ABS_TIME_S, f"beyond +-{MAX_ABS_TIME_S:g} s, no plausible time stamp"
+    )
     t = table.columns["t"]
     d = np.diff(t)
     if np.any(d <= 0):
@@ -351,14 +350,12 @@ def check_gravity(table: Table, accel, rest, local_gravity_m_s2, kind, joint):
     g = float(local_gravity_m_s2)
     if abs(magnitude / g - 1.0) <= GRAVITY_TOLERANCE:
         return
-    guess = None
-    for name, per_m_s2 in UNIT_CANDIDATES:
-        if abs(magnitude / (g * per_m_s2) - 1.0) <= GRAVITY_TOLERANCE:
-            guess = (
-                f"they look like {name}: multiply by {plain(1.0 / per_m_s2)} to get m/s^2 "
-                f"(specific force)"
-            )
-            break
+    units = [
+        f"{name} (multiply by {1.0 / per_m_s2:.6g} to get m/s^2)"
+        for name, per_m_s2 in UNIT_CANDIDATES
+        if abs(magnitude / (g * per_m_s2) - 1.0) <= GRAVITY_TOLERANCE
+    ]
+    guess = f"they look like {' or '.join(units)}" if units else None
     if guess is None:
         if magnitude < GRAVITY_TOLERANCE * g:
             guess = (
@@ -528,8 +525,9 @@ def warn_saturation(table: Table, accel, names, run_length=SATURATION_RUN_LENGTH
 def finite_limit(range_m_s2):
     """(limit, description) of the magnitude check of the triad columns."""
     if range_m_s2 is None:
-        return MAX_ABS_VALUE, "any plausible specific force in m/s^2"
+        return MAX_ABS_VALUE, f"beyond +-{MAX_ABS_VALUE:g} m/s^2, far beyond any accelerometer"
     return (
         float(range_m_s2) * (1.0 + RANGE_MARGIN),
-        f"sensor.range_m_s2 ({plain(range_m_s2)} m/s^2, the A/D's full scale)",
+        f"beyond sensor.range_m_s2 = {plain(range_m_s2)} m/s^2, the full scale of the triad "
+        f"and its A/D",
     )
