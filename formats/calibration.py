@@ -11,8 +11,13 @@ percussion offset d (m), and the standard DH table
     T(q) = A_1 ... A_n tool,
 
 with a_i, d_i in m, alpha_i, theta_offset_i in rad and the tool T_nS a 4x4
-homogeneous transform (m). The contract is ``formats/campaign.md`` of the
-design notes.
+homogeneous transform (m). Documented in ``docs/formats/calibration.md``.
+
+A *partial* calibration, from a campaign that tested only some joints (the
+paper tested joints 1 and 2), holds the lines of the tested joints (their
+numbers in increasing order) and no ``dh`` key: a DH chain needs every
+joint's line. Full calibrations are unchanged, so every reader of full
+``triadcal-calibration/1`` files still reads them.
 
 Writing is atomic (a temporary file and a rename), so no half-written file is
 ever left. Floats are written with full (repr) precision; NaN and infinity
@@ -39,6 +44,8 @@ FRAME = "S0"
 DH_CONVENTION = "standard"
 
 TOP_KEYS = ("format", "frame", "joints", "percussion_offset_m", "dh")
+#: Top-level keys a partial calibration may omit.
+OPTIONAL_TOP_KEYS = ("dh",)
 JOINT_KEYS = ("joint", "axis_direction", "axis_point", "axis_direction_std_rad", "axis_point_std_m")
 DH_KEYS = ("convention", "joints", "tool")
 DH_JOINT_KEYS = ("joint", "a", "alpha", "d", "theta_offset")
@@ -64,17 +71,20 @@ class Calibration:
     Attributes
     ----------
     axis_directions : ndarray, shape (n, 3)
-        Unit direction of each joint's line in S0.
+        Unit direction of each joint's line in S0 (n: joints in the file).
     axis_points : ndarray, shape (n, 3)
         Point of each line nearest the S0 origin (m, S0).
     axis_direction_std_rad, axis_point_std_m : ndarray, shape (n,)
         One standard deviation of the direction (rad) and of the point (m).
     percussion_offset_m : float
         The triad's percussion offset d (m).
-    dh_parameters : ndarray, shape (n, 4)
-        Per joint (a [m], alpha [rad], d [m], theta_offset [rad]), standard DH.
-    tool : ndarray, shape (4, 4)
-        T_nS, the sensor frame in DH frame n (m).
+    dh_parameters : ndarray, shape (n, 4), or None
+        Per joint (a [m], alpha [rad], d [m], theta_offset [rad]), standard DH;
+        None in a partial calibration.
+    tool : ndarray, shape (4, 4), or None
+        T_nS, the sensor frame in DH frame n (m); None in a partial calibration.
+    joints : tuple of int
+        1-based number of each line's joint; empty means 1..n.
     """
 
     axis_directions: np.ndarray
@@ -82,13 +92,32 @@ class Calibration:
     axis_direction_std_rad: np.ndarray
     axis_point_std_m: np.ndarray
     percussion_offset_m: float
-    dh_parameters: np.ndarray
-    tool: np.ndarray
+    dh_parameters: np.ndarray | None
+    tool: np.ndarray | None
+    joints: tuple = ()
 
     @property
     def n(self) -> int:
-        """Number of joints."""
+        """Number of joints (lines) in the file."""
         return len(self.axis_directions)
+
+    @property
+    def joint_numbers(self) -> tuple:
+        """1-based joint number of each line, in file order."""
+        return tuple(self.joints) or tuple(range(1, self.n + 1))
+
+    @property
+    def is_partial(self) -> bool:
+        """True when the file has lines only (no DH table)."""
+        return self.dh_parameters is None
+
+    def line(self, joint) -> Line:
+        """The line of 1-based joint ``joint`` (KeyError if not in the file)."""
+        numbers = self.joint_numbers
+        if joint not in numbers:
+            raise KeyError(f"the calibration has no line of joint {joint} (it has {numbers})")
+        k = numbers.index(joint)
+        return Line(self.axis_directions[k], self.axis_points[k])
 
     def lines(self) -> list[Line]:
         """The joints' lines in S0 (unit directions, points in m)."""
@@ -97,7 +126,17 @@ class Calibration:
     def dh_model(self, counts_per_revolution, ranges=None, name: str = "calibrated") -> DHModel:
         """The DH table as a :class:`DHModel` (base = identity). The file has
         no encoder resolutions or ranges: give ``counts_per_revolution`` (n,)
-        and optionally ``ranges`` (n, 2) rad (default (-pi, pi))."""
+        and optionally ``ranges`` (n, 2) rad (default (-pi, pi)).
+
+        Raises
+        ------
+        ValueError
+            A partial calibration has no DH table.
+        """
+        if self.is_partial:
+            raise ValueError(
+                f"a partial calibration (joints {list(self.joint_numbers)}) has no DH table"
+            )
         cpr = np.asarray(counts_per_revolution)
         ranges = (
             np.tile([-np.pi, np.pi], (self.n, 1))
@@ -118,7 +157,7 @@ class Calibration:
 # --- validation ---------------------------------------------------------------
 
 
-def _keys(value, expected, where: str) -> dict:
+def _keys(value, expected, where: str, optional=()) -> dict:
     if not isinstance(value, dict):
         raise CalibrationFormatError(f"{where}: expected a mapping with keys {list(expected)}")
     for key in value:
@@ -127,7 +166,7 @@ def _keys(value, expected, where: str) -> dict:
                 f"{where}: unknown key {key!r} (expected {list(expected)})"
             )
     for key in expected:
-        if key not in value:
+        if key not in value and key not in optional:
             raise CalibrationFormatError(f"{where}: missing key {key!r}")
     return value
 
@@ -161,6 +200,15 @@ def _joint_number(value, expected: int, where: str) -> None:
         )
 
 
+def _partial_joint_number(value, previous: int, where: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value <= previous:
+        raise CalibrationFormatError(
+            f"{where}.joint: expected a joint number above {previous} (joints of a partial "
+            f"calibration in increasing order), got {value!r}"
+        )
+    return int(value)
+
+
 def _tool(value, where: str) -> np.ndarray:
     if not isinstance(value, (list, tuple)) or len(value) != 4:
         raise CalibrationFormatError(f"{where}: expected a 4x4 list of numbers")
@@ -176,7 +224,8 @@ def _tool(value, where: str) -> np.ndarray:
 def calibration_from_dict(data, source: str = "calibration") -> Calibration:
     """Validated :class:`Calibration` from a dict as in the file; raises
     :class:`CalibrationFormatError` naming ``source`` and the bad key."""
-    _keys(data, TOP_KEYS, source)
+    _keys(data, TOP_KEYS, source, optional=OPTIONAL_TOP_KEYS)
+    partial = "dh" not in data
     if data["format"] != FORMAT:
         raise CalibrationFormatError(
             f"{source}: key 'format' is {data['format']!r}, expected {FORMAT!r}"
@@ -188,15 +237,22 @@ def calibration_from_dict(data, source: str = "calibration") -> Calibration:
     joints = data["joints"]
     if not isinstance(joints, list) or not joints:
         raise CalibrationFormatError(f"{source}: key 'joints' must be a non-empty list")
-    directions, points, direction_std, point_std = [], [], [], []
+    directions, points, direction_std, point_std, numbers = [], [], [], [], []
     for i, entry in enumerate(joints, start=1):
         where = f"{source}: joints[{i - 1}]"
         _keys(entry, JOINT_KEYS, where)
-        _joint_number(entry["joint"], i, where)
+        if partial:
+            numbers.append(
+                _partial_joint_number(entry["joint"], numbers[-1] if numbers else 0, where)
+            )
+        else:
+            _joint_number(entry["joint"], i, where)
+            numbers.append(i)
         u = _vector(entry["axis_direction"], 3, f"{where}.axis_direction")
         if abs(np.linalg.norm(u) - 1.0) > UNIT_TOLERANCE:
             raise CalibrationFormatError(
-                f"{where}.axis_direction: expected a unit vector, norm is {np.linalg.norm(u)!r}"
+                f"{where}.axis_direction: expected a unit vector, "
+                f"norm is {float(np.linalg.norm(u))!r}"
             )
         directions.append(u)
         points.append(_vector(entry["axis_point"], 3, f"{where}.axis_point"))
@@ -205,6 +261,17 @@ def calibration_from_dict(data, source: str = "calibration") -> Calibration:
         )
         point_std.append(_std(entry["axis_point_std_m"], f"{where}.axis_point_std_m"))
     offset = _number(data["percussion_offset_m"], f"{source}: percussion_offset_m")
+    if partial:
+        return Calibration(
+            axis_directions=np.array(directions),
+            axis_points=np.array(points),
+            axis_direction_std_rad=np.array(direction_std),
+            axis_point_std_m=np.array(point_std),
+            percussion_offset_m=offset,
+            dh_parameters=None,
+            tool=None,
+            joints=tuple(numbers),
+        )
     dh = _keys(data["dh"], DH_KEYS, f"{source}: dh")
     if dh["convention"] != DH_CONVENTION:
         raise CalibrationFormatError(
@@ -229,6 +296,7 @@ def calibration_from_dict(data, source: str = "calibration") -> Calibration:
         percussion_offset_m=offset,
         dh_parameters=np.array(params),
         tool=_tool(dh["tool"], f"{source}: dh.tool"),
+        joints=tuple(numbers),
     )
 
 
@@ -246,7 +314,8 @@ def calibration_to_dict(
     axis_direction_std_rad,
     axis_point_std_m,
     percussion_offset_m: float,
-    model: DHModel,
+    model: DHModel | None,
+    joints=None,
 ) -> dict:
     """The ``triadcal-calibration/1`` dict (JSON-ready, validated).
 
@@ -261,9 +330,13 @@ def calibration_to_dict(
         One standard deviation of each direction (rad) and point (m).
     percussion_offset_m : float
         The triad's percussion offset d (m).
-    model : DHModel
+    model : DHModel or None
         The standard DH table (a, alpha, d, theta_offset) and tool T_nS; its
         base, ranges and encoder resolutions are not part of the format.
+        None writes a partial calibration: lines only, no ``dh`` key.
+    joints : sequence of int, optional
+        1-based joint number of each line, increasing; default 1..n. With a
+        ``model`` they 1..model.n.
 
     Returns
     -------
@@ -273,7 +346,14 @@ def calibration_to_dict(
     points = np.asarray(axis_points, dtype=float)
     direction_std = np.asarray(axis_direction_std_rad, dtype=float)
     point_std = np.asarray(axis_point_std_m, dtype=float)
-    n = model.n
+    n = model.n if model is not None else len(directions)
+    numbers = list(range(1, n + 1)) if joints is None else [int(j) for j in joints]
+    if len(numbers) != n:
+        raise CalibrationFormatError(f"joints: expected {n} joint numbers, got {len(numbers)}")
+    if model is not None and numbers != list(range(1, n + 1)):
+        raise CalibrationFormatError(
+            f"joints: a calibration with a DH table has joints 1..model.n, got {numbers}"
+        )
     for key, value, shape in (
         ("axis_directions", directions, (n, 3)),
         ("axis_points", points, (n, 3)),
@@ -284,7 +364,7 @@ def calibration_to_dict(
             raise CalibrationFormatError(
                 f"{key}: expected shape {shape} for a {n}-joint model, got {value.shape}"
             )
-    joints = []
+    entries = []
     for i in range(n):
         u, p = directions[i], points[i]
         # The point nearest the S0 origin (the format's axis_point), moved
@@ -294,9 +374,9 @@ def calibration_to_dict(
         usable = np.all(np.isfinite(u)) and np.all(np.isfinite(p)) and u @ u > 0.0
         moved = usable and abs(u @ p) / np.sqrt(u @ u) > NEAREST_POINT_TOLERANCE_M
         nearest = Line(u, p).point if moved else p
-        joints.append(
+        entries.append(
             {
-                "joint": i + 1,
+                "joint": numbers[i],
                 "axis_direction": _floats(u),
                 "axis_point": _floats(nearest),
                 "axis_direction_std_rad": float(direction_std[i]),
@@ -306,9 +386,11 @@ def calibration_to_dict(
     data = {
         "format": FORMAT,
         "frame": FRAME,
-        "joints": joints,
+        "joints": entries,
         "percussion_offset_m": float(percussion_offset_m),
-        "dh": {
+    }
+    if model is not None:
+        data["dh"] = {
             "convention": DH_CONVENTION,
             "joints": [
                 {
@@ -321,8 +403,7 @@ def calibration_to_dict(
                 for i, j in enumerate(model.joints, start=1)
             ],
             "tool": [[float(x) for x in row] for row in model.tool],
-        },
-    }
+        }
     calibration_from_dict(data, source="calibration to write")
     return data
 

@@ -175,7 +175,8 @@ def calibrate(
     else:
         notes.append(
             f"only joints {[e.joint for e in estimates]} of 1..{n} were tested: "
-            f"no DH model, URDF or validation without every joint's line"
+            f"calibration.json holds their lines only (a partial calibration); no DH model, "
+            f"URDF or validation without every joint's line"
         )
 
     errors, validation = [], None
@@ -215,7 +216,8 @@ def calibrate(
 def write_calibration_folder(
     result: CalibrationResult, out_dir, *, force=False, plots=True
 ) -> list:
-    """Write calibration.json, calibrated.urdf, report.md and the figures
+    """Write calibration.json (partial: lines only, when not every joint was
+    tested), calibrated.urdf (full calibrations), report.md and the figures
     into ``out_dir`` (refused if it is not empty, unless ``force``); returns
     the file names written."""
     check_output_folder(out_dir, force)
@@ -232,19 +234,23 @@ def write_calibration_folder(
                     result.campaign, result.estimates, tmp, validation=result.validation
                 )
             ]
+        est = result.estimates
+        # Every tested joint's line; the DH table only with every joint's
+        # (a partial calibration otherwise, docs/formats/calibration.md).
+        write_calibration(
+            os.path.join(tmp, "calibration.json"),
+            axis_directions=[e.direction for e in est],
+            axis_points=[e.point for e in est],
+            axis_direction_std_rad=[e.direction_std_rad for e in est],
+            axis_point_std_m=[e.point_std_m for e in est],
+            percussion_offset_m=float(np.mean([e.percussion_offset_m for e in est])),
+            model=None if result.dh is None else result.dh.model,
+            joints=[e.joint for e in est],
+        )
+        written += ["calibration.json"]
         if result.dh is not None:
-            est = result.estimates
-            write_calibration(
-                os.path.join(tmp, "calibration.json"),
-                axis_directions=[e.direction for e in est],
-                axis_points=[e.point for e in est],
-                axis_direction_std_rad=[e.direction_std_rad for e in est],
-                axis_point_std_m=[e.point_std_m for e in est],
-                percussion_offset_m=float(np.mean([e.percussion_offset_m for e in est])),
-                model=result.dh.model,
-            )
             write_text_atomic(os.path.join(tmp, "calibrated.urdf"), model_to_urdf(result.dh.model))
-            written += ["calibration.json", "calibrated.urdf"]
+            written += ["calibrated.urdf"]
         write_text_atomic(os.path.join(tmp, "report.md"), report_markdown(result, figures))
         written += ["report.md"] + figures
         install_folder(tmp, out_dir)

@@ -167,7 +167,11 @@ def test_writer_checks_shapes_against_the_model():
 @pytest.mark.parametrize(
     "edit, message",
     [
-        (lambda d: d.pop("dh"), r"missing key 'dh'"),
+        (lambda d: d.pop("percussion_offset_m"), r"missing key 'percussion_offset_m'"),
+        (  # without "dh" the file is partial: joint numbers must still increase
+            lambda d: (d.pop("dh"), d["joints"][2].update(joint=2)),
+            r"joints\[2\]\.joint: expected a joint number above 2",
+        ),
         (lambda d: d.update(extra=1), r"unknown key 'extra'"),
         (lambda d: d.update(format="triadcal-calibration/2"), r"key 'format'"),
         (lambda d: d.update(frame="S"), r"key 'frame'"),
@@ -216,3 +220,38 @@ def test_reader_refuses_nan_tokens_and_reports_syntax_position(tmp_path):
     path.write_text(DOCUMENTED_EXAMPLE.replace('"frame": "S0",', '"frame": "S0"'))
     with pytest.raises(CalibrationFormatError, match=r"not valid JSON at line 5, column 3"):
         read_calibration(path)
+
+
+def test_a_partial_calibration_round_trips_with_its_joint_numbers(tmp_path):
+    f = fields()
+    keep = [0, 1]  # joints 1 and 2, as the paper tested
+    path = tmp_path / "calibration.json"
+    write_calibration(
+        path,
+        axis_directions=f["axis_directions"][keep],
+        axis_points=f["axis_points"][keep],
+        axis_direction_std_rad=f["axis_direction_std_rad"][keep],
+        axis_point_std_m=f["axis_point_std_m"][keep],
+        percussion_offset_m=f["percussion_offset_m"],
+        model=None,
+        joints=[1, 2],
+    )
+    data = json.loads(path.read_text())
+    assert "dh" not in data and [j["joint"] for j in data["joints"]] == [1, 2]
+    cal = read_calibration(path)
+    assert cal.is_partial and cal.joint_numbers == (1, 2) and cal.tool is None
+    np.testing.assert_array_equal(cal.axis_directions, f["axis_directions"][keep])
+    np.testing.assert_array_equal(cal.line(2).direction, f["axis_directions"][1])
+    with pytest.raises(KeyError, match="no line of joint 3"):
+        cal.line(3)
+    with pytest.raises(ValueError, match="no DH table"):
+        cal.dh_model([400000, 400000])
+
+
+def test_a_full_calibration_keeps_joints_1_to_n_and_its_dh_table(tmp_path):
+    path = tmp_path / "calibration.json"
+    write_calibration(path, **fields())
+    cal = read_calibration(path)
+    assert not cal.is_partial and cal.joint_numbers == tuple(range(1, 8))
+    with pytest.raises(CalibrationFormatError, match="has joints 1..model.n"):
+        calibration_to_dict(**{**fields(), "joints": [1, 2, 3, 4, 5, 6, 8]})

@@ -52,8 +52,9 @@ def run(args) -> int:
         print(f"triadcal identify: {exc}", file=sys.stderr)
         return 2
     print_summary(result)
-    figures = " and figures" if len(written) > 3 else ""
-    print(f"\nwrote {', '.join(written[:3])}{figures} to {args.out}")
+    files = [w for w in written if not w.endswith((".png", ".svg", ".pdf"))]
+    figures = " and figures" if len(files) < len(written) else ""
+    print(f"\nwrote {', '.join(files)}{figures} to {args.out}")
     return 0
 
 
