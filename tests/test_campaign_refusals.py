@@ -275,10 +275,10 @@ def test_parquet_files_read_like_their_csv(folder):
     _raises(folder, r"joint1_static\.accel\.parquet: row 10, column 3 \('ay'\)", r"finite")
 
 
-def test_thresholds_are_the_documented_values():
-    # docs/formats/campaign.md quotes these numbers; change both together.
-    assert campaign_checks.GRAVITY_TOLERANCE == 0.1
-    assert campaign_checks.GAP_FACTOR == 5.0
-    assert campaign_checks.DYNAMIC_GAP_MARGIN_S == 0.5
-    assert campaign_checks.MAX_ABS_VALUE == 1e6
-    assert campaign_checks.MAX_OTHER_JOINT_MOTION_COUNTS == 50
+def test_the_documented_thresholds_are_the_readers():
+    doc = os.path.join(os.path.dirname(__file__), "..", "docs", "formats", "campaign.md")
+    with open(doc) as f:
+        rows = re.findall(r"^\| `([A-Z_]+)` \| ([^|]+) \|", f.read(), flags=re.M)
+    assert len(rows) >= 15
+    for name, value in rows:
+        assert float(value) == float(getattr(campaign_checks, name)), name
