@@ -61,6 +61,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.ndimage import maximum_filter1d
 from scipy.signal import butter, sosfiltfilt
 
 from identification.chain_model import triad_specific_force
@@ -80,10 +81,6 @@ LOWPASS_HZ = 4.0
 #: Order of that Butterworth filter (run forward and backward).
 LOWPASS_ORDER = 4
 
-#: Rows within this many low-pass periods of a place where the encoder
-#: smoothing misses the motion are left out (assumption: the filter's
-#: response to a step has settled to well below the noise by then).
-REACH_PERIODS = 1.5
 
 #: Batch length for the residuals' long-run variance, s (assumption: longer
 #: than the encoder smoothing window and the arm's ringing, short against a
@@ -172,9 +169,10 @@ class _Static:
 
 @dataclass
 class _Dynamic:
-    y: np.ndarray  # (M, 3) filtered readings at the model instants, m/s^2
+    y: np.ndarray  # (M, 3) anti-aliased readings at the model instants, m/s^2
     t: np.ndarray  # (M,) model instants on the triad's clock, s
-    keep: np.ndarray  # (M,) bool: rows compared
+    keep: np.ndarray  # (M,) bool: instants used (not at rough places)
+    rows: np.ndarray  # (M,) bool: filtered rows compared (away from them)
     motions: list  # per joint: JointMotion, or None for a joint that never moved
     sos: np.ndarray  # the low-pass at the model rate
     white_std: np.ndarray  # (3,) white noise of the raw samples, m/s^2
@@ -455,7 +453,7 @@ class _Problem:
         motion = self.motion(g, self.tau(x)) if dynamic else None
         forces = self.forces(x, g, motion)
         pred, u = self.readings(x, forces, g.test)
-        res = g.y - self._rows(g, pred)
+        res = self._rows(g, g.y - pred)
         if not jacobian:
             return res, None, None, None
         cols, jac = self._triad_jacobian(x, forces, u, g.test)
@@ -473,9 +471,13 @@ class _Problem:
 
     @staticmethod
     def _rows(g, a):
+        """Rows of a group from per-instant values: a static group's as they
+        are; a dynamic group's low-passed after the instants near rough
+        places are zeroed (so nothing of them leaks into the rows kept)."""
         if isinstance(g, _Static):
             return a
-        return sosfiltfilt(g.sos, a, axis=0)[g.keep]
+        mask = g.keep.reshape((-1,) + (1,) * (a.ndim - 1))
+        return sosfiltfilt(g.sos, np.where(mask, a, 0.0), axis=0)[g.rows]
 
     def priors(self):
         """(column, mean, std) of every unknown with a prior."""
@@ -534,22 +536,20 @@ def _prepare_dynamic(rec, ref, cpr, options):
     inside = (t > m.t[0]) & (t < m.t[-1])
     t, y = t[inside], y[inside]
     sos = butter(LOWPASS_ORDER, options.lowpass_hz, fs=rate, output="sos")
-    # Leave out rows the filter carries a rough place (or the record's ends) into.
-    reach = REACH_PERIODS / options.lowpass_hz
-    rough_t = m.t[m.rough]
-    keep = np.ones(t.size, dtype=bool)
-    if rough_t.size:
-        k = np.searchsorted(rough_t, t)
-        before = np.abs(t - rough_t[np.clip(k - 1, 0, rough_t.size - 1)])
-        after = np.abs(rough_t[np.clip(k, 0, rough_t.size - 1)] - t)
-        keep &= np.minimum(before, after) > reach
-    keep &= (t - t[0] > reach) & (t[-1] - t > reach)
-    if keep.sum() < 10:
+    # Instants where the encoder smoothing misses the motion (and the
+    # record's first and last half windows) are zeroed before the low-pass;
+    # rows within one low-pass period of them are not compared (the
+    # residual's own fast content, vibration and ringing, steps there).
+    keep = np.interp(t, m.t, m.rough.astype(float)) == 0.0
+    reach = max(1, int(round(rate / options.lowpass_hz)))
+    rows = ~(maximum_filter1d((~keep).astype(np.uint8), 2 * reach + 1) > 0)
+    if rows.sum() < 10:
         return None
     return _Dynamic(
-        y=sosfiltfilt(sos, y, axis=0)[keep],
+        y=y,
         t=t,
         keep=keep,
+        rows=rows,
         motions=motions,
         sos=sos,
         white_std=white_noise_std(rec.accel),
@@ -633,7 +633,7 @@ def fit_campaign(campaign, start, options=None):
         g.var = g.var + _quantisation_variance(prob, x, g, 2 * np.pi / cpr)
     groups = statics + dynamics
     sigma = {g.test: _white_sigma(g) for g in groups}
-    robust = {g.test: np.ones(g.y.shape) for g in groups}
+    robust = {g.test: np.ones_like(sigma[g.test]) for g in groups}
     iterations = 0
     for _round in range(options.weighting_rounds):
         x, it = _gauss_newton(prob, groups, x, sigma, robust, options.max_iterations)
@@ -682,7 +682,7 @@ def _white_sigma(g):
     impulse = np.zeros(g.t.size)
     impulse[g.t.size // 2] = 1.0
     gain = np.sqrt(np.sum(sosfiltfilt(g.sos, impulse) ** 2) / g.samples_per_row)
-    return np.broadcast_to(np.maximum(g.white_std, 1e-6) * gain, g.y.shape).copy()
+    return np.broadcast_to(np.maximum(g.white_std, 1e-6) * gain, (int(g.rows.sum()), 3)).copy()
 
 
 #: Gauss-Newton stops when no unknown moves by more than this fraction of
