@@ -1,0 +1,436 @@
+"""Predicted accuracy of a joint's line from a planned (or logged) test.
+
+A Cramer-Rao (Fisher-information) computation: the triad's white noise is
+propagated through the linearised measurement models that the
+identification fits (:mod:`identification.axis_direction`,
+:mod:`identification.centre_direct`), evaluated at the nominal line, the
+nominal gravity and the planned motion. It needs no data, so it can judge a
+plan before the arm moves; given the still angles and the motion found in a
+log it judges that log.
+
+Models (frames: S, equal to S0 at theta = 0; units m, rad, s, m/s^2):
+
+* static test, still window k at joint angle theta_k (rad from q_ref),
+  averaging n_k triad samples of white noise sigma (m/s^2 per axis):
+
+      s_k = c + Rot(z, -theta_k) u + e_k,   cov(e_k) = sigma^2 / n_k I,
+
+  unknowns: z (2, its tangent plane), c (3), u (2, u . z = 0);
+* dynamic test, each triad sample at rate omega(t), acceleration alpha(t):
+
+      a_hat(t) = (alpha [z]x + omega^2 (z z^T - I)) r - d omega^2 |e_k x z|^2
+                 + b + tau da/dt + e(t),   cov(e) = sigma^2 I,
+
+  unknowns: r (2, r . z = 0), b (3, the bias change) and, optionally, the
+  triad's lag tau behind the encoder (s), as the identification estimates
+  them; d is known.
+
+The direction's covariance Sigma_z comes from the static information; the
+point's, -r, from the dynamic information plus (r^T Sigma_z r) z z^T, the
+first-order effect of the direction's error
+(:func:`identification.identify.point_covariance`).
+
+Assumptions (the prediction is the white-noise floor, not the total error):
+the noise is white, independent between samples and axes, and the same at
+rest and in motion; the gravity + bias predictor subtracted from the dynamic
+test is exact (its error averages over all still samples); encoder
+quantisation and the smoothing of omega and alpha add nothing; the triad's
+bias, scale, misalignment and temperature errors, the vibration of a real
+arm and the held joints' deflection are not modelled. A plan that counts
+only its collection time per step as still is pessimistic: the still-window
+finder also uses the quiet end of the settling time.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from identification.axis_direction import tangent_basis
+from identification.centre_direct import direct_regressors, percussion_weights
+from identification.joint_motion import REST_MARGIN_S, SMOOTHING_WINDOW_S
+
+#: The identification drops the samples near a jump of the joint's
+#: acceleration (e.g. where eq. 11 starts and stops), where the smoothed
+#: encoder misses the motion: within about one and a half smoothing windows
+#: (:func:`identification.joint_motion.smooth_joint_angle` flags the misfit
+#: and dilates it by a window; measured on eq. 11 motions: 0.14 s each side).
+JUMP_GUARD_S = 1.5 * SMOOTHING_WINDOW_S
+
+
+def dynamic_fit_samples(t, motion_start_s, motion_end_s, jump_times_s=None):
+    """Which triad samples the direct fit uses: the motion plus the rest
+    margins of :data:`identification.joint_motion.REST_MARGIN_S`, minus
+    :data:`JUMP_GUARD_S` about each jump of the acceleration.
+
+    Parameters
+    ----------
+    t : ndarray, shape (N,)
+        Triad sample times, s.
+    motion_start_s, motion_end_s : float
+        When the joint starts and stops moving, s.
+    jump_times_s : sequence of float, optional
+        Times of the acceleration's jumps, s (default: the start and the
+        end, as in eq. 11).
+
+    Returns
+    -------
+    ndarray, shape (N,), bool
+    """
+    t = np.asarray(t, dtype=float)
+    use = (t >= motion_start_s - REST_MARGIN_S) & (t <= motion_end_s + REST_MARGIN_S)
+    jumps = (motion_start_s, motion_end_s) if jump_times_s is None else jump_times_s
+    for tj in jumps:
+        use &= np.abs(t - tj) > JUMP_GUARD_S
+    return use
+
+
+def _skew(v):
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def white_noise_std(noise_density, sample_rate_hz):
+    """Per-sample standard deviation (m/s^2) of white noise of one-sided
+    density ``noise_density`` (m/s^2/sqrt(Hz)) sampled at ``sample_rate_hz``
+    (Hz): density sqrt(rate / 2), the white noise that carries the same
+    information about slow signals as the density does."""
+    return float(noise_density) * float(np.sqrt(0.5 * float(sample_rate_hz)))
+
+
+def static_jacobian(direction, rest_force, angles_rad):
+    """Jacobian (3K, 7) of the still windows' predicted means.
+
+    Parameters
+    ----------
+    direction : ndarray, shape (3,)
+        Unit axis z in S0.
+    rest_force : ndarray, shape (3,)
+        Specific force at rest at q_ref (gravity reversed plus bias), m/s^2
+        in S0.
+    angles_rad : ndarray, shape (K,)
+        Joint angle of each still window, rad from q_ref.
+
+    Returns
+    -------
+    ndarray, shape (3K, 7)
+        With respect to (z tangent (2) in the basis
+        :func:`~identification.axis_direction.tangent_basis`, c (3), u
+        tangent coordinates (2)); m/s^2 per unit.
+    """
+    z = _unit(direction)
+    f0 = np.asarray(rest_force, dtype=float)
+    u = f0 - (f0 @ z) * z
+    basis = tangent_basis(z)
+    zx = _skew(z)
+    zu = np.cross(z, u)
+    rows = []
+    for theta in np.atleast_1d(np.asarray(angles_rad, dtype=float)):
+        g = np.cos(theta) * u - np.sin(theta) * zu
+        # A small rotation w of both z and u moves the prediction by w x g.
+        rows.append(
+            np.hstack(
+                [
+                    -_skew(g) @ basis,
+                    np.eye(3),
+                    (np.cos(theta) * np.eye(3) - np.sin(theta) * zx) @ basis,
+                ]
+            )
+        )
+    return np.vstack(rows)
+
+
+def static_information(direction, rest_force, angles_rad, samples, noise_std):
+    """Fisher information (7, 7) of the static test's rotation model.
+
+    Parameters
+    ----------
+    direction, rest_force, angles_rad
+        As in :func:`static_jacobian`.
+    samples : ndarray, shape (K,) or int
+        Triad samples averaged in each window.
+    noise_std : float
+        White noise per sample and axis, m/s^2.
+
+    Returns
+    -------
+    ndarray, shape (7, 7)
+        In the parameters of :func:`static_jacobian`, 1 / units^2.
+    """
+    angles = np.atleast_1d(np.asarray(angles_rad, dtype=float))
+    w = np.broadcast_to(np.asarray(samples, dtype=float), angles.shape) / noise_std**2
+    jac = static_jacobian(direction, rest_force, angles)
+    return (jac * np.repeat(w, 3)[:, None]).T @ jac
+
+
+def _dynamic_jacobian(z, r, t, omega, alpha, jerk, d, estimate_bias, estimate_lag):
+    """Design matrix (3N, p) of the direct fit with r = B(z) rho."""
+    basis = tangent_basis(z)
+    reg = direct_regressors(z, omega, alpha)  # (N, 3, 3)
+    blocks = [(reg @ basis).reshape(-1, 2)]
+    if estimate_bias:
+        blocks.append(np.tile(np.eye(3), (t.size, 1)))
+    if estimate_lag:
+        # d/dt of the predicted reading: a sample stamped t describes t - tau.
+        rate_reg = direct_regressors(z, 2.0 * omega * alpha, jerk)
+        q = percussion_weights(z)
+        da = rate_reg @ r - d * (2.0 * omega * alpha)[:, None] * q[None, :]
+        blocks.append(-da.reshape(-1, 1))
+    return np.hstack(blocks)
+
+
+def _motion_arrays(t, omega, alpha, jerk, theta):
+    t = np.asarray(t, dtype=float)
+    omega = np.asarray(omega, dtype=float)
+    alpha = np.asarray(alpha, dtype=float)
+    if jerk is None:
+        jerk = np.gradient(alpha, t) if t.size > 1 else np.zeros_like(alpha)
+    if theta is None:
+        steps = 0.5 * (omega[1:] + omega[:-1]) * np.diff(t)
+        theta = np.concatenate([[0.0], np.cumsum(steps)])
+    return t, omega, alpha, np.asarray(jerk, dtype=float), np.asarray(theta, dtype=float)
+
+
+def dynamic_information(
+    direction,
+    point,
+    t,
+    omega,
+    alpha,
+    noise_std,
+    *,
+    percussion_offset_m,
+    jerk=None,
+    estimate_bias=True,
+    estimate_lag=True,
+):
+    """Fisher information of the direct centre fit of a dynamic test.
+
+    Parameters
+    ----------
+    direction : ndarray, shape (3,)
+        Unit axis z in S0.
+    point : ndarray, shape (3,)
+        A point of the axis, m in S0.
+    t : ndarray, shape (N,)
+        Triad sample times used by the fit, s.
+    omega, alpha : ndarray, shape (N,)
+        Joint rate (rad/s) and acceleration (rad/s^2) at ``t``.
+    noise_std : float
+        White noise per sample and axis, m/s^2.
+    percussion_offset_m : float
+        d, m.
+    jerk : ndarray, shape (N,), optional
+        d alpha / dt (rad/s^3); by default the numerical gradient of
+        ``alpha`` over ``t``.
+    estimate_bias, estimate_lag : bool
+        Count a constant bias change (3) and the triad's lag (1) as unknowns.
+
+    Returns
+    -------
+    ndarray, shape (p, p)
+        In the parameters (r in the basis
+        :func:`~identification.axis_direction.tangent_basis` of z (2), then
+        b (3), then tau), 1 / units^2.
+    """
+    z = _unit(direction)
+    r = _offset(z, point)
+    t, omega, alpha, jerk, _ = _motion_arrays(t, omega, alpha, jerk, None)
+    jac = _dynamic_jacobian(
+        z, r, t, omega, alpha, jerk, percussion_offset_m, estimate_bias, estimate_lag
+    )
+    return jac.T @ jac / noise_std**2
+
+
+def _unit(v):
+    v = np.asarray(v, dtype=float)
+    return v / np.linalg.norm(v)
+
+
+def _offset(z, point):
+    """r: the sensor origin's perpendicular offset from the line, m."""
+    p = np.asarray(point, dtype=float)
+    return -(p - (p @ z) * z)
+
+
+def _gravity_predictor_gain(angles, weights):
+    """(9, 3K) map from the windows' mean errors to the errors of the
+    predictor coefficients (c, a, b), each (3,)."""
+    x = np.column_stack([np.ones_like(angles), np.cos(angles), np.sin(angles)])
+    m = np.linalg.solve((x * weights[:, None]).T @ x, (x * weights[:, None]).T)  # (3, K)
+    return np.kron(m, np.eye(3))
+
+
+def _static_gain(jac, weights):
+    """(7, 3K) map from the windows' mean errors to the static model's
+    parameter errors (weighted least squares)."""
+    w = np.repeat(weights, 3)
+    return np.linalg.solve((jac * w[:, None]).T @ jac, (jac * w[:, None]).T)
+
+
+@dataclass
+class PredictedAccuracy:
+    """White-noise accuracy of one joint's line in S0.
+
+    Attributes
+    ----------
+    joint : int
+        1-based joint number.
+    direction_cov : ndarray, shape (3, 3)
+        Covariance of the unit axis, rad^2 (tangent plane).
+    direction_std_rad : float
+        sqrt(trace(direction_cov)), rad: the RMS angle error.
+    point_cov : ndarray, shape (3, 3)
+        Covariance of the point nearest the S0 origin, m^2, everything
+        included.
+    point_std_m : float
+        sqrt(trace(point_cov)), m: the RMS position error.
+    centre_std_m : float
+        The dynamic test's own noise alone (direction and gravity predictor
+        exact), m.
+    """
+
+    joint: int
+    direction_cov: np.ndarray
+    direction_std_rad: float
+    point_cov: np.ndarray
+    point_std_m: float
+    centre_std_m: float
+
+
+def predict_joint_accuracy(
+    joint,
+    direction,
+    point,
+    rest_force,
+    *,
+    still_angles_rad,
+    still_samples,
+    dynamic_t,
+    dynamic_omega,
+    dynamic_alpha,
+    noise_std,
+    percussion_offset_m,
+    dynamic_jerk=None,
+    dynamic_theta=None,
+    estimate_bias=True,
+    estimate_lag=True,
+):
+    """Predicted white-noise accuracy of one joint's identified line.
+
+    The static test's window means carry the noise into the direction and
+    into the gravity + bias predictor (both fitted to the same windows, so
+    their errors are correlated); the dynamic fit, made with that direction
+    and after that prediction is subtracted, adds its own noise. Each path
+    is linear to first order; the point's sensitivity to the direction and
+    to the predictor is taken by finite differences of the fit itself.
+
+    Parameters
+    ----------
+    joint : int
+        1-based joint number.
+    direction : ndarray, shape (3,)
+        Nominal unit axis in S0.
+    point : ndarray, shape (3,)
+        A point of the nominal axis, m in S0.
+    rest_force : ndarray, shape (3,)
+        Specific force at rest at q_ref, m/s^2 in S0 (+g up).
+    still_angles_rad, still_samples
+        Static test: angle (rad from q_ref) and triad samples of each still
+        window.
+    dynamic_t, dynamic_omega, dynamic_alpha, dynamic_jerk, dynamic_theta
+        Dynamic test at the triad samples the fit uses: s, rad/s, rad/s^2,
+        rad/s^3 (optional: the gradient of alpha), rad from q_ref
+        (optional: the trapezoidal integral of omega from 0).
+    noise_std : float
+        White noise per triad sample and axis, m/s^2 (see
+        :func:`white_noise_std`).
+    percussion_offset_m : float
+        d, m.
+    estimate_bias, estimate_lag : bool
+        Nuisance unknowns of the dynamic fit (as the identification has them).
+
+    Returns
+    -------
+    PredictedAccuracy
+        Infinite standard deviations where the plan cannot determine the
+        line (e.g. a vertical axis, too few still windows, no motion).
+    """
+    z = _unit(direction)
+    r = _offset(z, point)
+    basis = tangent_basis(z)
+    d = float(percussion_offset_m)
+    angles = np.atleast_1d(np.asarray(still_angles_rad, dtype=float))
+    weights = np.broadcast_to(np.asarray(still_samples, dtype=float), angles.shape) / noise_std**2
+    t, omega, alpha, jerk, theta = _motion_arrays(
+        dynamic_t, dynamic_omega, dynamic_alpha, dynamic_jerk, dynamic_theta
+    )
+
+    s_jac = static_jacobian(z, rest_force, angles)
+    s_info = (s_jac * np.repeat(weights, 3)[:, None]).T @ s_jac
+    d_jac = _dynamic_jacobian(z, r, t, omega, alpha, jerk, d, estimate_bias, estimate_lag)
+    d_info = d_jac.T @ d_jac / noise_std**2
+    if (
+        angles.size < 4
+        or not _well_posed(s_info)
+        or not _well_posed(d_info)
+        or not _well_posed(
+            (
+                np.column_stack([np.ones_like(angles), np.cos(angles), np.sin(angles)])
+                * weights[:, None]
+            ).T
+            @ np.column_stack([np.ones_like(angles), np.cos(angles), np.sin(angles)])
+        )
+    ):
+        inf = np.full((3, 3), np.inf)
+        return PredictedAccuracy(int(joint), inf, np.inf, inf, np.inf, np.inf)
+
+    # Static errors: (z tangent (2), predictor coefficients (9)) from the
+    # window means' errors, jointly.
+    gain = np.vstack([_static_gain(s_jac, weights)[:2], _gravity_predictor_gain(angles, weights)])
+    static_cov = gain @ np.diag(np.repeat(1.0 / weights, 3)) @ gain.T
+    zcov = basis @ static_cov[:2, :2] @ basis.T
+
+    # Noise-free dynamic readings, and the point the fit recovers from them
+    # with a given direction and predictor error.
+    q = percussion_weights(z)
+    reg = direct_regressors(z, omega, alpha)
+    clean = (reg @ r) - d * (omega**2)[:, None] * q[None, :]
+    trig = np.column_stack([np.ones_like(theta), np.cos(theta), np.sin(theta)])
+
+    def fitted_point(z_hat, coef_error):
+        a_hat = clean - trig @ coef_error.reshape(3, 3)
+        jac = _dynamic_jacobian(z_hat, r, t, omega, alpha, jerk, d, estimate_bias, estimate_lag)
+        rhs = (a_hat + d * (omega**2)[:, None] * percussion_weights(z_hat)[None, :]).reshape(-1)
+        sol, *_ = np.linalg.lstsq(jac, rhs, rcond=None)
+        return -(tangent_basis(z_hat) @ sol[:2])
+
+    base = fitted_point(z, np.zeros(9))
+    sens = np.empty((3, 11))
+    h_z, h_g = 1e-7, 1e-6  # rad, m/s^2: linear regime, far above rounding
+    for k in range(2):
+        step = basis[:, k] * h_z
+        plus = fitted_point(_unit(z + step), np.zeros(9))
+        minus = fitted_point(_unit(z - step), np.zeros(9))
+        sens[:, k] = (plus - minus) / (2 * h_z)
+    for k in range(9):
+        e = np.zeros(9)
+        e[k] = h_g
+        sens[:, 2 + k] = (fitted_point(z, e) - base) / h_g
+    noise_cov = basis @ np.linalg.inv(d_info)[:2, :2] @ basis.T
+    point_cov = noise_cov + sens @ static_cov @ sens.T
+    return PredictedAccuracy(
+        joint=int(joint),
+        direction_cov=zcov,
+        direction_std_rad=float(np.sqrt(np.trace(zcov))),
+        point_cov=point_cov,
+        point_std_m=float(np.sqrt(np.trace(point_cov))),
+        centre_std_m=float(np.sqrt(np.trace(noise_cov))),
+    )
+
+
+def _well_posed(info, max_condition=1e12):
+    """Whether an information matrix can be inverted meaningfully."""
+    if not np.all(np.isfinite(info)):
+        return False
+    return bool(np.linalg.cond(info) < max_condition)

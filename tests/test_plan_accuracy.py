@@ -1,0 +1,99 @@
+"""The predicted accuracy (identification/plan_accuracy.py) against a Monte
+Carlo of seeded closed-form synthetic campaigns identified by the pipeline.
+
+The truth is the line the synthetic generator was given; the prediction
+knows only the protocol, the nominal line, gravity and the noise level.
+"""
+
+import numpy as np
+import pytest
+
+from identification.campaign import Campaign
+from identification.identify import identify_joint
+from identification.plan_accuracy import dynamic_fit_samples, predict_joint_accuracy
+from identification.synthetic import SyntheticProtocol, cosine_move, synthetic_campaign
+
+# A generic line and gravity (assumptions: any axis well away from vertical).
+DIRECTION = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
+POINT = np.array([-0.2, 0.4, -0.3])
+REST_FORCE = 9.81 * np.array([2.0, -3.0, 9.0]) / np.linalg.norm([2.0, -3.0, 9.0])
+D = 0.0182
+# Short tests: 8 steps of 10 deg, no settling ring (every plateau sample is
+# still), one eq. 11 cycle of 120 deg; noise 10x the QA700's so that encoder
+# quantisation does not matter.
+PROTOCOL = SyntheticProtocol(
+    step_deg=10.0,
+    n_steps=8,
+    move_s=0.3,
+    settle_s=0.5,
+    collect_s=0.5,
+    settle_amplitude_m_s2=0.0,
+    theta_s_deg=120.0,
+    rest_s=1.0,
+)
+SIGMA = 0.005
+TRIALS = 40
+
+
+def _prediction(noise_std=SIGMA, direction=DIRECTION):
+    p = PROTOCOL
+    rate = p.accel_rate_hz
+    angles = np.deg2rad(p.step_deg) * np.arange(p.n_steps + 1)
+    # First plateau: collect_s before the first step; then settle + collect.
+    seconds = np.array([p.collect_s] + [p.settle_s + p.collect_s] * p.n_steps)
+    t = np.arange(int(round((2 * p.rest_s + 1 / p.f0_hz) * rate)) + 1) / rate
+    t = t[dynamic_fit_samples(t, p.rest_s, p.rest_s + 1 / p.f0_hz)]
+    theta, omega, alpha = cosine_move(t, p.rest_s, p.f0_hz, 0.0, np.deg2rad(p.theta_s_deg))
+    return predict_joint_accuracy(
+        1,
+        direction,
+        POINT,
+        REST_FORCE,
+        still_angles_rad=angles,
+        still_samples=np.round(seconds * rate),
+        dynamic_t=t,
+        dynamic_omega=omega,
+        dynamic_alpha=alpha,
+        dynamic_theta=theta,
+        noise_std=noise_std,
+        percussion_offset_m=D,
+    )
+
+
+def test_prediction_matches_monte_carlo_of_the_identification():
+    pred = _prediction()
+    axis_errors, point_errors = [], []
+    for k in range(TRIALS):
+        robot, sensor, tests, truth = synthetic_campaign(
+            [(DIRECTION, POINT)],
+            f0=REST_FORCE,
+            percussion_offset_m=D,
+            protocol=PROTOCOL,
+            noise_std_m_s2=SIGMA,
+            seed=1000 + k,
+        )
+        campaign = Campaign("synthetic", robot, sensor, tests, truth, raw={})
+        est = identify_joint(campaign, 1)
+        true = truth.joint(1)
+        axis_errors.append(np.linalg.norm(np.cross(est.direction, true.axis_direction)))
+        point_errors.append(np.linalg.norm(est.point - true.axis_point))
+    axis_rms = float(np.sqrt(np.mean(np.square(axis_errors))))
+    point_rms = float(np.sqrt(np.mean(np.square(point_errors))))
+    # 40 trials of a 2-3 dof error: the RMS itself scatters by ~8-10 %; the
+    # model is first order and leaves encoder quantisation out.
+    assert 0.75 < axis_rms / pred.direction_std_rad < 1.3, (axis_rms, pred.direction_std_rad)
+    assert 0.75 < point_rms / pred.point_std_m < 1.35, (point_rms, pred.point_std_m)
+    # The centre's own noise is only part of the point's error here.
+    assert pred.centre_std_m < pred.point_std_m
+
+
+def test_prediction_scales_with_the_noise():
+    a, b = _prediction(SIGMA), _prediction(3 * SIGMA)
+    assert b.direction_std_rad == pytest.approx(3 * a.direction_std_rad, rel=1e-6)
+    assert b.point_std_m == pytest.approx(3 * a.point_std_m, rel=1e-4)
+
+
+def test_vertical_axis_cannot_be_identified():
+    vertical = _prediction(direction=REST_FORCE / np.linalg.norm(REST_FORCE))
+    assert not np.isfinite(vertical.direction_std_rad)
+    assert not np.isfinite(vertical.point_std_m)
