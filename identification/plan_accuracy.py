@@ -48,7 +48,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from identification.axis_direction import tangent_basis
-from identification.centre_direct import direct_regressors, percussion_weights
+from identification.centre_direct import direct_regressors
+from identification.centre_fit import percussion_weights
 from identification.joint_motion import REST_MARGIN_S, SMOOTHING_WINDOW_S
 
 #: The identification drops the samples near a jump of the joint's

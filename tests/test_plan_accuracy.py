@@ -8,7 +8,7 @@ knows only the protocol, the nominal line, gravity and the noise level.
 import numpy as np
 import pytest
 
-from identification.campaign import Campaign
+from formats.campaign import Campaign
 from identification.identify import identify_joint
 from identification.plan_accuracy import dynamic_fit_samples, predict_joint_accuracy
 from identification.synthetic import SyntheticProtocol, cosine_move, synthetic_campaign

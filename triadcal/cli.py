@@ -18,6 +18,11 @@ SUBCOMMANDS = (
         "triadcal.demo_command",
         "simulate the default scenario, identify it and print the accuracy",
     ),
+    (
+        "plan",
+        "triadcal.plan_command",
+        "choose q_ref, write the commanded tests of a calibration and predict their accuracy",
+    ),
     ("model", "triadcal.model_command", "print the nominal and a seeded true robot's DH tables"),
     ("simulate", "triadcal.simulate_command", "simulate a scenario and write a campaign folder"),
     (

@@ -3,8 +3,10 @@
 import sys
 
 from diagrams.campaign_runner import run_campaign
+from diagrams.plan_runner import run_plan
 from diagrams.scenario import ScenarioError, load_scenario, scenario_names, with_overrides
 from formats.atomic import OutputExistsError
+from formats.plan import PlanFormatError
 
 
 def parse_joints(text: str) -> list:
@@ -29,6 +31,11 @@ def add_arguments(parser) -> None:
     parser.add_argument(
         "--out", required=True, help="campaign folder to write (must not exist or be empty)"
     )
+    parser.add_argument(
+        "--plan",
+        help="plan folder from 'triadcal plan': run its commanded tests from its q_ref "
+        "(the scenario gives the robot, triad and rates)",
+    )
     parser.add_argument("--seed", type=int, help="noise seed (default: the scenario's)")
     parser.add_argument("--joints", help="joints to test, e.g. 1,2 (default: all)")
     parser.add_argument("--jobs", type=int, help="parallel processes (default: all cores)")
@@ -47,21 +54,34 @@ def run(args) -> int:
         if args.seed is not None:
             scenario = with_overrides(scenario, seed=args.seed)
         joints = parse_joints(args.joints) if args.joints else None
-        meshcat = None
-        if args.meshcat:
-            from pydrake.geometry import StartMeshcat
+        if args.plan:
+            if args.meshcat:
+                raise ValueError("--meshcat is not available with --plan")
+            summary = run_plan(
+                scenario,
+                args.plan,
+                args.out,
+                joints=joints,
+                jobs=args.jobs,
+                force=args.force,
+                progress=not args.quiet,
+            )
+        else:
+            meshcat = None
+            if args.meshcat:
+                from pydrake.geometry import StartMeshcat
 
-            meshcat = StartMeshcat()
-        summary = run_campaign(
-            scenario,
-            args.out,
-            joints=joints,
-            jobs=args.jobs,
-            force=args.force,
-            progress=not args.quiet,
-            meshcat=meshcat,
-        )
-    except (ScenarioError, OutputExistsError, ValueError) as exc:
+                meshcat = StartMeshcat()
+            summary = run_campaign(
+                scenario,
+                args.out,
+                joints=joints,
+                jobs=args.jobs,
+                force=args.force,
+                progress=not args.quiet,
+                meshcat=meshcat,
+            )
+    except (ScenarioError, OutputExistsError, PlanFormatError, ValueError) as exc:
         print(f"triadcal simulate: {exc}", file=sys.stderr)
         return 2
     print(
