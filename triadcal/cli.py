@@ -23,6 +23,11 @@ SUBCOMMANDS = (
         "triadcal.plan_command",
         "choose q_ref, write the commanded tests of a calibration and predict their accuracy",
     ),
+    (
+        "import-ros",
+        "triadcal.import_ros_command",
+        "turn the ROS bags of a plan's tests into a campaign folder",
+    ),
     ("model", "triadcal.model_command", "print the nominal and a seeded true robot's DH tables"),
     ("simulate", "triadcal.simulate_command", "simulate a scenario and write a campaign folder"),
     (

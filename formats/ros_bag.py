@@ -1,0 +1,301 @@
+"""ROS bags of a planned campaign -> a campaign folder (``triadcal import-ros``).
+
+One bag per test of a plan (``formats/plan.py``): ``BAGS/<test name>`` is a
+ROS 2 bag folder (sqlite3 or MCAP storage) or a ROS 1 bag file
+(``BAGS/<test name>.bag``), read with the ``rosbags`` library (no ROS
+installation needed).
+
+- ``sensor_msgs/Imu``: ``linear_acceleration`` (m/s^2, specific force along
+  the triad's axes, i.e. in S) at ``header.stamp`` gives the accel table;
+- ``sensor_msgs/JointState``: ``position`` (rad) of the joints named, in
+  order q1..qn, by ``joint_names`` gives the counts, rounded from
+  ``position * counts_per_revolution / 2 pi``.
+
+Times are the header stamps (integer nanoseconds) relative to the first
+sample of the test, either topic; a topic whose header stamps are all zero
+(a publisher that leaves them unset) falls back to the bag's record times.
+The result is written by :func:`formats.campaign.write_campaign` (the folder
+built under a temporary name, then renamed), with full-precision times.
+Every problem raises :class:`RosImportError` naming the bag.
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from formats.campaign import EXACT_PRECISION, TestRecord, write_campaign
+from formats.plan import read_plan
+
+IMU_TYPES = ("sensor_msgs/msg/Imu", "sensor_msgs/Imu")
+JOINT_STATE_TYPES = ("sensor_msgs/msg/JointState", "sensor_msgs/JointState")
+
+
+class RosImportError(ValueError):
+    """A bag cannot be turned into a test; the message names the bag."""
+
+
+def bag_path(bags_dir, test_name) -> str:
+    """The bag of one test: ``<test>`` (a ROS 2 bag folder, or a file) or
+    ``<test>.bag`` (ROS 1) in ``bags_dir``.
+
+    Raises
+    ------
+    RosImportError
+        Neither exists.
+    """
+    base = os.path.join(os.fspath(bags_dir), test_name)
+    for candidate in (base, base + ".bag"):
+        if os.path.exists(candidate):
+            return candidate
+    raise RosImportError(
+        f"{base}: no bag for test {test_name!r} (expected a ROS 2 bag folder {test_name}/ "
+        f"or a ROS 1 file {test_name}.bag)"
+    )
+
+
+def default_joint_names(n: int) -> list:
+    """``joint1`` .. ``jointn``."""
+    return [f"joint{i}" for i in range(1, n + 1)]
+
+
+def _typestore():
+    from rosbags.typesys import Stores, get_typestore
+
+    # For ROS 2 bags that carry no message definitions; ROS 1 bags and
+    # recent ROS 2 bags carry their own.
+    return get_typestore(Stores.ROS2_HUMBLE)
+
+
+def _connection(reader, path, topic, types, what, option):
+    """The one connection of the wanted message type (on ``topic`` if given)."""
+    found = sorted({(c.topic, c.msgtype) for c in reader.connections})
+    listing = ", ".join(f"{t} ({m})" for t, m in found) or "none"
+    if topic:
+        conns = [c for c in reader.connections if c.topic == topic]
+        if not conns:
+            raise RosImportError(f"{path}: no topic {topic!r} (topics: {listing})")
+        wrong = [c for c in conns if c.msgtype not in types]
+        if wrong:
+            raise RosImportError(
+                f"{path}: topic {topic!r} carries {wrong[0].msgtype}, expected {types[0]}"
+            )
+        return conns
+    conns = [c for c in reader.connections if c.msgtype in types]
+    topics = sorted({c.topic for c in conns})
+    if not topics:
+        raise RosImportError(f"{path}: no {what} topic ({types[0]}); topics: {listing}")
+    if len(topics) > 1:
+        raise RosImportError(
+            f"{path}: several {what} topics ({', '.join(topics)}); choose one with {option}"
+        )
+    return conns
+
+
+def _stamps(header_ns, record_ns, path, topic):
+    """Header stamps, or the record times when every header stamp is zero."""
+    header_ns = np.asarray(header_ns, dtype=np.int64)
+    if np.all(header_ns == 0):
+        warnings.warn(
+            f"{path}: topic {topic!r} has no header stamps; using the bag's record times",
+            stacklevel=3,
+        )
+        return np.asarray(record_ns, dtype=np.int64)
+    return header_ns
+
+
+def _sorted_increasing(ns, rows, path, topic):
+    order = np.argsort(ns, kind="stable")
+    ns = ns[order]
+    repeated = np.flatnonzero(np.diff(ns) == 0)
+    if repeated.size:
+        k = int(repeated[0])
+        raise RosImportError(
+            f"{path}: topic {topic!r}: two messages stamped {ns[k] / 1e9:.9f} s "
+            f"(messages {int(order[k]) + 1} and {int(order[k + 1]) + 1}); stamps must differ"
+        )
+    return ns, rows[order]
+
+
+@dataclass
+class BagTables:
+    """One bag's samples: stamps (int64 ns), accel (N, 3) m/s^2, joint
+    positions (M, n) rad, and the topics read."""
+
+    accel_ns: np.ndarray
+    accel: np.ndarray
+    joints_ns: np.ndarray
+    positions: np.ndarray
+    imu_topic: str
+    joints_topic: str
+
+
+def read_bag(path, joint_names, *, imu_topic=None, joints_topic=None) -> BagTables:
+    """The Imu and JointState samples of one bag.
+
+    Parameters
+    ----------
+    path : str
+        ROS 2 bag folder or ROS 1 bag file.
+    joint_names : sequence of str
+        JointState names of q1..qn, in order.
+    imu_topic, joints_topic : str, optional
+        Topics; by default the one topic of each message type.
+
+    Raises
+    ------
+    RosImportError
+        Not a bag, a missing topic, a topic of the wrong message type, no
+        message, a missing joint name, a non-finite value; each names the bag.
+    """
+    from rosbags.highlevel import AnyReader
+
+    try:
+        reader = AnyReader([Path(path)], default_typestore=_typestore())
+        reader.open()
+    except Exception as exc:  # rosbags raises several types for unreadable bags
+        raise RosImportError(f"{path}: not a readable ROS 1 or ROS 2 bag ({exc})") from None
+    try:
+        imu = _connection(reader, path, imu_topic, IMU_TYPES, "Imu", "--imu-topic")
+        js = _connection(
+            reader, path, joints_topic, JOINT_STATE_TYPES, "JointState", "--joints-topic"
+        )
+        names = list(joint_names)
+        acc, acc_h, acc_r = [], [], []
+        for conn, record_ns, raw in reader.messages(connections=imu):
+            msg = reader.deserialize(raw, conn.msgtype)
+            a = msg.linear_acceleration
+            acc.append((a.x, a.y, a.z))
+            acc_h.append(int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec))
+            acc_r.append(int(record_ns))
+        pos, pos_h, pos_r = [], [], []
+        index, seen = None, None
+        for conn, record_ns, raw in reader.messages(connections=js):
+            msg = reader.deserialize(raw, conn.msgtype)
+            if list(msg.name) != seen:
+                seen = list(msg.name)
+                missing = [n for n in names if n not in seen]
+                if missing:
+                    raise RosImportError(
+                        f"{path}: topic {conn.topic!r}: no joint named {missing[0]!r} in the "
+                        f"JointState names {seen} (give q1..qn's names with --joint-names)"
+                    )
+                index = [seen.index(n) for n in names]
+            position = np.asarray(msg.position, dtype=float)
+            if position.size != len(seen):
+                raise RosImportError(
+                    f"{path}: topic {conn.topic!r}: a JointState has {len(seen)} names but "
+                    f"{position.size} positions"
+                )
+            pos.append(position[index])
+            pos_h.append(int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec))
+            pos_r.append(int(record_ns))
+    finally:
+        reader.close()
+    imu_name, js_name = imu[0].topic, js[0].topic
+    if not acc:
+        raise RosImportError(f"{path}: topic {imu_name!r} has no messages (empty bag?)")
+    if not pos:
+        raise RosImportError(f"{path}: topic {js_name!r} has no messages (empty bag?)")
+    accel = np.array(acc, dtype=float)
+    positions = np.array(pos, dtype=float)
+    for table, topic in ((accel, imu_name), (positions, js_name)):
+        bad = ~np.isfinite(table)
+        if bad.any():
+            row, col = np.argwhere(bad)[0]
+            raise RosImportError(
+                f"{path}: topic {topic!r}: message {row + 1}, component {col + 1} is "
+                f"{float(table[row, col])}; expected a finite number"
+            )
+    accel_ns, accel = _sorted_increasing(
+        _stamps(acc_h, acc_r, path, imu_name), accel, path, imu_name
+    )
+    joints_ns, positions = _sorted_increasing(
+        _stamps(pos_h, pos_r, path, js_name), positions, path, js_name
+    )
+    return BagTables(accel_ns, accel, joints_ns, positions, imu_name, js_name)
+
+
+def import_ros(
+    plan_dir,
+    bags_dir,
+    out_dir,
+    *,
+    imu_topic=None,
+    joints_topic=None,
+    joint_names=None,
+    force=False,
+):
+    """Write the campaign of a plan's tests from their bags.
+
+    Parameters
+    ----------
+    plan_dir : str
+        Plan folder (its campaign.yaml gives robot, sensor and tests).
+    bags_dir : str
+        Folder of the bags, one per test (:func:`bag_path`).
+    out_dir : str
+        Campaign folder to write.
+    imu_topic, joints_topic : str, optional
+        Topics (default: the one of each type).
+    joint_names : sequence of str, optional
+        JointState names of q1..qn; default the plan's ``plan.joint_names``
+        if it has them, else ``joint1`` .. ``jointn``.
+    force : bool
+        Replace a non-empty ``out_dir``.
+
+    Returns
+    -------
+    list of TestRecord
+        What was written (times in s, m/s^2, counts).
+    """
+    header = read_plan(plan_dir)
+    robot = header.robot
+    n = robot.joints
+    if joint_names is None:
+        joint_names = (header.raw.get("plan") or {}).get("joint_names") or default_joint_names(n)
+    joint_names = list(joint_names)
+    if len(joint_names) != n:
+        raise RosImportError(f"{len(joint_names)} joint names given for the plan's {n} joints")
+    cpr = robot.counts_per_revolution.astype(float)
+    tests = []
+    for entry in header.tests:
+        path = bag_path(bags_dir, entry.name)
+        tables = read_bag(path, joint_names, imu_topic=imu_topic, joints_topic=joints_topic)
+        t0 = min(tables.accel_ns[0], tables.joints_ns[0])
+        counts = np.rint(tables.positions * cpr / (2.0 * np.pi))
+        if np.any(np.abs(counts) > 2**62):
+            raise RosImportError(f"{path}: joint positions too large to be counts")
+        tests.append(
+            TestRecord(
+                name=entry.name,
+                joint=entry.joint,
+                kind=entry.kind,
+                t_accel=(tables.accel_ns - t0) / 1e9,
+                accel=tables.accel,
+                temperature=None,
+                t_joints=(tables.joints_ns - t0) / 1e9,
+                counts=counts.astype(np.int64),
+            )
+        )
+    extra = {k: v for k, v in header.raw.items() if k not in ("format", "robot", "sensor", "tests")}
+    extra["ros_import"] = {
+        "bags": os.path.basename(os.path.normpath(os.fspath(bags_dir))),
+        "imu_topic": tables.imu_topic,
+        "joints_topic": tables.joints_topic,
+        "joint_names": joint_names,
+    }
+    write_campaign(
+        out_dir,
+        robot,
+        header.sensor,
+        tests,
+        extra=extra,
+        force=force,
+        precision=EXACT_PRECISION,
+    )
+    return tests

@@ -1,0 +1,203 @@
+"""``triadcal import-ros``: ROS 2 (sqlite3, MCAP) and ROS 1 bags written from
+a closed-form campaign with rosbags' writers import back to the same
+campaign, which identifies to the same lines; refusals name the bag."""
+
+import numpy as np
+import pytest
+from rosbags.rosbag1 import Writer as Ros1Writer
+from rosbags.rosbag2 import StoragePlugin
+from rosbags.rosbag2 import Writer as Ros2Writer
+from rosbags.typesys import Stores, get_typestore
+
+from formats.campaign import Campaign, TestEntry, read_campaign, write_campaign_yaml
+from formats.ros_bag import RosImportError, import_ros
+from identification.identify import identify_joint
+from identification.synthetic import SyntheticProtocol, synthetic_campaign
+from triadcal.cli import main
+
+LINES = [(np.array([0.3, -0.5, 0.8]), np.array([-0.2, 0.4, -0.3]))]
+REST_FORCE = 9.81 * np.array([2.0, -3.0, 9.0]) / np.linalg.norm([2.0, -3.0, 9.0])
+# Short tests at 250 Hz (triad) and 500 Hz (encoders), to keep the bags small.
+PROTOCOL = SyntheticProtocol(
+    accel_rate_hz=250.0,
+    joint_rate_hz=500.0,
+    step_deg=10.0,
+    n_steps=6,
+    move_s=0.3,
+    settle_s=0.5,
+    collect_s=0.5,
+    theta_s_deg=120.0,
+    rest_s=1.0,
+)
+NAMES = ["shoulder", "elbow"]
+# A clock far from zero, as a robot's would be (s).
+EPOCH_NS = 1_700_000_000_123_456_789
+
+
+@pytest.fixture(scope="module")
+def campaign():
+    robot, sensor, tests, truth = synthetic_campaign(
+        LINES * 2, f0=REST_FORCE, protocol=PROTOCOL, noise_std_m_s2=0.002, seed=5
+    )
+    tests = [t for t in tests if t.joint == 1]
+    return Campaign("synthetic", robot, sensor, tests, truth, raw={})
+
+
+def _plan(folder, campaign):
+    folder.mkdir()
+    entries = [TestEntry(t.name, t.joint, t.kind) for t in campaign.tests]
+    write_campaign_yaml(str(folder), campaign.robot, campaign.sensor, entries)
+    return folder
+
+
+def _messages(typestore, record, cpr, ros1=False):
+    """(topic, msgtype, stamp ns, message) of one test, time-ordered."""
+    t = typestore.types
+    header_type, time_type = t["std_msgs/msg/Header"], t["builtin_interfaces/msg/Time"]
+    vec, quat = t["geometry_msgs/msg/Vector3"], t["geometry_msgs/msg/Quaternion"]
+    imu, joint_state = t["sensor_msgs/msg/Imu"], t["sensor_msgs/msg/JointState"]
+
+    def header(ns):
+        stamp = time_type(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+        if ros1:
+            return header_type(seq=0, stamp=stamp, frame_id="triad")
+        return header_type(stamp=stamp, frame_id="triad")
+
+    out = []
+    zeros = np.zeros(9)
+    for ti, a in zip(record.t_accel, record.accel):
+        ns = EPOCH_NS + int(round(ti * 1e9))
+        msg = imu(
+            header=header(ns),
+            orientation=quat(x=0.0, y=0.0, z=0.0, w=1.0),
+            orientation_covariance=zeros,
+            angular_velocity=vec(x=0.0, y=0.0, z=0.0),
+            angular_velocity_covariance=zeros,
+            linear_acceleration=vec(x=a[0], y=a[1], z=a[2]),
+            linear_acceleration_covariance=zeros,
+        )
+        out.append(("/triad/imu", imu.__msgtype__, ns, msg))
+    for ti, c in zip(record.t_joints, record.counts):
+        ns = EPOCH_NS + int(round(ti * 1e9))
+        # Published in reverse order, with an extra joint, to test the matching.
+        position = 2 * np.pi * c.astype(float) / cpr
+        msg = joint_state(
+            header=header(ns),
+            name=["gripper", NAMES[1], NAMES[0]],
+            position=np.array([0.0, position[1], position[0]]),
+            velocity=np.zeros(0),
+            effort=np.zeros(0),
+        )
+        out.append(("/joint_states", joint_state.__msgtype__, ns, msg))
+    return sorted(out, key=lambda m: m[2])
+
+
+def _write_ros2(path, record, cpr, storage=StoragePlugin.SQLITE3, skip=()):
+    ts = get_typestore(Stores.ROS2_HUMBLE)
+    with Ros2Writer(path, version=9, storage_plugin=storage) as writer:
+        conns = {}
+        for topic, msgtype, ns, msg in _messages(ts, record, cpr):
+            if topic in skip:
+                continue
+            if topic not in conns:
+                conns[topic] = writer.add_connection(topic, msgtype, typestore=ts)
+            writer.write(conns[topic], ns, ts.serialize_cdr(msg, msgtype))
+
+
+def _write_ros1(path, record, cpr):
+    ts = get_typestore(Stores.ROS1_NOETIC)
+    with Ros1Writer(path) as writer:
+        conns = {}
+        for topic, msgtype, ns, msg in _messages(ts, record, cpr, ros1=True):
+            if topic not in conns:
+                conns[topic] = writer.add_connection(topic, msgtype, typestore=ts)
+            writer.write(conns[topic], ns, ts.serialize_ros1(msg, msgtype))
+
+
+def _same_tables(a, b):
+    for x, y in zip(a.tests, b.tests):
+        assert (x.name, x.joint, x.kind) == (y.name, y.joint, y.kind)
+        assert np.allclose(x.t_accel - x.t_accel[0], y.t_accel - y.t_accel[0], atol=1e-9)
+        assert np.array_equal(x.accel, y.accel)
+        assert np.array_equal(x.counts, y.counts)
+
+
+def test_ros2_bags_import_to_a_campaign_with_the_same_lines(tmp_path, campaign):
+    plan = _plan(tmp_path / "plan", campaign)
+    bags = tmp_path / "bags"
+    bags.mkdir()
+    cpr = campaign.robot.counts_per_revolution.astype(float)
+    for record in campaign.tests:
+        _write_ros2(bags / record.name, record, cpr)
+    out = tmp_path / "campaign"
+    code = main(
+        ["import-ros", str(plan), str(bags), "--out", str(out), "--joint-names", ",".join(NAMES)]
+    )
+    assert code == 0
+    imported = read_campaign(str(out))
+    _same_tables(campaign, imported)
+    assert imported.raw["ros_import"]["imu_topic"] == "/triad/imu"
+    original = identify_joint(campaign, 1)
+    again = identify_joint(imported, 1)
+    assert np.allclose(again.direction, original.direction, atol=1e-9)
+    assert np.allclose(again.point, original.point, atol=1e-9)
+    true = campaign.truth.joint(1)
+    assert np.linalg.norm(np.cross(again.direction, true.axis_direction)) < 5 * max(
+        again.direction_std_rad, 1e-4
+    )
+
+
+def test_mcap_and_ros1_bags_import_the_same(tmp_path, campaign):
+    plan = _plan(tmp_path / "plan", campaign)
+    cpr = campaign.robot.counts_per_revolution.astype(float)
+    mcap, ros1 = tmp_path / "mcap", tmp_path / "ros1"
+    mcap.mkdir()
+    ros1.mkdir()
+    for record in campaign.tests:
+        _write_ros2(mcap / record.name, record, cpr, storage=StoragePlugin.MCAP)
+        _write_ros1(ros1 / f"{record.name}.bag", record, cpr)
+    for bags in (mcap, ros1):
+        out = tmp_path / f"campaign-{bags.name}"
+        import_ros(str(plan), str(bags), str(out), joint_names=NAMES)
+        _same_tables(campaign, read_campaign(str(out)))
+
+
+def test_refusals_name_the_bag(tmp_path, campaign):
+    plan = _plan(tmp_path / "plan", campaign)
+    cpr = campaign.robot.counts_per_revolution.astype(float)
+    static = campaign.tests[0]
+    bags = tmp_path / "bags"
+    bags.mkdir()
+    out = str(tmp_path / "out")
+    with pytest.raises(RosImportError, match=r"joint1_static: no bag for test 'joint1_static'"):
+        import_ros(str(plan), str(bags), out, joint_names=NAMES)
+    _write_ros2(bags / static.name, static, cpr, skip=("/triad/imu",))
+    bag = str(bags / static.name)
+    with pytest.raises(RosImportError, match=rf"{bag}: no Imu topic"):
+        import_ros(str(plan), str(bags), out, joint_names=NAMES)
+    with pytest.raises(RosImportError, match=rf"{bag}: no topic '/imu' \(topics: /joint_states"):
+        import_ros(str(plan), str(bags), out, joint_names=NAMES, imu_topic="/imu")
+    with pytest.raises(RosImportError, match=rf"{bag}: topic '/joint_states' carries sensor_msgs"):
+        import_ros(str(plan), str(bags), out, joint_names=NAMES, imu_topic="/joint_states")
+    (bags / static.name).rename(tmp_path / "no-imu")
+    _write_ros2(bags / static.name, static, cpr)
+    with pytest.raises(
+        RosImportError, match=rf"{bag}: topic '/joint_states': no joint named 'joint1'"
+    ):
+        import_ros(str(plan), str(bags), out)
+    # An empty bag: the topics declared, no message.
+    (bags / static.name).rename(tmp_path / "full")
+    ts = get_typestore(Stores.ROS2_HUMBLE)
+    with Ros2Writer(bags / static.name, version=9) as writer:
+        writer.add_connection("/triad/imu", "sensor_msgs/msg/Imu", typestore=ts)
+        writer.add_connection("/joint_states", "sensor_msgs/msg/JointState", typestore=ts)
+    with pytest.raises(RosImportError, match=rf"{bag}: topic '/triad/imu' has no messages"):
+        import_ros(str(plan), str(bags), out, joint_names=NAMES)
+    # Not a bag at all.
+    (bags / static.name).rename(tmp_path / "empty")
+    (bags / static.name).write_text("not a bag")
+    with pytest.raises(RosImportError, match=rf"{bag}: not a readable ROS 1 or ROS 2 bag"):
+        import_ros(str(plan), str(bags), out, joint_names=NAMES)
+    # The command line prints the error, no traceback, and writes nothing.
+    assert main(["import-ros", str(plan), str(bags), "--out", out]) == 2
+    assert not (tmp_path / "out").exists()
