@@ -142,25 +142,10 @@ def _run_plan_test(args):
     return name, motion.duration_s, wall
 
 
-def run_plan(
-    scenario: Scenario,
-    plan_dir,
-    out_dir,
-    *,
-    joints=None,
-    jobs=None,
-    force: bool = False,
-    progress: bool = True,
-) -> CampaignSummary:
-    """Simulate every test of the plan folder ``plan_dir`` (of ``joints``,
-    1-based, default all) on the true robot and rig of ``scenario``, and
-    write the campaign folder ``out_dir``: the plan's campaign.yaml (with a
-    ``simulation`` block), the logs and truth.yaml."""
-    start = time.perf_counter()
-    out_dir = os.path.abspath(out_dir)
-    check_output_folder(out_dir, force)
+def _planned_tests(scenario, model, plan_dir, joints):
+    """The plan's header, the tests to run, their specs and commands (t, q
+    shifted to start where the simulated arm starts), and that start (rad)."""
     header = read_plan(plan_dir)
-    model = scenario_true_model(scenario)
     robot = header.robot
     if robot.joints != model.n:
         raise ScenarioError(
@@ -188,45 +173,63 @@ def run_plan(
         motion = motion_from_command(t, q, e.joint - 1, q_start, os.path.basename(path))
         seed = noise_seed(scenario.seed, e.joint, e.kind)
         specs.append(PlannedTest(e.name, e.joint, e.kind, motion, seed))
+    return header, tests, specs, commands, q_start
+
+
+def _run_all(work, jobs, progress):
+    """Run the workers (in parallel processes when jobs > 1): {name: (sim s, wall s)}."""
+    bar = _Progress(len(work), progress)
+    results = {}
+    if jobs == 1:
+        for item in work:
+            name, sim_s, wall = _run_plan_test(item)
+            results[name] = (sim_s, wall)
+            bar.step(name)
+        return results
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
+        for future in as_completed([pool.submit(_run_plan_test, w) for w in work]):
+            name, sim_s, wall = future.result()
+            results[name] = (sim_s, wall)
+            bar.step(name)
+    return results
+
+
+def run_plan(
+    scenario: Scenario,
+    plan_dir,
+    out_dir,
+    *,
+    joints=None,
+    jobs=None,
+    force: bool = False,
+    progress: bool = True,
+) -> CampaignSummary:
+    """Simulate every test of the plan folder ``plan_dir`` (of ``joints``,
+    1-based, default all) on the true robot and rig of ``scenario``, and
+    write the campaign folder ``out_dir``: the plan's campaign.yaml (with a
+    ``simulation`` block), the logs and truth.yaml."""
+    start = time.perf_counter()
+    out_dir = os.path.abspath(out_dir)
+    check_output_folder(out_dir, force)
+    model = scenario_true_model(scenario)
+    header, tests, specs, commands, q_start = _planned_tests(scenario, model, plan_dir, joints)
     servo_params = servo_params_for_campaign(model, q_start, specs, scenario.plant_time_step_s)
-    triad = scenario.triad_params()
     jobs = max(1, min(jobs or os.cpu_count() or 1, len(specs)))
     tmp = temporary_folder_beside(out_dir)
     try:
-        order = sorted(specs, key=lambda s: -s.motion.duration_s)
         work = [
-            (
-                scenario,
-                (s.name, s.joint, s.kind, s.seed),
-                *commands[s.name],
-                q_start,
-                servo_params,
-                tmp,
-            )
-            for s in order
+            (scenario, (s.name, s.joint, s.kind, s.seed), *commands[s.name], q_start)
+            + (servo_params, tmp)
+            for s in sorted(specs, key=lambda s: -s.motion.duration_s)
         ]
-        bar = _Progress(len(specs), progress)
-        results = {}
-        if jobs == 1:
-            for item in work:
-                name, sim_s, wall = _run_plan_test(item)
-                results[name] = (sim_s, wall)
-                bar.step(name)
-        else:
-            context = multiprocessing.get_context("spawn")
-            with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
-                for future in as_completed([pool.submit(_run_plan_test, w) for w in work]):
-                    name, sim_s, wall = future.result()
-                    results[name] = (sim_s, wall)
-                    bar.step(name)
-        write_truth(
-            os.path.join(tmp, TRUTH_FILE), campaign_truth(model, q_start, triad.percussion_offset)
-        )
+        results = _run_all(work, jobs, progress)
+        truth = campaign_truth(model, q_start, scenario.triad_params().percussion_offset)
+        write_truth(os.path.join(tmp, TRUTH_FILE), truth)
         # campaign.yaml last (a folder without it is no campaign): the plan's,
         # its extra keys kept, with the tests run and how they were simulated.
-        extra = {
-            k: v for k, v in header.raw.items() if k not in ("format", "robot", "sensor", "tests")
-        }
+        keys = ("format", "robot", "sensor", "tests")
+        extra = {k: v for k, v in header.raw.items() if k not in keys}
         extra["simulation"] = {
             "scenario": scenario.name,
             "seed": int(scenario.seed),
@@ -234,9 +237,8 @@ def run_plan(
             "triad_preset": scenario.triad_label(),
             "plan": os.path.basename(os.path.normpath(os.fspath(plan_dir))),
         }
-        write_campaign_yaml(
-            tmp, robot, header.sensor, [TestEntry(e.name, e.joint, e.kind) for e in tests], extra
-        )
+        entries = [TestEntry(e.name, e.joint, e.kind) for e in tests]
+        write_campaign_yaml(tmp, header.robot, header.sensor, entries, extra)
         install_folder(tmp, out_dir)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)

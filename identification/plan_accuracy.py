@@ -164,14 +164,70 @@ def static_information(direction, rest_force, angles_rad, samples, noise_std):
     return (jac * np.repeat(w, 3)[:, None]).T @ jac
 
 
-def _dynamic_jacobian(z, r, t, omega, alpha, jerk, d, estimate_bias, estimate_lag):
+@dataclass(frozen=True)
+class StillWindows:
+    """The static test's still windows: joint angle (rad from q_ref) and the
+    number of triad samples averaged, per window ((K,) each)."""
+
+    angles_rad: np.ndarray
+    samples: np.ndarray
+
+    def weights(self, noise_std):
+        """(angles (K,) rad, information weight of each window's mean
+        (K,) 1 / (m/s^2)^2)."""
+        angles = np.atleast_1d(np.asarray(self.angles_rad, dtype=float))
+        n = np.broadcast_to(np.asarray(self.samples, dtype=float), angles.shape)
+        return angles, n / noise_std**2
+
+
+@dataclass(frozen=True)
+class DynamicMotion:
+    """The dynamic test at the triad samples the fit uses.
+
+    t (s), omega (rad/s), alpha (rad/s^2), shape (N,) each; jerk (rad/s^3),
+    by default the gradient of alpha; theta (rad from q_ref), by default the
+    trapezoidal integral of omega from 0.
+    """
+
+    t: np.ndarray
+    omega: np.ndarray
+    alpha: np.ndarray
+    jerk: np.ndarray | None = None
+    theta: np.ndarray | None = None
+
+    def arrays(self):
+        """(t, omega, alpha, jerk, theta) as float arrays, defaults filled."""
+        t = np.asarray(self.t, dtype=float)
+        omega = np.asarray(self.omega, dtype=float)
+        alpha = np.asarray(self.alpha, dtype=float)
+        jerk = self.jerk
+        if jerk is None:
+            jerk = np.gradient(alpha, t) if t.size > 1 else np.zeros_like(alpha)
+        theta = self.theta
+        if theta is None:
+            steps = 0.5 * (omega[1:] + omega[:-1]) * np.diff(t)
+            theta = np.concatenate([[0.0], np.cumsum(steps)])
+        return t, omega, alpha, np.asarray(jerk, dtype=float), np.asarray(theta, dtype=float)
+
+
+@dataclass(frozen=True)
+class DynamicUnknowns:
+    """Nuisance unknowns of the direct fit, as the identification has them:
+    a constant bias change (3) and the triad's lag behind the encoder (1)."""
+
+    bias: bool = True
+    lag: bool = True
+
+
+def _dynamic_jacobian(z, r, arrays, d, unknowns):
     """Design matrix (3N, p) of the direct fit with r = B(z) rho."""
+    t, omega, alpha, jerk, _ = arrays
     basis = tangent_basis(z)
     reg = direct_regressors(z, omega, alpha)  # (N, 3, 3)
     blocks = [(reg @ basis).reshape(-1, 2)]
-    if estimate_bias:
+    if unknowns.bias:
         blocks.append(np.tile(np.eye(3), (t.size, 1)))
-    if estimate_lag:
+    if unknowns.lag:
         # d/dt of the predicted reading: a sample stamped t describes t - tau.
         rate_reg = direct_regressors(z, 2.0 * omega * alpha, jerk)
         q = percussion_weights(z)
@@ -180,30 +236,8 @@ def _dynamic_jacobian(z, r, t, omega, alpha, jerk, d, estimate_bias, estimate_la
     return np.hstack(blocks)
 
 
-def _motion_arrays(t, omega, alpha, jerk, theta):
-    t = np.asarray(t, dtype=float)
-    omega = np.asarray(omega, dtype=float)
-    alpha = np.asarray(alpha, dtype=float)
-    if jerk is None:
-        jerk = np.gradient(alpha, t) if t.size > 1 else np.zeros_like(alpha)
-    if theta is None:
-        steps = 0.5 * (omega[1:] + omega[:-1]) * np.diff(t)
-        theta = np.concatenate([[0.0], np.cumsum(steps)])
-    return t, omega, alpha, np.asarray(jerk, dtype=float), np.asarray(theta, dtype=float)
-
-
 def dynamic_information(
-    direction,
-    point,
-    t,
-    omega,
-    alpha,
-    noise_std,
-    *,
-    percussion_offset_m,
-    jerk=None,
-    estimate_bias=True,
-    estimate_lag=True,
+    direction, point, motion, noise_std, *, percussion_offset_m, unknowns=DynamicUnknowns()
 ):
     """Fisher information of the direct centre fit of a dynamic test.
 
@@ -213,19 +247,14 @@ def dynamic_information(
         Unit axis z in S0.
     point : ndarray, shape (3,)
         A point of the axis, m in S0.
-    t : ndarray, shape (N,)
-        Triad sample times used by the fit, s.
-    omega, alpha : ndarray, shape (N,)
-        Joint rate (rad/s) and acceleration (rad/s^2) at ``t``.
+    motion : DynamicMotion
+        The samples the fit uses.
     noise_std : float
         White noise per sample and axis, m/s^2.
     percussion_offset_m : float
         d, m.
-    jerk : ndarray, shape (N,), optional
-        d alpha / dt (rad/s^3); by default the numerical gradient of
-        ``alpha`` over ``t``.
-    estimate_bias, estimate_lag : bool
-        Count a constant bias change (3) and the triad's lag (1) as unknowns.
+    unknowns : DynamicUnknowns
+        Nuisance unknowns.
 
     Returns
     -------
@@ -235,11 +264,7 @@ def dynamic_information(
         b (3), then tau), 1 / units^2.
     """
     z = _unit(direction)
-    r = _offset(z, point)
-    t, omega, alpha, jerk, _ = _motion_arrays(t, omega, alpha, jerk, None)
-    jac = _dynamic_jacobian(
-        z, r, t, omega, alpha, jerk, percussion_offset_m, estimate_bias, estimate_lag
-    )
+    jac = _dynamic_jacobian(z, _offset(z, point), motion.arrays(), percussion_offset_m, unknowns)
     return jac.T @ jac / noise_std**2
 
 
@@ -299,23 +324,26 @@ class PredictedAccuracy:
     centre_std_m: float
 
 
+@dataclass(frozen=True)
+class JointGeometry:
+    """A joint's nominal line and gravity, in S0 at q_ref: unit
+    ``direction``, a ``point`` of the line (m), and ``rest_force``, the
+    specific force at rest (m/s^2, +g up), each (3,)."""
+
+    direction: np.ndarray
+    point: np.ndarray
+    rest_force: np.ndarray
+
+
 def predict_joint_accuracy(
     joint,
-    direction,
-    point,
-    rest_force,
+    geometry,
+    still,
+    motion,
     *,
-    still_angles_rad,
-    still_samples,
-    dynamic_t,
-    dynamic_omega,
-    dynamic_alpha,
     noise_std,
     percussion_offset_m,
-    dynamic_jerk=None,
-    dynamic_theta=None,
-    estimate_bias=True,
-    estimate_lag=True,
+    unknowns=DynamicUnknowns(),
 ):
     """Predicted white-noise accuracy of one joint's identified line.
 
@@ -330,26 +358,19 @@ def predict_joint_accuracy(
     ----------
     joint : int
         1-based joint number.
-    direction : ndarray, shape (3,)
-        Nominal unit axis in S0.
-    point : ndarray, shape (3,)
-        A point of the nominal axis, m in S0.
-    rest_force : ndarray, shape (3,)
-        Specific force at rest at q_ref, m/s^2 in S0 (+g up).
-    still_angles_rad, still_samples
-        Static test: angle (rad from q_ref) and triad samples of each still
-        window.
-    dynamic_t, dynamic_omega, dynamic_alpha, dynamic_jerk, dynamic_theta
-        Dynamic test at the triad samples the fit uses: s, rad/s, rad/s^2,
-        rad/s^3 (optional: the gradient of alpha), rad from q_ref
-        (optional: the trapezoidal integral of omega from 0).
+    geometry : JointGeometry
+        Nominal line and gravity in S0.
+    still : StillWindows
+        The static test's still windows.
+    motion : DynamicMotion
+        The dynamic test's samples used by the fit.
     noise_std : float
         White noise per triad sample and axis, m/s^2 (see
         :func:`white_noise_std`).
     percussion_offset_m : float
         d, m.
-    estimate_bias, estimate_lag : bool
-        Nuisance unknowns of the dynamic fit (as the identification has them).
+    unknowns : DynamicUnknowns
+        Nuisance unknowns of the dynamic fit.
 
     Returns
     -------
@@ -357,51 +378,58 @@ def predict_joint_accuracy(
         Infinite standard deviations where the plan cannot determine the
         line (e.g. a vertical axis, too few still windows, no motion).
     """
-    z = _unit(direction)
-    r = _offset(z, point)
+    z = _unit(geometry.direction)
+    r = _offset(z, geometry.point)
     basis = tangent_basis(z)
     d = float(percussion_offset_m)
-    angles = np.atleast_1d(np.asarray(still_angles_rad, dtype=float))
-    weights = np.broadcast_to(np.asarray(still_samples, dtype=float), angles.shape) / noise_std**2
-    t, omega, alpha, jerk, theta = _motion_arrays(
-        dynamic_t, dynamic_omega, dynamic_alpha, dynamic_jerk, dynamic_theta
-    )
-
-    s_jac = static_jacobian(z, rest_force, angles)
-    s_info = (s_jac * np.repeat(weights, 3)[:, None]).T @ s_jac
-    d_jac = _dynamic_jacobian(z, r, t, omega, alpha, jerk, d, estimate_bias, estimate_lag)
+    angles, weights = still.weights(noise_std)
+    arrays = motion.arrays()
+    d_jac = _dynamic_jacobian(z, r, arrays, d, unknowns)
     d_info = d_jac.T @ d_jac / noise_std**2
-    if (
-        angles.size < 4
-        or not _well_posed(s_info)
-        or not _well_posed(d_info)
-        or not _well_posed(
-            (
-                np.column_stack([np.ones_like(angles), np.cos(angles), np.sin(angles)])
-                * weights[:, None]
-            ).T
-            @ np.column_stack([np.ones_like(angles), np.cos(angles), np.sin(angles)])
-        )
-    ):
+    static_cov = _static_error_covariance(z, geometry.rest_force, angles, weights)
+    if static_cov is None or not _well_posed(d_info):
         inf = np.full((3, 3), np.inf)
         return PredictedAccuracy(int(joint), inf, np.inf, inf, np.inf, np.inf)
-
-    # Static errors: (z tangent (2), predictor coefficients (9)) from the
-    # window means' errors, jointly.
-    gain = np.vstack([_static_gain(s_jac, weights)[:2], _gravity_predictor_gain(angles, weights)])
-    static_cov = gain @ np.diag(np.repeat(1.0 / weights, 3)) @ gain.T
     zcov = basis @ static_cov[:2, :2] @ basis.T
+    sens = _point_sensitivity(z, r, arrays, d, unknowns)
+    noise_cov = basis @ np.linalg.inv(d_info)[:2, :2] @ basis.T
+    point_cov = noise_cov + sens @ static_cov @ sens.T
+    return PredictedAccuracy(
+        joint=int(joint),
+        direction_cov=zcov,
+        direction_std_rad=float(np.sqrt(np.trace(zcov))),
+        point_cov=point_cov,
+        point_std_m=float(np.sqrt(np.trace(point_cov))),
+        centre_std_m=float(np.sqrt(np.trace(noise_cov))),
+    )
 
-    # Noise-free dynamic readings, and the point the fit recovers from them
-    # with a given direction and predictor error.
-    q = percussion_weights(z)
-    reg = direct_regressors(z, omega, alpha)
-    clean = (reg @ r) - d * (omega**2)[:, None] * q[None, :]
+
+def _static_error_covariance(z, rest_force, angles, weights):
+    """Joint covariance (11, 11) of the errors of z (tangent, 2) and of the
+    gravity predictor's coefficients (9) from the same window means; None
+    when the windows cannot determine them."""
+    s_jac = static_jacobian(z, rest_force, angles)
+    s_info = (s_jac * np.repeat(weights, 3)[:, None]).T @ s_jac
+    x = np.column_stack([np.ones_like(angles), np.cos(angles), np.sin(angles)])
+    if angles.size < 4 or not _well_posed(s_info) or not _well_posed((x * weights[:, None]).T @ x):
+        return None
+    gain = np.vstack([_static_gain(s_jac, weights)[:2], _gravity_predictor_gain(angles, weights)])
+    return gain @ np.diag(np.repeat(1.0 / weights, 3)) @ gain.T
+
+
+def _point_sensitivity(z, r, arrays, d, unknowns):
+    """d point / d (z tangent (2), predictor coefficients (9)), (3, 11): the
+    point the direct fit recovers from noise-free readings, with the
+    direction or the predictor perturbed, by finite differences."""
+    _, omega, alpha, _, theta = arrays
+    basis = tangent_basis(z)
+    clean = direct_regressors(z, omega, alpha) @ r
+    clean = clean - d * (omega**2)[:, None] * percussion_weights(z)[None, :]
     trig = np.column_stack([np.ones_like(theta), np.cos(theta), np.sin(theta)])
 
     def fitted_point(z_hat, coef_error):
         a_hat = clean - trig @ coef_error.reshape(3, 3)
-        jac = _dynamic_jacobian(z_hat, r, t, omega, alpha, jerk, d, estimate_bias, estimate_lag)
+        jac = _dynamic_jacobian(z_hat, r, arrays, d, unknowns)
         rhs = (a_hat + d * (omega**2)[:, None] * percussion_weights(z_hat)[None, :]).reshape(-1)
         sol, *_ = np.linalg.lstsq(jac, rhs, rcond=None)
         return -(tangent_basis(z_hat) @ sol[:2])
@@ -418,16 +446,7 @@ def predict_joint_accuracy(
         e = np.zeros(9)
         e[k] = h_g
         sens[:, 2 + k] = (fitted_point(z, e) - base) / h_g
-    noise_cov = basis @ np.linalg.inv(d_info)[:2, :2] @ basis.T
-    point_cov = noise_cov + sens @ static_cov @ sens.T
-    return PredictedAccuracy(
-        joint=int(joint),
-        direction_cov=zcov,
-        direction_std_rad=float(np.sqrt(np.trace(zcov))),
-        point_cov=point_cov,
-        point_std_m=float(np.sqrt(np.trace(point_cov))),
-        centre_std_m=float(np.sqrt(np.trace(noise_cov))),
-    )
+    return sens
 
 
 def _well_posed(info, max_condition=1e12):

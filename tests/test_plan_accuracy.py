@@ -10,7 +10,13 @@ import pytest
 
 from formats.campaign import Campaign
 from identification.identify import identify_joint
-from identification.plan_accuracy import dynamic_fit_samples, predict_joint_accuracy
+from identification.plan_accuracy import (
+    DynamicMotion,
+    JointGeometry,
+    StillWindows,
+    dynamic_fit_samples,
+    predict_joint_accuracy,
+)
 from identification.synthetic import SyntheticProtocol, cosine_move, synthetic_campaign
 
 # A generic line and gravity (assumptions: any axis well away from vertical).
@@ -46,15 +52,9 @@ def _prediction(noise_std=SIGMA, direction=DIRECTION):
     theta, omega, alpha = cosine_move(t, p.rest_s, p.f0_hz, 0.0, np.deg2rad(p.theta_s_deg))
     return predict_joint_accuracy(
         1,
-        direction,
-        POINT,
-        REST_FORCE,
-        still_angles_rad=angles,
-        still_samples=np.round(seconds * rate),
-        dynamic_t=t,
-        dynamic_omega=omega,
-        dynamic_alpha=alpha,
-        dynamic_theta=theta,
+        JointGeometry(direction, POINT, REST_FORCE),
+        StillWindows(angles, np.round(seconds * rate)),
+        DynamicMotion(t, omega, alpha, theta=theta),
         noise_std=noise_std,
         percussion_offset_m=D,
     )
