@@ -32,13 +32,7 @@ from __future__ import annotations
 
 import numpy as np
 
-
-def _rotations(axis, angles):
-    """Rotation matrices about unit ``axis`` (3,) by ``angles`` (N,) rad: (N, 3, 3)."""
-    kx = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
-    s = np.sin(angles)[:, None, None]
-    c = np.cos(angles)[:, None, None]
-    return np.eye(3) + s * kx + (1.0 - c) * (kx @ kx)
+from kinematics.transforms import rotation_about
 
 
 def chain_poses(directions, points, dq):
@@ -73,7 +67,7 @@ def chain_poses(directions, points, dq):
         c[:, i] = rot @ p + org
         if not np.any(dq[:, i]):
             continue
-        e = _rotations(z, dq[:, i])
+        e = rotation_about(z, dq[:, i])
         shift = p - e @ p  # (I - R_e) p
         org = org + np.einsum("nij,nj->ni", rot, shift)
         rot = rot @ e
