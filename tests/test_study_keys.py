@@ -1,5 +1,6 @@
 """Dotted scenario keys and the study's design grid and seeds (no simulation)."""
 
+import os
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -221,3 +222,16 @@ def test_study_file_errors_name_file_line_and_column(tmp_path):
     path.write_text("scenario: quick\nmethods: [direct, circle]\n")
     with pytest.raises(StudySpecError, match=r"line 2, column 1: unknown method 'circle'"):
         load_study_file(str(path))
+
+
+def test_cli_refuses_bad_arguments_before_running(tmp_path, capsys):
+    from triadcal.cli import main
+
+    out = str(tmp_path / "s")
+    assert (
+        main(["study", "--scenario", "quick", "--vary", "triad.presett=qa700", "--out", out]) == 2
+    )
+    assert "unknown key 'triad.presett'" in capsys.readouterr().err
+    assert not os.path.exists(out)  # nothing created
+    assert main(["study", "--scenario", "quick", "--set", "joints", "--out", out]) == 2
+    assert "--set expects KEY=VALUE" in capsys.readouterr().err

@@ -130,3 +130,8 @@ def test_killed_study_resumes_and_matches_one_worker(tmp_path):
     kept = sorted(os.listdir(os.path.join(one, "campaigns")))
     assert kept == [f"trial-{i:06d}" for i in range(N_TRIALS)]
     assert os.path.exists(os.path.join(one, "campaigns", "trial-000003", "campaign.yaml"))
+
+    # --retry-failed runs the two failed trials again (and they fail again).
+    retried = run_study(SPEC, one, workers=1, progress=False, retry_failed=True)
+    assert (retried.already_done, retried.ran, retried.failed) == (2, 2, 2)
+    assert _rows(one) == rows
