@@ -175,6 +175,8 @@ def test_set_and_varied_seed_keys_are_not_drawn():
 def test_bad_study_arguments_are_clear_errors():
     with pytest.raises(StudySpecError, match="triad.presett"):
         plan_trials(StudySpec(scenario="quick", trials=1, vary={"triad.presett": ["qa700"]}))
+    with pytest.raises(StudySpecError, match="'seed' is a column of the results"):
+        plan_trials(StudySpec(scenario="quick", trials=1, vary={"seed": ["1", "2"]}))
     with pytest.raises(StudySpecError, match="unknown method"):
         plan_trials(StudySpec(scenario="quick", trials=1, methods=["circle"]))
     # A 2 kHz A/D is no whole number of 1 ms plant steps: refused before anything runs.

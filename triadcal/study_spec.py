@@ -39,6 +39,9 @@ from triadcal.dataclass_keys import (
 
 STUDIES_FOLDER = os.path.join(os.path.dirname(__file__), "studies")
 
+#: Result columns a varied key may not be named like.
+RESERVED_COLUMNS = ("trial", "point", "replicate", "seed", "method", "error")
+
 #: Keys of a study YAML file.
 STUDY_FILE_KEYS = ("scenario", "trials", "methods", "seed", "correct_triad", "set", "vary")
 
@@ -224,6 +227,12 @@ def check_spec(spec: StudySpec) -> None:
             raise StudySpecError(f"--vary {key}: give values, e.g. {key}=V1,V2", f"vary.{key}")
         if key in spec.set:
             raise StudySpecError(f"key {key!r} is both set and varied", f"vary.{key}")
+        if key in RESERVED_COLUMNS:
+            raise StudySpecError(
+                f"--vary {key}: {key!r} is a column of the results (the replicates already "
+                f"draw it); --set it to fix it instead",
+                f"vary.{key}",
+            )
 
 
 def base_scenario(spec: StudySpec) -> Scenario:
