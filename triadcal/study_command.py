@@ -11,6 +11,7 @@ from triadcal.study import StudyFolderError, run_study
 from triadcal.study_spec import (
     StudySpec,
     StudySpecError,
+    default_methods,
     load_study_file,
     parse_assignment,
     study_names,
@@ -46,7 +47,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--trials", type=int, help="trials per design point (default 10)")
     parser.add_argument(
         "--methods",
-        help=f"comma-separated methods ({', '.join(METHODS)}; default direct)",
+        help=f"comma-separated methods ({', '.join(METHODS)}; "
+        f"default {', '.join(default_methods())})",
     )
     parser.add_argument("--seed", type=int, help="study seed (default 0)")
     parser.add_argument(

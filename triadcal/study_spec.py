@@ -18,6 +18,7 @@ Shipped studies live in ``triadcal/studies/NAME.yaml``.
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import itertools
 import json
 import os
@@ -65,14 +66,15 @@ class StudySpec:
     scenario: shipped scenario name or scenario YAML file. set: key -> text
     of a value given to every trial. vary: key -> texts of the values to
     compare (insertion order is the grid's order). trials: replicates per
-    design point. methods: centre-of-rotation methods identified on every
-    trial. seed: the study seed. correct_triad: self-calibrate the triad
-    first (``identification.calibrate``).
+    design point. methods: identification methods run on every trial
+    (default: the identification's default). seed: the study seed.
+    correct_triad: self-calibrate the triad first
+    (``identification.calibrate``).
     """
 
     scenario: str = "default"
     trials: int = 10
-    methods: list[str] = field(default_factory=lambda: ["direct"])
+    methods: list[str] = field(default_factory=lambda: default_methods())
     seed: int = 0
     correct_triad: bool = False
     set: dict[str, str] = field(default_factory=dict)
@@ -95,6 +97,14 @@ class TrialTask:
     seed: int
     design: dict
     scenario: Scenario
+
+
+def default_methods() -> list[str]:
+    """The identification's default method (that of
+    ``identification.calibrate.calibrate``), as a one-item list."""
+    from identification.calibrate import calibrate
+
+    return [inspect.signature(calibrate).parameters["method"].default]
 
 
 def study_names() -> list[str]:
