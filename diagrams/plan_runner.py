@@ -176,20 +176,38 @@ def _planned_tests(scenario, model, plan_dir, joints):
     return header, tests, specs, commands, q_start
 
 
+def _failed(name, exc):
+    reason = str(exc).rstrip(".")
+    return ScenarioError(
+        f"{name}: the simulated rig failed ({reason}). The simulated servo is sized for the "
+        "commanded configurations and may not hold every arm pose; try another q_ref "
+        "(--reference-deg or --seed of triadcal plan) or a smaller span"
+    )
+
+
 def _run_all(work, jobs, progress):
     """Run the workers (in parallel processes when jobs > 1): {name: (sim s, wall s)}."""
     bar = _Progress(len(work), progress)
     results = {}
     if jobs == 1:
         for item in work:
-            name, sim_s, wall = _run_plan_test(item)
+            try:
+                name, sim_s, wall = _run_plan_test(item)
+            except RuntimeError as exc:
+                raise _failed(item[1][0], exc) from None
             results[name] = (sim_s, wall)
             bar.step(name)
         return results
     context = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
-        for future in as_completed([pool.submit(_run_plan_test, w) for w in work]):
-            name, sim_s, wall = future.result()
+        futures = {pool.submit(_run_plan_test, w): w[1][0] for w in work}
+        for future in as_completed(futures):
+            try:
+                name, sim_s, wall = future.result()
+            except RuntimeError as exc:
+                for other in futures:
+                    other.cancel()
+                raise _failed(futures[future], exc) from None
             results[name] = (sim_s, wall)
             bar.step(name)
     return results

@@ -9,7 +9,6 @@ triad and the encoders next to the plan's campaign.yaml
 
 from __future__ import annotations
 
-import os
 import sys
 
 import numpy as np
@@ -135,5 +134,5 @@ def run(args) -> int:
         print(f"triadcal plan: {exc}", file=sys.stderr)
         return 2
     print(format_plan(plan))
-    print(f"plan written to {os.path.abspath(args.out)}")
+    print(f"plan written to {args.out}")
     return 0
