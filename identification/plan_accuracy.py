@@ -51,6 +51,7 @@ from identification.axis_direction import tangent_basis
 from identification.centre_direct import direct_regressors
 from identification.centre_fit import percussion_weights
 from identification.joint_motion import REST_MARGIN_S, SMOOTHING_WINDOW_S
+from kinematics.transforms import skew
 
 #: The identification drops the samples near a jump of the joint's
 #: acceleration (e.g. where eq. 11 starts and stops), where the smoothed
@@ -87,10 +88,6 @@ def dynamic_fit_samples(t, motion_start_s, motion_end_s, jump_times_s=None):
     return use
 
 
-def _skew(v):
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-
-
 def white_noise_std(noise_density, sample_rate_hz):
     """Per-sample standard deviation (m/s^2) of white noise of one-sided
     density ``noise_density`` (m/s^2/sqrt(Hz)) sampled at ``sample_rate_hz``
@@ -123,7 +120,7 @@ def static_jacobian(direction, rest_force, angles_rad):
     f0 = np.asarray(rest_force, dtype=float)
     u = f0 - (f0 @ z) * z
     basis = tangent_basis(z)
-    zx = _skew(z)
+    zx = skew(z)
     zu = np.cross(z, u)
     rows = []
     for theta in np.atleast_1d(np.asarray(angles_rad, dtype=float)):
@@ -132,7 +129,7 @@ def static_jacobian(direction, rest_force, angles_rad):
         rows.append(
             np.hstack(
                 [
-                    -_skew(g) @ basis,
+                    -skew(g) @ basis,
                     np.eye(3),
                     (np.cos(theta) * np.eye(3) - np.sin(theta) * zx) @ basis,
                 ]
