@@ -11,7 +11,11 @@ loggers at the rates the campaign files hold.
 The servo's feed-forward is the inverse dynamics of the true arm along the
 commanded motion plus the valve opening the commanded rate needs, tabulated
 before the run (model-based feed-forward; without it the held joints sag by
-hundreds of counts while another joint moves). Randomness comes only from
+hundreds of counts while another joint moves). The held joints may be fed
+only a share of their dynamic coupling torque, as by a controller whose
+model of the arm's coupling is that much off: they then deflect, like a
+stiff but finite spring, by the rest of it over the servo's static
+stiffness. Randomness comes only from
 the RandomSource inputs, seeded once per run with ``SetRandomContext``.
 
 Timing: encoder samples are stamped with their sampling instant, triad
@@ -67,10 +71,27 @@ class RigLogs:
     analog: np.ndarray = None
 
 
-def feedforward_torque(plant, trajectory: PiecewisePolynomial, servo_params):
+def feedforward_torque(
+    plant,
+    trajectory: PiecewisePolynomial,
+    servo_params,
+    *,
+    moving_joint: int,
+    coupling_fraction: float = 1.0,
+):
     """Tabulated feed-forward (N m) along ``trajectory``: inverse dynamics
     M(q) qdd + C(q, qd) qd - tau_g(q) + damping qd, plus Dm^2/(Kc + Ctl) qd_d,
-    the torque-equivalent of the valve opening that a rate qd_d needs."""
+    the torque-equivalent of the valve opening that a rate qd_d needs.
+
+    On the held joints (all but ``moving_joint``, 0-based) only
+    ``coupling_fraction`` of the dynamic coupling torque, their rows of
+    M(q) qdd + C(q, qd) qd, is fed forward (gravity always in full): with a
+    fraction below 1 a held joint deflects by about
+    (1 - coupling_fraction) coupling torque / servo static stiffness."""
+    if not 0.0 <= coupling_fraction <= 1.0:
+        raise ValueError(f"coupling_fraction must lie in [0, 1], got {coupling_fraction}")
+    held = np.ones(plant.num_velocities(), dtype=bool)
+    held[moving_joint] = False
     context = plant.CreateDefaultContext()
     # Knots inside each segment of the command: just after its start, its
     # middle and just before its end, so that a jump of the commanded
@@ -96,12 +117,11 @@ def feedforward_torque(plant, trajectory: PiecewisePolynomial, servo_params):
         q, v, vd = trajectory.value(t).ravel(), d1.value(t).ravel(), d2.value(t).ravel()
         plant.SetPositions(context, q)
         plant.SetVelocities(context, v)
+        dynamic = plant.CalcMassMatrix(context) @ vd + plant.CalcBiasTerm(context)
+        if coupling_fraction != 1.0:
+            dynamic[held] *= coupling_fraction
         torques[:, k] = (
-            plant.CalcMassMatrix(context) @ vd
-            + plant.CalcBiasTerm(context)
-            - plant.CalcGravityGeneralizedForces(context)
-            + damping * v
-            + rate_gain * v
+            dynamic - plant.CalcGravityGeneralizedForces(context) + damping * v + rate_gain * v
         )
     return PiecewisePolynomial.FirstOrderHold(times, torques)
 
@@ -136,6 +156,7 @@ def make_calibration_rig(
     joint_index: int,
     motion: JointMotion,
     time_step: float,
+    coupling_feedforward_fraction: float = 1.0,
     log_analog: bool = False,
     log_state: bool = False,
     meshcat=None,
@@ -148,9 +169,11 @@ def make_calibration_rig(
     joint_sensor_params: the joint sensors (one counts per revolution per
     joint, zero angles 0). q_start: (n,) rad, where every test starts (q_ref).
     motion: the joint's commanded motion. time_step: plant and servo step (s).
-    log_analog: also log the triad's analog output (before the A/D) at every
-    plant step. log_state: also log the plant's
-    joint angles at the joint-sensor rate (for tests). meshcat: optional
+    coupling_feedforward_fraction: share of the held joints' dynamic coupling
+    torque in the servo feed-forward (`feedforward_torque`). log_analog: also
+    log the triad's analog output (before the A/D) at every plant step.
+    log_state: also log the plant's joint angles at the joint-sensor rate
+    (for tests). meshcat: optional
     Meshcat to watch the arm. triad_kinematics: how the triad's ideal
     specific force is computed, one of
     ``systems.triaxial_accelerometer.KINEMATICS``.
@@ -175,7 +198,13 @@ def make_calibration_rig(
     command = builder.AddNamedSystem(
         "command", TrajectorySource(trajectory, output_derivative_order=1)
     )
-    ff_trajectory = feedforward_torque(plant, trajectory, servo_params)
+    ff_trajectory = feedforward_torque(
+        plant,
+        trajectory,
+        servo_params,
+        moving_joint=joint_index,
+        coupling_fraction=coupling_feedforward_fraction,
+    )
     feedforward = builder.AddNamedSystem("feedforward", TrajectorySource(ff_trajectory))
     servo = builder.AddNamedSystem(
         "servo", HydraulicServo(params=servo_params, time_step=time_step, with_feedforward=True)

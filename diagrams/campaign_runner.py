@@ -198,6 +198,7 @@ def _run_test(args):
         joint_index=spec.joint - 1,
         motion=spec.motion,
         time_step=scenario.plant_time_step_s,
+        coupling_feedforward_fraction=scenario.coupling_feedforward_fraction,
         meshcat=meshcat,
         triad_kinematics=TRIAD_KINEMATICS[spec.kind],
     )

@@ -9,8 +9,11 @@ JointSensorParams``, ``systems.triaxial_accelerometer_params.TriadPreset`` or
 uses it, with no translation in between.
 
 Shipped scenarios live in ``diagrams/scenarios/NAME.yaml``: ``default`` (the
-paper's protocol on the Sarcos-like true robot with a QA700 triad) and
-``quick`` (the same rig, short tests, for tests and smoke runs).
+paper's protocol on the Sarcos-like true robot, with a QA700 triad of 1-2
+mrad axes and cross-axis terms and held joints that deflect), ``paper`` (the
+same protocol on the paper's rig: its triad, held joints fed the exact
+coupling torque), ``quick`` (the paper's rig, short tests, for tests and
+smoke runs) and ``quick-hard`` (the default rig, short tests).
 """
 
 import dataclasses
@@ -55,9 +58,10 @@ class Scenario:
     # ... or, when not empty, this DH model file (format triadcal-dh/1) instead.
     true_model_file: str = ""
     # The triad: a preset instance (YAML: {preset: qa700, instance_seed: 0};
-    # presets in systems.triaxial_accelerometer_params.PRESETS; dynamic tests
-    # add the paper's vibration to every preset but ideal), or every
-    # parameter given (YAML tag !TriadParams), used as given in every test.
+    # presets in systems.triaxial_accelerometer_params.PRESETS, qa700-paper
+    # the paper's own triad; dynamic tests add the paper's vibration to every
+    # preset but ideal), or every parameter given (YAML tag !TriadParams),
+    # used as given in every test.
     triad: TriadPreset | TriadParams = field(default_factory=TriadPreset)
     # Conditioning filters and A/D of the triad (systems.ad_sampler): the
     # channels ax, ay, az (m/s^2) and temperature (deg C). Paper Section 3.1:
@@ -71,6 +75,15 @@ class Scenario:
     # Test protocol (diagrams.motion_plans).
     static: StaticTestConfig = field(default_factory=StaticTestConfig)
     dynamic: DynamicTestConfig = field(default_factory=DynamicTestConfig)
+    # Share of the held joints' dynamic coupling torque (their rows of
+    # M(q) qdd + C(q, qd) qd along the commanded motion) in their servo
+    # feed-forward: 1 is the exact inverse dynamics of the true arm, below 1
+    # a controller whose coupling model is off by the rest, so held joints
+    # deflect by about (1 - share) coupling torque / servo static stiffness
+    # (diagrams.calibration_rig.feedforward_torque). ASSUMPTION: 0.94, a
+    # coupling model 6 % off, the worst held joint of the default campaign
+    # (joint 6 while joint 2 turns) then deflecting by about 20 counts.
+    coupling_feedforward_fraction: float = 0.94
     # MultibodyPlant and servo step (s). ASSUMPTION: 1 ms, the rate of the
     # joint sensors.
     plant_time_step_s: float = 0.001
@@ -135,6 +148,11 @@ def check_scenario(scenario: Scenario, source: str = "scenario") -> None:
         "dynamic.frequency_hz": scenario.dynamic.frequency_hz,
         "dynamic.cycles": scenario.dynamic.cycles,
     }
+    if not 0.0 <= scenario.coupling_feedforward_fraction <= 1.0:
+        raise ScenarioError(
+            f"{source}: coupling_feedforward_fraction must lie in [0, 1], got "
+            f"{scenario.coupling_feedforward_fraction!r}"
+        )
     for key, value in positive.items():
         if not value > 0:
             raise ScenarioError(f"{source}: {key} must be positive, got {value!r}")

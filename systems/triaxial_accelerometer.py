@@ -96,11 +96,32 @@ def misalignment_matrix(params: TriadParams) -> np.ndarray:
     return G
 
 
-def scale_bias_nonlinearity(params: TriadParams, sensed, temperature):
+def cross_axis_matrix() -> np.ndarray:
+    """The (6, 9) matrix that maps the stacked specific forces [f(p_x);
+    f(p_y); f(p_z)] (m/s^2 in S) to the cross-axis components c_kj =
+    e_(k+j) . f(p_k), ordered [x.y, x.z, y.z, y.x, z.x, z.y]."""
+    C = np.zeros((6, 9))
+    for k in range(3):
+        for j in range(2):
+            C[2 * k + j, 3 * k + (k + 1 + j) % 3] = 1.0
+    return C
+
+
+def has_cross_axis_terms(params: TriadParams) -> bool:
+    """Whether any cross-axis second-order coefficient is non-zero."""
+    return any(v != 0.0 for v in params.cross_axis_nonlinearity)
+
+
+def scale_bias_nonlinearity(params: TriadParams, sensed, temperature, cross=None):
     """Readings before noise, vibration and clipping, from the sensed
     components a_k = m_k . f(p_k) (m/s^2): (1 + scale error(T)) a_k + K2 a_k^2
-    + bias(T), with third-order temperature models. Float or
-    ``pydrake.symbolic`` entries."""
+    + Kc_k1 a_k c_k1 + Kc_k2 a_k c_k2 + bias(T), with third-order temperature
+    models. ``cross`` (6, m/s^2): the cross-axis components of
+    `cross_axis_matrix`, needed when the params have cross-axis terms. Float
+    or ``pydrake.symbolic`` entries."""
+    kc = params.cross_axis_nonlinearity
+    if cross is None and has_cross_axis_terms(params):
+        raise ValueError("the triad has cross-axis terms: pass the cross-axis components")
     dT = temperature - params.reference_temperature
     sth = np.asarray(params.scale_factor_thermal, dtype=float).reshape(3, 3)
     bth = np.asarray(params.bias_thermal, dtype=float).reshape(3, 3)
@@ -119,6 +140,9 @@ def scale_bias_nonlinearity(params: TriadParams, sensed, temperature):
         y = a if (isinstance(scale, float) and scale == 1.0) else scale * a
         if params.second_order_nonlinearity[k] != 0.0:
             y = y + params.second_order_nonlinearity[k] * a * a
+        for j in range(2):
+            if kc[2 * k + j] != 0.0:
+                y = y + kc[2 * k + j] * a * cross[2 * k + j]
         if not (isinstance(bias, float) and bias == 0.0):
             y = y + bias
         out.append(y)
@@ -153,8 +177,8 @@ def apply_sensor_errors(
     -------
     array (3,)
         y_k (m/s^2), the model in `systems.triaxial_accelerometer_params`:
-        clip(scale_bias_nonlinearity(misalignment_matrix f, T) + noise +
-        vibration). With `ideal` parameters y_k = f(p_k)[k] exactly.
+        clip(scale_bias_nonlinearity(misalignment_matrix f, T,
+        cross_axis_matrix f) + noise + vibration). With `ideal` parameters y_k = f(p_k)[k] exactly.
     """
     params.check()
     f = np.asarray(specific_forces).reshape(9)
@@ -165,8 +189,9 @@ def apply_sensor_errors(
         else sum(G[k, j] * f[j] for j in range(9) if G[k, j] != 0.0)
         for k in range(3)
     ]
+    cross = [sum(c * f[j] for j, c in enumerate(row) if c != 0.0) for row in cross_axis_matrix()]
     out = []
-    for k, y in enumerate(scale_bias_nonlinearity(params, sensed, temperature)):
+    for k, y in enumerate(scale_bias_nonlinearity(params, sensed, temperature, cross)):
         if noise is not None:
             y = y + noise[k]
         if vibration is not None:
@@ -338,17 +363,24 @@ class TriaxialAccelerometer(Diagram):
         builder.Connect(ideal9, sensed.get_input_port())
         avar = sym.MakeVectorVariable(3, "a")
         tvar = sym.Variable("T")
-        y = scale_bias_nonlinearity(params, avar, tvar)
+        # The cross-axis components are inputs only when they matter.
+        cvar = sym.MakeVectorVariable(6, "c") if has_cross_axis_terms(params) else None
+        y = scale_bias_nonlinearity(params, avar, tvar, cvar)
         y = [e if isinstance(e, sym.Expression) else sym.Expression(e) for e in y]
+        inputs = [avar] + ([cvar] if cvar is not None else []) + [[tvar]]
         # Stateless, so the diagram must have no continuous state (a discrete
         # plant): stateless SymbolicVectorSystems refuse CalcTimeDerivatives.
         errors = builder.AddNamedSystem(
             "scale_bias_nonlinearity",
-            SymbolicVectorSystem(input=np.concatenate([avar, [tvar]]), output=y),
+            SymbolicVectorSystem(input=np.concatenate(inputs), output=y),
         )
-        emux = builder.AddNamedSystem("error_mux", Multiplexer([3, 1]))
+        emux = builder.AddNamedSystem("error_mux", Multiplexer([len(v) for v in inputs]))
         builder.Connect(sensed.get_output_port(), emux.get_input_port(0))
-        builder.Connect(temp.get_output_port(), emux.get_input_port(1))
+        if cvar is not None:
+            cross = builder.AddNamedSystem("cross_axis", MatrixGain(cross_axis_matrix()))
+            builder.Connect(ideal9, cross.get_input_port())
+            builder.Connect(cross.get_output_port(), emux.get_input_port(1))
+        builder.Connect(temp.get_output_port(), emux.get_input_port(len(inputs) - 1))
         builder.Connect(emux.get_output_port(), errors.get_input_port())
         # Additive white noise (density -> per-sample std at time_step) and
         # vibration (amplitudes along the tangential basis), then clipping.

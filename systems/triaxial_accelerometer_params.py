@@ -8,17 +8,28 @@ p_k = d e_k.  All accelerations in m/s^2, temperatures in degC.
 Error model of accelerometer k (``systems.triaxial_accelerometer.apply_sensor_errors``):
 
     a_k   = m_k . f(p_k)                       ideal reading, f = a - g in S
+    c_k1  = e_(k+1) . f(p_k), c_k2 = e_(k+2) . f(p_k)   cross-axis components
     dT    = T - reference_temperature
     y_k   = (1 + s_k + sum_j cs_kj dT^j) a_k   scale factor, thermal (j = 1..3)
           + K2_k a_k^2                          second-order nonlinearity
+          + Kc_k1 a_k c_k1 + Kc_k2 a_k c_k2     cross-axis second order
           + b_k + sum_j cb_kj dT^j              bias, thermal (j = 1..3)
           + n_k + v_k                           white noise, vibration
     y_k clipped to +-output_range
 
-Presets ``ideal``, ``qa700`` and ``qa3000`` below; the QA700 numbers are the
-paper's Table 1 (from the Sundstrand data sheet) and Sections 3.1 and 4.
-The presets have no vibration; ``with_paper_vibration`` adds the paper's
-(Section 4) for a dynamic test.
+(k + 1 and k + 2 cyclic: x -> y, z; y -> z, x; z -> x, y.)  The sensing
+directions m_k need not be orthonormal: each is tilted on its own, so the
+misalignment matrix [m_x; m_y; m_z] is neither a rotation nor a symmetric
+perturbation of the identity.
+
+Presets (``PRESETS``): ``ideal``; ``qa700`` and ``qa3000``, the triads of
+datasheet-like errors the default scenario simulates; ``qa700-paper``, the
+paper's own triad (Table 1 from the Sundstrand data sheet, Sections 3.1 and
+4: frame machined to 0.05 mrad, no cross-axis terms), kept for comparison
+with the paper.  ``qa700`` is ``qa700-paper`` of the same seed with the
+single-sensor misalignment (1-2 mrad a sensor) and cross-axis second-order
+terms added.  The presets have no vibration; ``with_paper_vibration`` adds
+the paper's (Section 4) for a dynamic test.
 """
 
 import dataclasses as dc
@@ -49,6 +60,10 @@ class TriadParams:
     bias_thermal: list[float] = dc.field(default_factory=lambda: [0.0] * 9)
     # K2_k: second-order nonlinearity (s^2/m).
     second_order_nonlinearity: list[float] = dc.field(default_factory=lambda: [0.0] * 3)
+    # Kc_kj: cross-axis second-order coefficients (s^2/m), the reading's
+    # change per product of the sensed component and a cross-axis component
+    # at the same centre of percussion: [x.y, x.z, y.z, y.x, z.x, z.y].
+    cross_axis_nonlinearity: list[float] = dc.field(default_factory=lambda: [0.0] * 6)
     # White-noise density per axis (m/s^2/sqrt(Hz), one-sided).
     noise_density: list[float] = dc.field(default_factory=lambda: [0.0] * 3)
     # Output range of each accelerometer (m/s^2); readings clip at +-range.
@@ -79,6 +94,7 @@ class TriadParams:
             ("bias", 3),
             ("bias_thermal", 9),
             ("second_order_nonlinearity", 3),
+            ("cross_axis_nonlinearity", 6),
             ("noise_density", 3),
             ("vibration_amplitude", 3),
             ("vibration_frequency_hz", 3),
@@ -99,8 +115,21 @@ QA700_BIAS_MAX = 0.080  # m/s^2, "Bias: 80 mm/s^2 max"
 QA700_BIAS_THERMAL_MAX = 700e-6  # m/s^2/degC, "Bias Thermal Coefficient"
 QA700_SCALE_THERMAL_MAX = 200e-6  # 1/degC, "Scale Factor Thermal Coef."
 QA700_SCALE_RESIDUAL_MAX = 200e-6  # "Residual Scale Factor Error: 200 ppm"
-QA700_K2_MAX = 4.8e-6  # s^2/m, "Second Order Nonlinearity"
+QA700_K2_MAX = 4.8e-6  # s^2/m, "Second Order Nonlinearity" (47 ug/g^2)
 QA700_MISALIGNMENT_MAX = 2e-3  # rad, "Axis Misalignment < 2 mrad" (one QA700 vs its case)
+# The triad of the default scenario is not machined to the paper's standard:
+# each sensor keeps its own misalignment against the frame. ASSUMPTION: the
+# tilt of each axis between 1 mrad and the data sheet's 2 mrad, in a random
+# direction, so the cross-axis sensitivity is 1-2 mrad on every axis.
+QA700_SENSOR_MISALIGNMENT_MIN = 1e-3  # rad
+# 1 ug/g^2 in s^2/m (g = 9.80665 m/s^2, standard gravity).
+MICRO_G_PER_G2 = 1e-6 / 9.80665
+# Cross-axis second-order coefficients (the paper's Section 3.1 names the
+# "output nonlinearities related to the acceleration along the accelerometer
+# axis and along the orthogonal one"; Table 1 gives no figure). ASSUMPTION:
+# up to 50 ug/g^2 per coefficient, the size of Table 1's own second-order
+# coefficient (47 ug/g^2).
+QA700_CROSS_AXIS_K2_MAX = 50.0 * MICRO_G_PER_G2
 # The paper's triad: the three QA700s sit in a CNC-machined frame and "the
 # real orientation errors of the accelerometer axes is less than 0.05 mrad"
 # (Section 4). The triad preset uses that, not the single-sensor figure.
@@ -142,20 +171,55 @@ def _thermal(rng, first):
 
 
 def _preset(
-    name, seed, *, bias, bias_thermal, scale, scale_thermal, k2, misalignment, noise_density
+    name,
+    seed,
+    *,
+    bias,
+    bias_thermal,
+    scale,
+    scale_thermal,
+    k2,
+    misalignment,
+    noise_density,
+    sensor_misalignment=None,
+    cross_axis_k2=0.0,
 ):
+    """A drawn instance. Without ``sensor_misalignment`` (min, max) rad and
+    ``cross_axis_k2`` (s^2/m) it is the paper's kind of triad; with them the
+    same draws are made first (same seed, same bias, scale, ...), then the
+    misalignment is replaced by a tilt of each axis with a magnitude uniform
+    in [min, max] in a uniform direction, and the cross-axis coefficients are
+    drawn uniformly within +-cross_axis_k2."""
     rng = np.random.default_rng(seed)
     d = float(PERCUSSION_OFFSET + PERCUSSION_OFFSET_STD * rng.standard_normal())
     phases = [float(v) for v in rng.uniform(0, 2 * math.pi, 3)]
+    tilts = _draw(rng, misalignment / math.sqrt(2.0), 6)
+    scale_error = _draw(rng, scale, 3)
+    scale_thermal = _thermal(rng, scale_thermal)
+    bias_at_reference = _draw(rng, bias, 3)
+    bias_thermal = _thermal(rng, bias_thermal)
+    second_order = _draw(rng, k2, 3)
+    cross = [0.0] * 6
+    if sensor_misalignment is not None:
+        lo, hi = sensor_misalignment
+        size = rng.uniform(lo, hi, 3)
+        angle = rng.uniform(0.0, 2.0 * math.pi, 3)
+        tilts = [
+            float(v)
+            for k in range(3)
+            for v in size[k] * np.array([math.cos(angle[k]), math.sin(angle[k])])
+        ]
+        cross = _draw(rng, cross_axis_k2, 6)
     return TriadParams(
         name=name,
         percussion_offset=d,
-        misalignment=_draw(rng, misalignment / math.sqrt(2.0), 6),
-        scale_factor_error=_draw(rng, scale, 3),
-        scale_factor_thermal=_thermal(rng, scale_thermal),
-        bias=_draw(rng, bias, 3),
-        bias_thermal=_thermal(rng, bias_thermal),
-        second_order_nonlinearity=_draw(rng, k2, 3),
+        misalignment=tilts,
+        scale_factor_error=scale_error,
+        scale_factor_thermal=scale_thermal,
+        bias=bias_at_reference,
+        bias_thermal=bias_thermal,
+        second_order_nonlinearity=second_order,
+        cross_axis_nonlinearity=cross,
         noise_density=[float(noise_density)] * 3,
         output_range=QA700_RANGE,
         temperature_drift_rate=ASSUMED_DRIFT_RATE,
@@ -185,10 +249,11 @@ def with_paper_vibration(params: TriadParams, tangential_direction) -> TriadPara
     )
 
 
-def qa700(seed: int = 0) -> TriadParams:
-    """A QA700 triad (paper Table 1): each error term of this instance drawn
-    uniformly within the data-sheet bound with ``np.random.default_rng(seed)``;
-    d drawn from N(18.2 mm, 0.25 mm).  Same seed, same instance."""
+def qa700_paper(seed: int = 0) -> TriadParams:
+    """The paper's QA700 triad (Table 1, Section 4): each error term of this
+    instance drawn uniformly within the data-sheet bound with
+    ``np.random.default_rng(seed)``, the axes within the machined frame's
+    0.05 mrad; d drawn from N(18.2 mm, 0.25 mm).  Same seed, same instance."""
     return _preset(
         "QA700 triad",
         seed,
@@ -202,13 +267,34 @@ def qa700(seed: int = 0) -> TriadParams:
     )
 
 
+def qa700(seed: int = 0) -> TriadParams:
+    """A QA700 triad in a frame not machined to the paper's standard:
+    `qa700_paper` of the same seed plus each sensor's own misalignment (1-2
+    mrad, non-orthonormal axes) and cross-axis second-order terms up to
+    50 ug/g^2 (see the module source for which numbers are assumptions)."""
+    return _preset(
+        "QA700 triad, 1-2 mrad axes",
+        seed,
+        bias=QA700_BIAS_MAX,
+        bias_thermal=QA700_BIAS_THERMAL_MAX,
+        scale=QA700_SCALE_RESIDUAL_MAX,
+        scale_thermal=QA700_SCALE_THERMAL_MAX,
+        k2=QA700_K2_MAX,
+        misalignment=QA700_TRIAD_MISALIGNMENT_MAX,
+        noise_density=QA700_NOISE_DENSITY,
+        sensor_misalignment=(QA700_SENSOR_MISALIGNMENT_MIN, QA700_MISALIGNMENT_MAX),
+        cross_axis_k2=QA700_CROSS_AXIS_K2_MAX,
+    )
+
+
 # QA3000-class: no data sheet at hand.  Assumptions: bias and its thermal
 # coefficient a fifth of the QA700's, the scale-factor terms and K2 half, the
-# noise density a third.  The triad's axis misalignment is set by its
-# mounting frame, not by the accelerometer class: the same 0.05 mrad frame as
-# the paper's (Section 4).  (A single QA3000 is specified to about 1 mrad
-# against its case; mounted in a frame that is not machined to the paper's
-# standard, pass a larger value through TriadParams.misalignment.)
+# noise density a third, the cross-axis second-order terms half (25 ug/g^2).
+# Axis misalignment: each sensor about 1 mrad against its case, 1-1.5 mrad in
+# a frame not machined to the paper's standard (as the default QA700 triad).
+QA3000_SENSOR_MISALIGNMENT = (1.0e-3, 1.5e-3)  # rad
+
+
 def qa3000(seed: int = 0) -> TriadParams:
     """A better (QA3000-like) triad; figures assumed, see the module source.
     Instance drawn like `qa700`."""
@@ -222,10 +308,17 @@ def qa3000(seed: int = 0) -> TriadParams:
         k2=QA700_K2_MAX / 2,
         misalignment=QA700_TRIAD_MISALIGNMENT_MAX,
         noise_density=QA700_NOISE_DENSITY / 3,
+        sensor_misalignment=QA3000_SENSOR_MISALIGNMENT,
+        cross_axis_k2=QA700_CROSS_AXIS_K2_MAX / 2,
     )
 
 
-PRESETS = {"ideal": lambda seed=0: ideal(), "qa700": qa700, "qa3000": qa3000}
+PRESETS = {
+    "ideal": lambda seed=0: ideal(),
+    "qa700": qa700,
+    "qa700-paper": qa700_paper,
+    "qa3000": qa3000,
+}
 """Preset factories by name: PRESETS[name](seed) -> TriadParams."""
 
 

@@ -16,10 +16,12 @@ from diagrams.campaign_runner import (
     servo_params_for_campaign,
     start_configuration,
 )
+from diagrams.motion_plans import arm_trajectory
 from diagrams.scenario import load_scenario, with_overrides
 from kinematics.sarcos import reference_counts
 from systems.ad_sampler import lowpass_discrete
-from systems.arm_plant import STANDARD_GRAVITY_M_S2
+from systems.arm_plant import STANDARD_GRAVITY_M_S2, build_arm_plant
+from systems.hydraulic_servo_params import DEFAULT_BANDWIDTH_HZ
 from systems.triaxial_accelerometer_params import ideal
 
 
@@ -145,3 +147,67 @@ def test_held_joints_stay_within_a_count_in_still_windows():
     collect = (logs.t_joints % dwell) > scenario.static.settle_s
     held = np.delete(logs.counts[collect], 1, axis=1)
     assert np.abs(held - np.delete(reference_counts(), 1)).max() <= 1
+
+
+def test_held_joints_deflect_by_the_missing_coupling_torque_over_the_servo_stiffness():
+    """A held joint fed none of its dynamic coupling torque deflects, against
+    the run with the exact feed-forward, by about coupling torque / static
+    stiffness, lagging by the position loop."""
+    scenario = load_scenario("quick-hard")
+    model = scenario_true_model(scenario)
+    q_start = start_configuration(model, scenario_reference_counts(model))
+    specs = plan_tests(scenario, model, q_start, [2])
+    spec = next(s for s in specs if s.kind == "dynamic")
+    servo = servo_params_for_campaign(model, q_start, specs, scenario.plant_time_step_s)
+    q = {}
+    for fraction in (0.0, 1.0):
+        rig = make_calibration_rig(
+            true_model=model,
+            servo_params=servo,
+            triad_params=ideal(),
+            ad_params=scenario.ad,
+            joint_sensor_params=scenario.joint_sensors,
+            q_start=q_start,
+            joint_index=1,
+            motion=spec.motion,
+            time_step=scenario.plant_time_step_s,
+            coupling_feedforward_fraction=fraction,
+            log_state=True,
+        )
+        logs = simulate_rig(rig, q_start=q_start, seed=3)
+        q[fraction] = logs.q_true
+    deflection = q[0.0] - q[1.0]  # rad
+    # The estimate: the coupling torque [M(q) qdd + C(q, qd) qd] of the
+    # commanded motion from the plant, over the loop's static stiffness
+    # K = Dm Kq Kp / (Kc + Ctl) (the PD command a position error needs to
+    # hold a torque in steady state, systems.hydraulic_servo_params).
+    a = servo.arrays()
+    K = (
+        a["displacement"]
+        * a["flow_gain"]
+        * a["proportional_gain"]
+        / (a["flow_pressure_coefficient"] + a["leakage_coefficient"])
+    )
+    plant = build_arm_plant(None, model, time_step=scenario.plant_time_step_s).plant
+    context = plant.CreateDefaultContext()
+    command = arm_trajectory(q_start, 1, spec.motion)
+    rate, accel = command.derivative(1), command.derivative(2)
+    estimate = np.empty_like(deflection)
+    for k, t in enumerate(logs.t_joints):
+        plant.SetPositions(context, command.value(t).ravel())
+        plant.SetVelocities(context, rate.value(t).ravel())
+        tau = plant.CalcMassMatrix(context) @ accel.value(t).ravel() + plant.CalcBiasTerm(context)
+        estimate[k] = -tau / K
+    counts = np.asarray(model.counts_per_revolution) / (2 * np.pi)
+    peak_est = np.abs(estimate).max(axis=0) * counts
+    peak_got = np.abs(deflection).max(axis=0) * counts
+    held = [j for j in range(model.n) if j != 1 and peak_est[j] > 20.0]
+    assert len(held) >= 3  # the test is not vacuous: tens of counts
+    np.testing.assert_allclose(peak_got[held], peak_est[held], rtol=0.15)
+    # The largest: the estimate through the position loop's lag (first
+    # order, the servo design's 6 Hz bandwidth) follows it within 10 %.
+    j = int(np.argmax(peak_est * (np.arange(model.n) != 1)))
+    tau_loop = 1.0 / (2 * np.pi * DEFAULT_BANDWIDTH_HZ)
+    decay = np.exp(-scenario.plant_time_step_s / tau_loop)
+    lagged = lfilter([1 - decay], [1, -decay], estimate[:, j])
+    assert np.abs(lagged - deflection[:, j]).max() < 0.1 * np.abs(estimate[:, j]).max()

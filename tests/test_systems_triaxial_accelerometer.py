@@ -30,6 +30,7 @@ from systems.triaxial_accelerometer_params import (
     TriadPreset,
     ideal,
     qa700,
+    qa700_paper,
     qa3000,
     with_paper_vibration,
 )
@@ -68,6 +69,50 @@ def test_error_terms_follow_the_model():
         dc.replace(ideal(), output_range=300.0), np.diag([400.0, -500.0, 1.0]), 25.0
     )
     np.testing.assert_array_equal(big, [300.0, -300.0, 1.0])
+
+
+def test_cross_axis_second_order_terms_follow_the_model():
+    # 50 ug/g^2 = 50e-6 / 9.80665 s^2/m per coefficient, [x.y, x.z, y.z, y.x, z.x, z.y].
+    ug = 1e-6 / 9.80665
+    kc = [50 * ug, -20 * ug, 10 * ug, 0.0, -50 * ug, 30 * ug]
+    p = dc.replace(ideal(), cross_axis_nonlinearity=kc)
+    # Row k: f(p_k) in S; accelerometer k reads its own component plus
+    # Kc * (own component) * (each other component at the same point).
+    f = np.array([[9.0, 1.0, 2.0], [3.0, -4.0, 5.0], [6.0, 7.0, 8.0]])
+    want = [
+        9.0 + kc[0] * 9.0 * 1.0 + kc[1] * 9.0 * 2.0,
+        -4.0 + kc[2] * (-4.0) * 5.0 + kc[3] * (-4.0) * 3.0,
+        8.0 + kc[4] * 8.0 * 6.0 + kc[5] * 8.0 * 7.0,
+    ]
+    np.testing.assert_allclose(apply_sensor_errors(p, f, 25.0), want, rtol=1e-14)
+    # At 1 g along x and 1 g across, a 50 ug/g^2 term is 50 ug.
+    one_g = np.tile([9.80665, 9.80665, 0.0], (3, 1))
+    y = apply_sensor_errors(
+        dc.replace(ideal(), cross_axis_nonlinearity=[50 * ug] + [0.0] * 5), one_g, 25.0
+    )
+    np.testing.assert_allclose(y[0] - 9.80665, 50e-6 * 9.80665, rtol=1e-9)
+
+
+def test_default_presets_have_non_orthonormal_non_symmetric_axes_and_cross_terms():
+    for make, lo, hi, kc_max in ((qa700, 1e-3, 2e-3, 50.0), (qa3000, 1e-3, 1.5e-3, 25.0)):
+        for seed in range(5):
+            p = make(seed)
+            tilt = np.linalg.norm(np.asarray(p.misalignment).reshape(3, 2), axis=1)
+            assert np.all((tilt >= lo) & (tilt <= hi)), tilt  # cross-axis sensitivity
+            M = misaligned_axes(p.misalignment)
+            # Not orthonormal, and neither symmetric nor antisymmetric about I.
+            assert np.abs(M @ M.T - np.eye(3)).max() > 2e-4
+            off = M - np.diag(np.diag(M))
+            assert np.abs(off - off.T).max() > 2e-4 and np.abs(off + off.T).max() > 2e-4
+            kc = np.abs(p.cross_axis_nonlinearity) * 9.80665 / 1e-6  # ug/g^2
+            assert kc.max() <= kc_max and kc.max() > 0.2 * kc_max
+        # The paper's triad of the same seed: same draws, none of the new terms.
+        if make is qa700:
+            paper = qa700_paper(seed)
+            assert paper.bias == p.bias and paper.scale_factor_error == p.scale_factor_error
+            assert paper.cross_axis_nonlinearity == [0.0] * 6
+            paper_tilt = np.linalg.norm(np.asarray(paper.misalignment).reshape(3, 2), axis=1)
+            assert paper_tilt.max() <= QA700_TRIAD_MISALIGNMENT_MAX
 
 
 def test_axes_and_vibration_basis_are_orthonormal_where_they_should_be():
@@ -222,21 +267,18 @@ def test_vibration_and_temperature_drift():
 
 
 def test_presets_are_seeded_bounded_and_load_from_yaml():
-    a, b, c = qa700(seed=2), qa700(seed=2), qa700(seed=3)
+    a, b, c = qa700_paper(seed=2), qa700_paper(seed=2), qa700_paper(seed=3)
     assert a == b and a != c
     assert max(abs(v) for v in a.bias) <= QA700_BIAS_MAX
     tilt = np.asarray(a.misalignment).reshape(3, 2)
     assert np.all(np.linalg.norm(tilt, axis=1) <= QA700_TRIAD_MISALIGNMENT_MAX)
     assert abs(a.percussion_offset - 0.0182) < 4 * 0.00025
     hi = qa3000(seed=2)
-    assert np.all(
-        np.linalg.norm(np.asarray(hi.misalignment).reshape(3, 2), axis=1)
-        <= QA700_TRIAD_MISALIGNMENT_MAX
-    )
     assert hi.noise_density[0] < a.noise_density[0]
-    text = yaml_dump_typed(a)
-    assert yaml_load_typed(schema=TriadParams, data=text) == a
-    assert TriadPreset("qa700", 2).params() == a
+    for p in (a, qa700(seed=2)):
+        assert yaml_load_typed(schema=TriadParams, data=yaml_dump_typed(p)) == p
+    assert TriadPreset("qa700-paper", 2).params() == a
+    assert TriadPreset("qa700", 2).params() == qa700(2)
     with pytest.raises(ValueError, match="qa7000"):
         TriadPreset("qa7000", 2).params()
     assert a.vibration_amplitude == [0.0, 0.0, 0.0]
@@ -251,8 +293,10 @@ def test_qa700_at_rest_is_gravity_plus_bounded_errors():
     t, y, _, _ = _simulate_at_rest(p, 2, t_end=1.0, X_BS=X_BS)
     ideal_read = X_BS.rotation().matrix().T @ np.array([0, 0, G])
     err = y.mean(axis=1) - ideal_read
-    # Bias (80 mm/s^2) + scale (2e-4 g) + misalignment (2 mrad g) + K2 g^2 + drift.
-    assert np.all(np.abs(err) < 0.08 + 2e-4 * G + 2e-3 * G + 4.8e-6 * G**2 + 1e-3)
+    # Bias (80 mm/s^2) + scale (2e-4 g) + misalignment (2 mrad g) + K2 g^2
+    # + two cross-axis terms (50 ug/g^2 g^2 each) + drift.
+    cross = 2 * 50e-6 / 9.80665 * G**2
+    assert np.all(np.abs(err) < 0.08 + 2e-4 * G + 2e-3 * G + 4.8e-6 * G**2 + cross + 1e-3)
     assert np.any(np.abs(err) > 1e-3)
 
 

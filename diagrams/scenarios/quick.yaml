@@ -1,11 +1,12 @@
-# The default rig with short tests, for tests and smoke runs: a few static
-# steps of 10 degrees (0.6 s ramps, 1.5 s settle, 0.5 s collect) and one
-# dynamic cycle.
+# The paper's rig (scenario paper) with short tests, for tests and smoke
+# runs: a few static steps of 10 degrees (0.6 s ramps, 1.5 s settle, 0.5 s
+# collect) and one dynamic cycle.
 name: quick
 true_robot_seed: 1
 triad:
-  preset: qa700
+  preset: qa700-paper
   instance_seed: 0
+coupling_feedforward_fraction: 1.0
 static:
   step_deg: 10.0
   max_span_deg: 150.0
