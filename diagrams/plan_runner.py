@@ -121,6 +121,7 @@ def _run_plan_test(args):
         joint_index=joint - 1,
         motion=motion,
         time_step=scenario.plant_time_step_s,
+        coupling_feedforward_fraction=scenario.coupling_feedforward_fraction,
         triad_kinematics=TRIAD_KINEMATICS[kind],
     )
     t0 = time.perf_counter()
