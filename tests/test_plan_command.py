@@ -2,6 +2,7 @@
 q_ref margins, its commanded trajectories, and a rehearsal in the rig that
 identifies to the simulated truth."""
 
+import dataclasses
 import os
 
 import numpy as np
@@ -10,6 +11,7 @@ import yaml
 
 from diagrams.plan_runner import motion_from_command
 from formats.campaign import read_campaign
+from formats.dh_model import save_model
 from formats.plan import PlanFormatError, command_path, read_command, read_plan
 from identification.identify import identify_joint
 from kinematics.lines import joint_lines_in_s0
@@ -114,6 +116,42 @@ def test_plan_refuses_bad_arguments(tmp_path, capsys):
     assert main(["plan", "--out", str(tmp_path / "p"), "--reference-deg", "1,2"]) == 2
     assert "expects 7 numbers" in capsys.readouterr().err
     assert not os.path.exists(tmp_path / "p")
+
+
+def test_plan_records_joint_names(tmp_path, capsys):
+    names = [f"arm_joint_{i}" for i in range(1, 8)]
+    out = _plan(tmp_path, "--joints", "1", "--joint-names", ",".join(names))
+    assert read_plan(out).raw["plan"]["joint_names"] == names
+    bad = tmp_path / "bad"
+    assert main(["plan", "--out", str(bad), *SHORT, "--joint-names", "a,b"]) == 2
+    assert "--joint-names expects 7 names, got 2" in capsys.readouterr().err
+
+
+def test_simulate_plan_refusals_name_the_file(tmp_path, capsys):
+    plan = _plan(tmp_path, "--joints", "1")
+    os.remove(command_path(plan, "joint1_dynamic"))
+    out = tmp_path / "campaign"
+    args = ["simulate", "--scenario", "quick", "--plan", str(plan), "--out", str(out), "--quiet"]
+    assert main(args) == 2
+    assert "joint1_dynamic.command.csv: missing" in capsys.readouterr().err
+    # A plan for encoders of another resolution than the simulated ones.
+    model = tmp_path / "coarse.yaml"
+    coarse = dataclasses.replace(
+        nominal_model(),
+        joints=tuple(
+            dataclasses.replace(j, counts_per_revolution=65536) for j in nominal_model().joints
+        ),
+    )
+    save_model(coarse, str(model))
+    other = tmp_path / "other"
+    assert (
+        main(["plan", "--out", str(other), *SHORT, "--joints", "1", "--nominal", str(model)]) == 0
+    )
+    capsys.readouterr()
+    args[args.index(str(plan))] = str(other)
+    assert main(args) == 2
+    assert "differs from the simulated encoders'" in capsys.readouterr().err
+    assert not out.exists()
 
 
 def test_command_reader_names_file_line_and_column(tmp_path):

@@ -43,10 +43,11 @@ def campaign():
     return Campaign("synthetic", robot, sensor, tests, truth, raw={})
 
 
-def _plan(folder, campaign):
+def _plan(folder, campaign, names=None):
     folder.mkdir()
     entries = [TestEntry(t.name, t.joint, t.kind) for t in campaign.tests]
-    write_campaign_yaml(str(folder), campaign.robot, campaign.sensor, entries)
+    extra = {"plan": {"joint_names": names}} if names else None
+    write_campaign_yaml(str(folder), campaign.robot, campaign.sensor, entries, extra)
     return folder
 
 
@@ -123,17 +124,15 @@ def _same_tables(a, b):
 
 
 def test_ros2_bags_import_to_a_campaign_with_the_same_lines(tmp_path, campaign):
-    plan = _plan(tmp_path / "plan", campaign)
+    # The joint names come from the plan (triadcal plan --joint-names).
+    plan = _plan(tmp_path / "plan", campaign, names=NAMES)
     bags = tmp_path / "bags"
     bags.mkdir()
     cpr = campaign.robot.counts_per_revolution.astype(float)
     for record in campaign.tests:
         _write_ros2(bags / record.name, record, cpr)
     out = tmp_path / "campaign"
-    code = main(
-        ["import-ros", str(plan), str(bags), "--out", str(out), "--joint-names", ",".join(NAMES)]
-    )
-    assert code == 0
+    assert main(["import-ros", str(plan), str(bags), "--out", str(out)]) == 0
     imported = read_campaign(str(out))
     _same_tables(campaign, imported)
     assert imported.raw["ros_import"]["imu_topic"] == "/triad/imu"

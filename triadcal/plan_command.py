@@ -69,6 +69,10 @@ def _add_sensor_and_search_arguments(parser) -> None:
     ):
         parser.add_argument(flag, type=kind, default=default, help=f"{text}; default {default:g}")
     parser.add_argument("--sensor-name", default=o.sensor_name, help="free text for campaign.yaml")
+    parser.add_argument(
+        "--joint-names",
+        help="ROS JointState names of q1..qn, comma-separated, for triadcal import-ros",
+    )
 
 
 def add_arguments(parser) -> None:
@@ -117,6 +121,9 @@ def options_from_args(args) -> PlanOptions:
         sensor_name=args.sensor_name,
         percussion_offset_m=args.percussion_offset_m,
         local_gravity_m_s2=args.local_gravity,
+        joint_names=tuple(x.strip() for x in args.joint_names.split(","))
+        if args.joint_names
+        else (),
     )
 
 
@@ -128,6 +135,10 @@ def run(args) -> int:
         if args.reference_deg:
             q_ref = np.radians(_floats(args.reference_deg, "--reference-deg", model.n))
         joints = [int(x) for x in _floats(args.joints, "--joints")] if args.joints else None
+        if options.joint_names and len(options.joint_names) != model.n:
+            raise ValueError(
+                f"--joint-names expects {model.n} names, got {len(options.joint_names)}"
+            )
         plan = build_plan(model, options, joints=joints, q_ref=q_ref)
         write_plan(plan, args.out, force=args.force)
     except (ModelFormatError, OutputExistsError, ValueError) as exc:

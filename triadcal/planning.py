@@ -89,6 +89,9 @@ class PlanOptions:
     seed: int = 0
     # The sensor block of campaign.yaml (m, m, m/s^2).
     sensor_name: str = "QA700 triad"
+    # The ROS JointState names of q1..qn, recorded for triadcal import-ros
+    # (empty: not recorded; import-ros then expects joint1..jointn).
+    joint_names: tuple = ()
     percussion_offset_m: float = PERCUSSION_OFFSET
     percussion_offset_std_m: float = PERCUSSION_OFFSET_STD
     local_gravity_m_s2: float = STANDARD_GRAVITY_M_S2
@@ -271,6 +274,7 @@ def plan_block(plan: Plan) -> dict:
             ],
         },
         "commands": {t.name: os.path.basename(command_path("", t.name)) for t in plan.tests},
+        **({"joint_names": list(plan.options.joint_names)} if plan.options.joint_names else {}),
     }
 
 
