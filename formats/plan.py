@@ -111,7 +111,7 @@ def read_command(path, joints):
             ),
         )
     except (pa.ArrowInvalid, pa.ArrowTypeError) as exc:
-        raise PlanFormatError(f"{name}: {_arrow_message(exc)}") from None
+        raise PlanFormatError(f"{name}: {_first_bad_field(path, expected, exc)}") from None
     values = np.column_stack([table.column(h).to_numpy() for h in expected])
     bad = ~np.isfinite(values)
     if bad.any():
@@ -132,11 +132,28 @@ def read_command(path, joints):
     return values[:, 0], values[:, 1:]
 
 
-def _arrow_message(exc) -> str:
-    text = str(exc)
-    # pyarrow names the row it failed on as "CSV conversion error ..." or
-    # "Row #k"; keep its words, they name the column and the value.
-    return text.replace("\n", " ")
+def _first_bad_field(path, expected, exc) -> str:
+    """Where the columnar parser failed, found by a line-by-line scan: the
+    line, the column and what was expected."""
+    with open(path, "rb") as f:
+        for number, raw in enumerate(f, start=1):
+            if number == 1:
+                continue
+            line = raw.decode("utf-8", errors="replace").rstrip("\r\n")
+            if not line:
+                continue
+            fields = line.split(",")
+            if len(fields) != len(expected):
+                return f"line {number}: {len(fields)} fields, expected {len(expected)}"
+            for col, text in enumerate(fields):
+                try:
+                    float(text)
+                except ValueError:
+                    return (
+                        f"line {number}, column {col + 1} ('{expected[col]}'): expected a "
+                        f"number, found {text!r}"
+                    )
+    return str(exc).replace("\n", " ")
 
 
 def read_plan(folder) -> CampaignHeader:

@@ -162,6 +162,18 @@ def test_command_reader_names_file_line_and_column(tmp_path):
     path.write_text("t,q1\n0,0.1\n")
     with pytest.raises(PlanFormatError, match="line 1: header 't,q1', expected 't,q1,q2'"):
         read_command(str(path), 2)
+    path.write_text("t,q1,q2\n0,0.1,0.2\n0.001,abc,0.3\n")
+    with pytest.raises(PlanFormatError, match=r"line 3, column 2 \('q1'\): expected a number"):
+        read_command(str(path), 2)
+    path.write_text("t,q1,q2\n0,0.1,0.2\n0.001,0.2\n")
+    with pytest.raises(PlanFormatError, match="x.command.csv: line 3: 2 fields, expected 3"):
+        read_command(str(path), 2)
+    path.write_bytes(b"t,q1,q2\n0,0.1,0.2\n0.001,0.1,\xff\n")
+    with pytest.raises(PlanFormatError, match=r"line 3, column 3 \('q2'\)"):
+        read_command(str(path), 2)
+    path.write_text("t,q1,q2\n0,0.1,0.2\n0,0.1,0.2\n")
+    with pytest.raises(PlanFormatError, match="line 3, column 1 \\('t'\\): time 0.0 does not"):
+        read_command(str(path), 2)
 
 
 def test_motion_from_command_passes_through_the_samples():
