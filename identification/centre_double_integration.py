@@ -106,11 +106,6 @@ class DoubleIntegrationOptions:
         Most percussion-correction passes (one when the encoder rate is given).
     tolerance_m : float
         Stop when the centre moves less than this between passes, m.
-    first_excursion : bool
-        Integrate only through the motion's first excursion and return
-        (:func:`first_excursion_length`; one cycle of eq. 11, the trajectory
-        of the paper's Fig. 9): drift grows with the square of the time
-        integrated.
     rest_zeroing : bool
         Refinement, not in the paper (module docstring): remove the mean of
         ``a_hat`` over the rest before the motion (the bias change since the
@@ -134,7 +129,6 @@ class DoubleIntegrationOptions:
     order: int = FILTER_ORDER
     iterations: int = ITERATIONS
     tolerance_m: float = TOLERANCE_M
-    first_excursion: bool = True
     rest_zeroing: bool = True
     rest_window_s: float = REST_WINDOW_S
     rest_guard_s: float = REST_GUARD_S
@@ -376,8 +370,10 @@ def double_integration_path(
     rest = _rest_before_motion(t, theta, stop, options)
     if rest is not None:
         start = min(start, rest[0])
-    if options.first_excursion:
-        stop = start + first_excursion_length(theta[start:stop])
+    # Only through the motion's first excursion and return (one cycle of
+    # eq. 11, the trajectory of the paper's Fig. 9): drift grows with the
+    # square of the time integrated.
+    stop = start + first_excursion_length(theta[start:stop])
     a_in = np.asarray(a_hat, dtype=float)
     af = lowpass(t, a_in, options.cutoff_hz, options.order)[start:stop]
     tt, th = t[start:stop], theta[start:stop]
