@@ -51,14 +51,16 @@ def _plan(folder, campaign, names=None):
     return folder
 
 
-def _messages(typestore, record, cpr, ros1=False):
-    """(topic, msgtype, stamp ns, message) of one test, time-ordered."""
+def _messages(typestore, record, cpr, ros1=False, unstamped=()):
+    """(topic, msgtype, stamp ns, message) of one test, time-ordered; the
+    topics in ``unstamped`` leave their header stamps at zero."""
     t = typestore.types
     header_type, time_type = t["std_msgs/msg/Header"], t["builtin_interfaces/msg/Time"]
     vec, quat = t["geometry_msgs/msg/Vector3"], t["geometry_msgs/msg/Quaternion"]
     imu, joint_state = t["sensor_msgs/msg/Imu"], t["sensor_msgs/msg/JointState"]
 
-    def header(ns):
+    def header(ns, topic):
+        ns = 0 if topic in unstamped else ns
         stamp = time_type(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
         if ros1:
             return header_type(seq=0, stamp=stamp, frame_id="triad")
@@ -69,7 +71,7 @@ def _messages(typestore, record, cpr, ros1=False):
     for ti, a in zip(record.t_accel, record.accel):
         ns = EPOCH_NS + int(round(ti * 1e9))
         msg = imu(
-            header=header(ns),
+            header=header(ns, "/triad/imu"),
             orientation=quat(x=0.0, y=0.0, z=0.0, w=1.0),
             orientation_covariance=zeros,
             angular_velocity=vec(x=0.0, y=0.0, z=0.0),
@@ -83,7 +85,7 @@ def _messages(typestore, record, cpr, ros1=False):
         # Published in reverse order, with an extra joint, to test the matching.
         position = 2 * np.pi * c.astype(float) / cpr
         msg = joint_state(
-            header=header(ns),
+            header=header(ns, "/joint_states"),
             name=["gripper", NAMES[1], NAMES[0]],
             position=np.array([0.0, position[1], position[0]]),
             velocity=np.zeros(0),
@@ -93,11 +95,11 @@ def _messages(typestore, record, cpr, ros1=False):
     return sorted(out, key=lambda m: m[2])
 
 
-def _write_ros2(path, record, cpr, storage=StoragePlugin.SQLITE3, skip=()):
+def _write_ros2(path, record, cpr, storage=StoragePlugin.SQLITE3, skip=(), unstamped=()):
     ts = get_typestore(Stores.ROS2_HUMBLE)
     with Ros2Writer(path, version=9, storage_plugin=storage) as writer:
         conns = {}
-        for topic, msgtype, ns, msg in _messages(ts, record, cpr):
+        for topic, msgtype, ns, msg in _messages(ts, record, cpr, unstamped=unstamped):
             if topic in skip:
                 continue
             if topic not in conns:
@@ -159,6 +161,19 @@ def test_mcap_and_ros1_bags_import_the_same(tmp_path, campaign):
         out = tmp_path / f"campaign-{bags.name}"
         import_ros(str(plan), str(bags), str(out), joint_names=NAMES)
         _same_tables(campaign, read_campaign(str(out)))
+
+
+def test_unstamped_topic_falls_back_to_record_times(tmp_path, campaign):
+    plan = _plan(tmp_path / "plan", campaign)
+    cpr = campaign.robot.counts_per_revolution.astype(float)
+    bags = tmp_path / "bags"
+    bags.mkdir()
+    for record in campaign.tests:
+        _write_ros2(bags / record.name, record, cpr, unstamped=("/joint_states",))
+    out = tmp_path / "campaign"
+    with pytest.warns(UserWarning, match="'/joint_states' has no header stamps"):
+        import_ros(str(plan), str(bags), str(out), joint_names=NAMES)
+    _same_tables(campaign, read_campaign(str(out)))
 
 
 def test_refusals_name_the_bag(tmp_path, campaign):
