@@ -29,6 +29,8 @@ from __future__ import annotations
 
 import os
 import shutil
+import warnings
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -53,6 +55,8 @@ CAMPAIGN_FILE = "campaign.yaml"
 ACCEL_COLUMNS = ("t", "ax", "ay", "az")
 #: ... and the triad's temperature (deg C), optional.
 ACCEL_OPTIONAL_COLUMNS = ("temperature",)
+#: Tests read at once by :func:`read_campaign` (at most the cores).
+READ_THREADS = 4
 
 
 @dataclass
@@ -204,66 +208,34 @@ class Campaign:
         return sorted(static & dynamic)
 
 
-def read_test(
-    folder,
-    name,
-    joint,
-    kind,
-    robot,
-    sensor=None,
-    *,
-    max_other_joint_motion_counts=checks.MAX_OTHER_JOINT_MOTION_COUNTS,
-    min_test_joint_motion_counts=checks.MIN_TEST_JOINT_MOTION_COUNTS,
-    min_static_change_m_s2=checks.MIN_STATIC_CHANGE_M_S2,
-    saturation_run_length=checks.SATURATION_RUN_LENGTH,
-    check_gravity=True,
-):
-    """Read and check one test's two data files.
+#: The thresholds read_test and read_campaign accept, with their defaults.
+CHECK_DEFAULTS = {
+    "max_other_joint_motion_counts": checks.MAX_OTHER_JOINT_MOTION_COUNTS,
+    "min_test_joint_motion_counts": checks.MIN_TEST_JOINT_MOTION_COUNTS,
+    "min_static_change_m_s2": checks.MIN_STATIC_CHANGE_M_S2,
+    "saturation_run_length": checks.SATURATION_RUN_LENGTH,
+    "check_gravity": True,
+}
 
-    Parameters
-    ----------
-    folder : str
-        Campaign folder.
-    name : str
-        File stem: ``<name>.accel.csv`` and ``<name>.joints.csv`` (or
-        ``.parquet`` files with the same columns).
-    joint : int
-        1-based joint under test.
-    kind : str
-        ``"static"`` or ``"dynamic"``.
-    robot : RobotInfo
-    sensor : SensorInfo, optional
-        For the gravity (units) check and the A/D range; without it those
-        two checks are skipped.
-    max_other_joint_motion_counts : int
-        Largest lasting excursion (counts) allowed on joints other than
-        ``joint``, after a running median over ``HELD_JOINT_MEDIAN_S``; raw
-        excursions may be ``HELD_JOINT_RAW_FACTOR`` times larger (ringing).
-    min_test_joint_motion_counts : int
-        The joint under test must span more than this many counts.
-    min_static_change_m_s2 : float
-        In a static test the specific force (m/s^2) must change by more than
-        this, or the joint's axis is reported as invisible to gravity. Set to
-        0 to disable.
-    saturation_run_length : int
-        Length of identical-extreme runs reported as clipping (warning).
-    check_gravity : bool
-        Refuse readings whose magnitude at rest is not local gravity.
+
+def _check_options(options):
+    unknown = sorted(set(options) - set(CHECK_DEFAULTS))
+    if unknown:
+        raise TypeError(
+            f"unknown campaign check option(s) {unknown}; known: {list(CHECK_DEFAULTS)}"
+        )
+    return {**CHECK_DEFAULTS, **options}
+
+
+def _read_test(folder, name, joint, kind, robot, sensor, options):
+    """:func:`read_test` without issuing warnings (safe in threads).
 
     Returns
     -------
-    TestRecord
-
-    Raises
-    ------
-    CampaignFormatError
-        See ``docs/formats/campaign.md``; the message names file, line, column.
-
-    Warns
-    -----
-    CampaignWarning
-        Clipped samples; gaps in time that leave the test usable.
+    (TestRecord, list of str)
+        The record and the warning messages (clipped samples, usable gaps).
     """
+    opt = _check_options(options)
     n = robot.joints
     qnames = [f"q{i}" for i in range(1, n + 1)]
     acc = read_table(folder, f"{name}.accel", ACCEL_COLUMNS, ACCEL_OPTIONAL_COLUMNS)
@@ -286,17 +258,17 @@ def read_test(
         counts,
         qnames,
         joint,
-        max_other_joint_motion_counts=max_other_joint_motion_counts,
-        min_test_joint_motion_counts=min_test_joint_motion_counts,
+        max_other_joint_motion_counts=opt["max_other_joint_motion_counts"],
+        min_test_joint_motion_counts=opt["min_test_joint_motion_counts"],
     )
     t_accel, t_joints = acc.columns["t"], jt.columns["t"]
     accel = np.column_stack([acc.columns["ax"], acc.columns["ay"], acc.columns["az"]])
     c = counts[:, joint - 1]
-    if sensor is not None and check_gravity:
+    if sensor is not None and opt["check_gravity"]:
         rest = checks.rest_samples(t_accel, t_joints, c)
         checks.check_gravity(acc, accel, rest, sensor.local_gravity_m_s2, kind, joint)
     gaps = checks.find_gaps(acc) + checks.find_gaps(jt)
-    checks.check_gaps(
+    notes = checks.check_gaps(
         gaps,
         kind,
         joint,
@@ -305,10 +277,10 @@ def read_test(
         int(robot.reference_counts[joint - 1]),
         int(robot.counts_per_revolution[joint - 1]),
     )
-    checks.warn_saturation(acc, accel, ["ax", "ay", "az"], saturation_run_length)
+    notes += checks.saturation_notes(acc, accel, ["ax", "ay", "az"], opt["saturation_run_length"])
     if kind == "static":
-        checks.check_static_change(acc, accel, joint, min_static_change_m_s2)
-    return TestRecord(
+        checks.check_static_change(acc, accel, joint, opt["min_static_change_m_s2"])
+    record = TestRecord(
         name=name,
         joint=joint,
         kind=kind,
@@ -319,6 +291,56 @@ def read_test(
         counts=counts,
         gaps=gaps,
     )
+    return record, notes
+
+
+def read_test(folder, name, joint, kind, robot, sensor=None, **checks_options):
+    """Read and check one test's two data files.
+
+    Parameters
+    ----------
+    folder : str
+        Campaign folder.
+    name : str
+        File stem: ``<name>.accel.csv`` and ``<name>.joints.csv`` (or
+        ``.parquet`` files with the same columns).
+    joint : int
+        1-based joint under test.
+    kind : str
+        ``"static"`` or ``"dynamic"``.
+    robot : RobotInfo
+    sensor : SensorInfo, optional
+        For the gravity (units) check and the A/D range; without it those
+        two checks are skipped.
+    **checks_options
+        Thresholds of the checks (defaults and reasons in
+        ``formats.campaign_checks``): ``max_other_joint_motion_counts`` (largest
+        lasting excursion of a held joint after a running median over
+        HELD_JOINT_MEDIAN_S; raw excursions may be HELD_JOINT_RAW_FACTOR times
+        larger), ``min_test_joint_motion_counts`` (the joint under test must
+        span more), ``min_static_change_m_s2`` (0 disables the near-vertical
+        axis check), ``saturation_run_length`` (identical-extreme runs
+        reported as clipping) and ``check_gravity`` (False skips the units
+        check).
+
+    Returns
+    -------
+    TestRecord
+
+    Raises
+    ------
+    CampaignFormatError
+        See ``docs/formats/campaign.md``; the message names file, line, column.
+
+    Warns
+    -----
+    CampaignWarning
+        Clipped samples; gaps in time that leave the test usable.
+    """
+    record, notes = _read_test(folder, name, joint, kind, robot, sensor, checks_options)
+    for note in notes:
+        warnings.warn(note, CampaignWarning, stacklevel=2)
+    return record
 
 
 @dataclass
@@ -488,11 +510,25 @@ def read_campaign(folder, *, read_truth=True, **test_checks):
         On any departure from the format (``truth.yaml`` included); the
         message names file, line and/or column and what was expected.
     """
+    _check_options(test_checks)
     header = read_campaign_header(folder)
-    tests = [
-        read_test(folder, e.name, e.joint, e.kind, header.robot, header.sensor, **test_checks)
-        for e in header.tests
-    ]
+
+    def read(entry):
+        return _read_test(
+            folder, entry.name, entry.joint, entry.kind, header.robot, header.sensor, test_checks
+        )
+
+    # Tests in parallel threads (pyarrow and numpy release the GIL); the
+    # first refusal in file order is raised and the warnings keep that order.
+    workers = max(1, min(READ_THREADS, os.cpu_count() or 1, len(header.tests)))
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        futures = [pool.submit(read, e) for e in header.tests]
+        results = [f.result() for f in futures]
+    tests = []
+    for record, notes in results:
+        for note in notes:
+            warnings.warn(note, CampaignWarning, stacklevel=2)
+        tests.append(record)
     truth = None
     truth_path = os.path.join(folder, TRUTH_FILE)
     if read_truth and os.path.exists(truth_path):

@@ -11,13 +11,12 @@ counts, deg C.
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.ndimage import maximum_filter1d, median_filter, minimum_filter1d
 
-from formats.campaign_errors import CampaignFormatError, CampaignWarning
+from formats.campaign_errors import CampaignFormatError
 from formats.campaign_table import Table, plain
 
 #: Largest lasting excursion (counts) of a joint that is not under test:
@@ -248,7 +247,8 @@ def motion_span(t_joints, c):
 
 
 def check_gaps(gaps, kind, joint, t_joints, c, reference_counts, counts_per_revolution):
-    """Warn about each gap; refuse a dynamic test with a gap near its motion.
+    """Refuse a dynamic test with a gap near its motion; describe every other
+    gap (the warnings to give).
 
     Parameters
     ----------
@@ -264,9 +264,14 @@ def check_gaps(gaps, kind, joint, t_joints, c, reference_counts, counts_per_revo
         Readings of the joint under test, counts.
     reference_counts, counts_per_revolution : int
         Of the joint under test (for angles from q_ref in messages).
+
+    Returns
+    -------
+    list of str
+        One warning message a gap.
     """
     if not gaps:
-        return
+        return []
 
     def deg(counts):
         return f"{360.0 * (counts - reference_counts) / counts_per_revolution:+.3f}"
@@ -283,14 +288,12 @@ def check_gaps(gaps, kind, joint, t_joints, c, reference_counts, counts_per_revo
                         f"either side): a dynamic test needs every sample of its motion; "
                         f"repeat the test or cut the log so that the motion is complete"
                     )
-        for g in gaps:
-            warnings.warn(
-                f"{g.describe()}, in the rest of the dynamic test away from the motion; "
-                f"the test is still used",
-                CampaignWarning,
-                stacklevel=4,
-            )
-        return
+        return [
+            f"{g.describe()}, in the rest of the dynamic test away from the motion; "
+            f"the test is still used"
+            for g in gaps
+        ]
+    notes = []
     positions = _held_runs(t_joints, c, REST_COUNTS // 5 or 1, STILL_POSITION_S)
     for g in gaps:
         inside = [p for p in positions if p[1] > g.t_before and p[0] < g.t_after]
@@ -311,7 +314,8 @@ def check_gaps(gaps, kind, joint, t_joints, c, reference_counts, counts_per_revo
             )
         else:
             lost = f"it removes no still window (joint {joint} was moving)"
-        warnings.warn(f"{g.describe()}: {lost}", CampaignWarning, stacklevel=4)
+        notes.append(f"{g.describe()}: {lost}")
+    return notes
 
 
 #: Samples the gravity check looks at: every k-th, k such that about this
@@ -505,21 +509,21 @@ def clipped_runs(x, run_length=SATURATION_RUN_LENGTH):
     return None
 
 
-def warn_saturation(table: Table, accel, names, run_length=SATURATION_RUN_LENGTH):
-    """Warn about runs of identical samples at a column's extreme value
-    (see :func:`clipped_runs`)."""
+def saturation_notes(table: Table, accel, names, run_length=SATURATION_RUN_LENGTH):
+    """Warning messages about runs of identical samples at a column's extreme
+    value (see :func:`clipped_runs`), one a column at most."""
+    notes = []
     for k, name in enumerate(names):
         run = clipped_runs(accel[:, k], run_length)
         if run is not None:
             s, e = run
             where = f"rows {s + 1}-{e}" if table.parquet else f"lines {s + 2}-{e + 1}"
-            warnings.warn(
+            notes.append(
                 f"{table.fname}: {where}, column '{name}': {e - s} identical samples at the "
                 f"column's extreme {plain(accel[s, k])} m/s^2; the accelerometer may be "
-                f"saturated or clipped there",
-                CampaignWarning,
-                stacklevel=4,
+                f"saturated or clipped there"
             )
+    return notes
 
 
 def finite_limit(range_m_s2):
