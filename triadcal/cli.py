@@ -40,6 +40,7 @@ SUBCOMMANDS = (
         "triadcal.study_command",
         "Monte Carlo trials (simulate, identify, validate) over a design grid, on Dask",
     ),
+    ("check", "triadcal.check_command", "read and validate a campaign without fitting it"),
 )
 
 

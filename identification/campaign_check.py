@@ -1,0 +1,273 @@
+"""Validate a campaign without fitting it: per test, what the data holds, and
+every reason ``triadcal identify`` would refuse it before its fits.
+
+The refusals are the identification's own pre-fit checks, run the same way:
+the campaign reader's (``formats.campaign.read_campaign``: format, units,
+absurd values, gaps in a dynamic motion, held joints, ...), a nominal model
+with the campaign's number of joints (``calibrate.shipped_nominal`` unless one
+is given), at least one joint with a static and a dynamic test, at least
+three still windows in every static test (``still_windows.still_windows_of_test``)
+and a measurable motion in every dynamic test. A fit may still fail later
+(e.g. an ill-conditioned centre of rotation); this module does not fit.
+
+Units: s, Hz, deg, deg/s, counts, m/s^2 (noise in mm/s^2 when printed).
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from formats.campaign import CampaignWarning, read_campaign
+from formats.campaign_checks import clipped_runs
+from formats.dh_model import load_model
+from identification.calibrate import shipped_nominal
+from identification.joint_motion import smooth_joint_angle
+from identification.signal import white_noise_std
+from identification.still_windows import still_windows_of_test
+
+#: Hook for the accuracy each joint can reach: a callable
+#: ``(campaign, joint) -> (axis_std_rad, point_std_m)`` predicting the
+#: one-standard-deviation accuracy of the joint's line from its tests (a
+#: covariance model of the estimators, to be provided). While it is None the
+#: column prints "-".
+ACCURACY_MODEL = None
+
+
+@dataclass
+class TestSummary:
+    """What one test's data holds.
+
+    Attributes
+    ----------
+    name, kind : str
+    joint : int
+        1-based joint under test.
+    accel_samples, joint_samples : int
+    duration_s : float
+        From the first to the last stamp of either file, s.
+    accel_rate_hz, joint_rate_hz : float
+        1 / median step, Hz.
+    still_windows : int or None
+        Still windows found (static tests).
+    arc_deg : float
+        Span of the joint under test's readings, deg.
+    peak_speed_deg_s : float or None
+        Largest |rate| of the smoothed joint angle, deg/s.
+    held_motion_counts : int
+        Largest excursion of a held joint from its first reading, counts.
+    held_joint : int or None
+        Which joint that was.
+    gaps : int
+        Stretches without samples (either file).
+    gap_s : float
+        Their total duration, s.
+    clipped_axes : list of str
+        Triad columns with samples that look clipped.
+    noise_m_s2 : ndarray, shape (3,)
+        Noise standard deviation per axis, m/s^2, as the estimators estimate
+        it: in a static test the median over the still windows of each
+        window's sample standard deviation (the static fit's weights); in a
+        dynamic test the white noise of the whole record, 1.4826 MAD of the
+        second differences / sqrt(6) (``identification.signal.white_noise_std``).
+    problems : list of str
+        Why identify would refuse this test.
+    """
+
+    __test__ = False  # not a pytest test class
+
+    name: str
+    kind: str
+    joint: int
+    accel_samples: int
+    joint_samples: int
+    duration_s: float
+    accel_rate_hz: float
+    joint_rate_hz: float
+    still_windows: int | None
+    arc_deg: float
+    peak_speed_deg_s: float | None
+    held_motion_counts: int
+    held_joint: int | None
+    gaps: int
+    gap_s: float
+    clipped_axes: list
+    noise_m_s2: np.ndarray
+    problems: list = field(default_factory=list)
+
+
+@dataclass
+class CampaignCheck:
+    """The result of :func:`check_campaign`.
+
+    Attributes
+    ----------
+    campaign : Campaign
+    tests : list of TestSummary
+    warnings : list of str
+        The reader's warnings (clipped samples, gaps).
+    problems : list of str
+        Every reason identify would refuse the campaign (the tests' included).
+    accuracy : dict of int -> (float, float) or None
+        Per joint, the (axis rad, point m) accuracy from ``ACCURACY_MODEL``,
+        or None while there is no model.
+    """
+
+    campaign: object
+    tests: list
+    warnings: list
+    problems: list
+    accuracy: dict | None
+
+    @property
+    def ok(self) -> bool:
+        """True when identify would not refuse the campaign before fitting."""
+        return not self.problems
+
+
+def _rate(t):
+    return 1.0 / float(np.median(np.diff(t))) if t.size > 1 else float("nan")
+
+
+def summarize_test(campaign, record) -> TestSummary:
+    """The :class:`TestSummary` of one test of ``campaign``."""
+    i = record.joint - 1
+    c = record.counts[:, i]
+    cpr = float(campaign.robot.counts_per_revolution[i])
+    problems = []
+    windows = None
+    noise = white_noise_std(record.accel)
+    if record.kind == "static":
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                found = still_windows_of_test(campaign, record)
+            windows = len(found)
+            noise = np.median([w.std for w in found], axis=0)
+        except ValueError as exc:
+            problems.append(str(exc))
+            windows = 0
+    speed = None
+    try:
+        motion = smooth_joint_angle(record.t_joints, 2.0 * np.pi * (c - c[0]) / cpr)
+        speed = float(np.degrees(np.max(np.abs(motion.omega))))
+    except ValueError as exc:
+        problems.append(f"{record.name}: {exc}")
+    held = [k for k in range(record.counts.shape[1]) if k != i]
+    excursions = [int(np.max(np.abs(record.counts[:, k] - record.counts[0, k]))) for k in held]
+    worst = int(np.argmax(excursions)) if excursions else None
+    t0 = min(record.t_accel[0], record.t_joints[0])
+    t1 = max(record.t_accel[-1], record.t_joints[-1])
+    return TestSummary(
+        name=record.name,
+        kind=record.kind,
+        joint=record.joint,
+        accel_samples=int(record.t_accel.size),
+        joint_samples=int(record.t_joints.size),
+        duration_s=float(t1 - t0),
+        accel_rate_hz=_rate(record.t_accel),
+        joint_rate_hz=_rate(record.t_joints),
+        still_windows=windows,
+        arc_deg=float(360.0 * (c.max() - c.min()) / cpr),
+        peak_speed_deg_s=speed,
+        held_motion_counts=excursions[worst] if excursions else 0,
+        held_joint=held[worst] + 1 if excursions else None,
+        gaps=len(record.gaps),
+        gap_s=float(sum(g.duration_s for g in record.gaps)),
+        clipped_axes=[
+            name
+            for k, name in enumerate(("ax", "ay", "az"))
+            if clipped_runs(record.accel[:, k]) is not None
+        ],
+        noise_m_s2=noise,
+        problems=problems,
+    )
+
+
+def check_campaign(folder, *, nominal=None) -> CampaignCheck:
+    """Read and validate a campaign folder without fitting it.
+
+    Parameters
+    ----------
+    folder : str
+        Campaign folder (``triadcal-campaign/1``).
+    nominal : DHModel or str, optional
+        The arm's nominal model or its YAML path, as ``identify --nominal``.
+
+    Returns
+    -------
+    CampaignCheck
+
+    Raises
+    ------
+    CampaignFormatError
+        The reader refuses the campaign (as identify would).
+    ModelFormatError
+        ``nominal`` is a file that is not a valid model.
+    """
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", CampaignWarning)
+        campaign = read_campaign(folder)
+    notes = [str(w.message) for w in caught if issubclass(w.category, CampaignWarning)]
+    problems = []
+    if isinstance(nominal, str):
+        nominal = load_model(nominal)
+    if nominal is None:
+        try:
+            nominal = shipped_nominal(campaign)
+        except ValueError as exc:
+            problems.append(str(exc))
+    if nominal is not None and nominal.n != campaign.robot.joints:
+        problems.append(
+            f"the nominal model {nominal.name!r} has {nominal.n} joints, "
+            f"the campaign {campaign.robot.joints}"
+        )
+    if not campaign.joints_tested():
+        problems.append(f"{campaign.path}: no joint has both a static and a dynamic test")
+    tests = [summarize_test(campaign, rec) for rec in campaign.tests]
+    for summary in tests:
+        problems.extend(summary.problems)
+    accuracy = None
+    if ACCURACY_MODEL is not None:
+        accuracy = {j: ACCURACY_MODEL(campaign, j) for j in campaign.joints_tested()}
+    return CampaignCheck(campaign, tests, notes, problems, accuracy)
+
+
+def format_check(check: CampaignCheck) -> str:
+    """The check as a plain-text table (one row a test) with the warnings,
+    the per-joint accuracy column and the problems."""
+    head = (
+        f"{'test':<18} {'kind':<7} {'joint':>5} {'samples accel/joints':>21} {'s':>8} "
+        f"{'Hz accel/joints':>16} {'windows':>7} {'arc deg':>8} {'deg/s':>7} "
+        f"{'held counts':>11} {'gaps':>9} {'clipped':>7} {'noise mm/s^2':>13}"
+    )
+    rows = [head]
+    for s in check.tests:
+        held = f"{s.held_motion_counts} (q{s.held_joint})" if s.held_joint else "-"
+        gaps = f"{s.gaps} ({s.gap_s:.3g} s)" if s.gaps else "0"
+        rows.append(
+            f"{s.name:<18} {s.kind:<7} {s.joint:>5} "
+            f"{f'{s.accel_samples}/{s.joint_samples}':>21} {s.duration_s:>8.1f} "
+            f"{f'{s.accel_rate_hz:.0f}/{s.joint_rate_hz:.0f}':>16} "
+            f"{'-' if s.still_windows is None else s.still_windows:>7} {s.arc_deg:>8.2f} "
+            f"{'-' if s.peak_speed_deg_s is None else f'{s.peak_speed_deg_s:.1f}':>7} "
+            f"{held:>11} {gaps:>9} {','.join(s.clipped_axes) or '-':>7} "
+            f"{1e3 * float(np.mean(s.noise_m_s2)):>13.3f}"
+        )
+    rows.append("")
+    rows.append("joint  accuracy axis [mrad]  accuracy point [mm]")
+    for j in check.campaign.joints_tested():
+        if check.accuracy is None:
+            rows.append(f"{j:>5}  {'-':>20}  {'-':>19}")
+        else:
+            axis, point = check.accuracy[j]
+            rows.append(f"{j:>5}  {1e3 * axis:>20.3f}  {1e3 * point:>19.3f}")
+    if check.accuracy is None:
+        rows.append("(no accuracy model yet: identification.campaign_check.ACCURACY_MODEL)")
+    for w in check.warnings:
+        rows.append(f"warning: {w}")
+    for p in check.problems:
+        rows.append(f"refused: {p}")
+    return "\n".join(rows)

@@ -1,0 +1,91 @@
+"""``triadcal check``: per-test figures from the data, and a non-zero exit
+whenever identify would refuse the campaign."""
+
+import os
+
+import numpy as np
+import pytest
+
+from formats.campaign import EXACT_PRECISION, write_campaign
+from formats.dh_model import save_model
+from identification.campaign_check import check_campaign
+from identification.synthetic import SyntheticProtocol, synthetic_campaign
+from kinematics.dh import DHJoint, DHModel
+from triadcal.cli import main
+
+G = 9.80665
+F0 = G * np.array([0.2, -0.3, 0.93]) / np.linalg.norm([0.2, -0.3, 0.93])
+LINES = [
+    (np.array([1.0, 0.2, 0.1]), np.array([0.0, 0.3, -0.2])),
+    (np.array([0.1, 1.0, -0.3]), np.array([0.4, 0.0, 0.1])),
+]
+PROTOCOL = SyntheticProtocol(
+    n_steps=4,
+    move_s=0.2,
+    settle_s=0.5,
+    collect_s=0.5,
+    settle_amplitude_m_s2=0.0,
+    dynamic="cosine",
+    f0_hz=0.5,
+    theta_s_deg=40.0,
+    rest_s=0.5,
+)
+NOISE_M_S2 = 1e-3
+
+
+@pytest.fixture()
+def campaign(tmp_path):
+    robot, sensor, tests, truth = synthetic_campaign(
+        LINES, f0=F0, protocol=PROTOCOL, noise_std_m_s2=NOISE_M_S2, seed=5
+    )
+    folder = tmp_path / "campaign"
+    write_campaign(str(folder), robot, sensor, tests, truth, precision=EXACT_PRECISION)
+    nominal = tmp_path / "nominal.yaml"
+    save_model(DHModel("two-joint", (DHJoint(0.1, 1.0, 0.0, 0.0),) * 2, np.eye(4)), nominal)
+    return str(folder), str(nominal), tests
+
+
+def test_check_reports_what_the_data_holds(campaign, capsys):
+    folder, nominal, tests = campaign
+    assert main(["check", folder, "--nominal", nominal]) == 0
+    out = capsys.readouterr().out
+    assert "identify would accept it" in out and "no accuracy model yet" in out
+    check = check_campaign(folder, nominal=nominal)
+    assert check.ok and check.accuracy is None
+    for summary, record in zip(check.tests, tests):
+        assert summary.accel_samples == record.t_accel.size
+        assert summary.joint_samples == record.t_joints.size
+        assert summary.accel_rate_hz == pytest.approx(PROTOCOL.accel_rate_hz)
+        assert summary.joint_rate_hz == pytest.approx(PROTOCOL.joint_rate_hz)
+        # The generated white noise, estimated from the data.
+        np.testing.assert_allclose(summary.noise_m_s2, NOISE_M_S2, rtol=0.15)
+        assert summary.held_motion_counts == 0 and summary.gaps == 0
+        if record.kind == "static":
+            assert summary.still_windows == PROTOCOL.n_steps + 1
+            assert summary.arc_deg == pytest.approx(PROTOCOL.n_steps * PROTOCOL.step_deg, abs=0.01)
+        else:
+            assert summary.arc_deg == pytest.approx(PROTOCOL.theta_s_deg, abs=0.01)
+            # Eq. 11's peak rate: theta_s pi f0.
+            peak = PROTOCOL.theta_s_deg * np.pi * PROTOCOL.f0_hz
+            assert summary.peak_speed_deg_s == pytest.approx(peak, rel=0.01)
+
+
+def test_check_exits_non_zero_when_identify_would_refuse(campaign, capsys):
+    folder, nominal, _ = campaign
+    # No nominal model: identify needs one for a campaign not simulated here.
+    assert main(["check", folder]) == 2
+    assert "--nominal" in capsys.readouterr().out
+    # A static test cut after its second position: fewer than 3 still windows.
+    for name in ("joint2_static.joints.csv", "joint2_static.accel.csv"):
+        path = os.path.join(folder, name)
+        with open(path) as f:
+            lines = f.read().split("\n")
+        keep = [r for r in lines[1:] if r and float(r.split(",")[0]) < 1.6]
+        with open(path, "w") as f:
+            f.write("\n".join([lines[0]] + keep) + "\n")
+    assert main(["check", folder, "--nominal", nominal]) == 2
+    assert "still windows" in capsys.readouterr().out
+    # An unreadable campaign: the reader's own message.
+    os.remove(os.path.join(folder, "joint1_dynamic.accel.csv"))
+    assert main(["check", folder, "--nominal", nominal]) == 2
+    assert "joint1_dynamic.accel.csv: file not found" in capsys.readouterr().err
