@@ -25,20 +25,24 @@ Models (frames: S, equal to S0 at theta = 0; units m, rad, s, m/s^2):
   triad's lag tau behind the encoder (s), as the identification estimates
   them; d is known.
 
-The direction's covariance Sigma_z comes from the static information; the
-point's, -r, from the dynamic information plus (r^T Sigma_z r) z z^T, the
-first-order effect of the direction's error
-(:func:`identification.identify.point_covariance`).
+The window means' errors reach the direction z and the gravity + bias
+predictor (c + cos(theta) a + sin(theta) b, fitted to the same windows by
+:func:`identification.axis_direction.fit_gravity_predictor`) jointly; the
+dynamic fit, made with that z and after that prediction is subtracted, adds
+its own noise. The point's (-r's) covariance is the dynamic fit's plus the
+static errors carried through the fit's sensitivity to z and to the
+predictor (finite differences of the fit on noise-free readings).
 
 Assumptions (the prediction is the white-noise floor, not the total error):
 the noise is white, independent between samples and axes, and the same at
-rest and in motion; the gravity + bias predictor subtracted from the dynamic
-test is exact (its error averages over all still samples); encoder
-quantisation and the smoothing of omega and alpha add nothing; the triad's
-bias, scale, misalignment and temperature errors, the vibration of a real
-arm and the held joints' deflection are not modelled. A plan that counts
-only its collection time per step as still is pessimistic: the still-window
-finder also uses the quiet end of the settling time.
+rest and in motion; the model is linear about the nominal line; encoder
+quantisation and the smoothing of omega and alpha add nothing; the samples
+near a jump of the acceleration are dropped as the identification drops
+them (:data:`JUMP_GUARD_S`); the triad's bias, scale, misalignment and
+temperature errors, the vibration of a real arm and the held joints'
+deflection are not modelled. A plan that counts only its collection time
+per step as still is pessimistic: the still-window finder also uses the
+quiet end of the settling time.
 """
 
 from __future__ import annotations
