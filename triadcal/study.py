@@ -349,8 +349,9 @@ def run_study(
     workers : int, optional
         Worker processes of the LocalCluster (default: all cores).
     scheduler : str, optional
-        Address of an existing Dask scheduler to run on instead; its workers
-        need this package and must see ``out_dir`` when ``keep_campaigns``.
+        Address of an existing Dask scheduler to run on instead; it and its
+        workers need this package importable, and the workers must see the
+        scratch folder (and ``out_dir`` when ``keep_campaigns``).
     keep_campaigns : bool
         Keep each trial's campaign in ``out_dir/campaigns/trial-NNNNNN``.
     scratch : str, optional

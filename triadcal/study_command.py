@@ -145,4 +145,9 @@ def run(args) -> int:
             f"(cluster start {outcome.startup_s:.1f} s)"
         )
     print(f"  results: {outcome.folder}/results.parquet, summary: {outcome.folder}/summary.md")
+    if outcome.failed:
+        print(
+            f"  {outcome.failed} trials failed (their errors are in the results); "
+            "rerun with --retry-failed to run them again"
+        )
     return 0
