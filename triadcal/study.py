@@ -472,10 +472,12 @@ def _collect(spec, out_dir, futures, outcome, bar, start, design_keys):
         outcome.failed += int(failed)
         outcome.wall_s = time.perf_counter() - start
         bar.step(failed)
-        # At most every RESULTS_REBUILD_INTERVAL_S, and never more than a
-        # tenth of the time on rebuilding (large studies).
+        # results.parquet and summary.md at most every
+        # RESULTS_REBUILD_INTERVAL_S, and never more than a tenth of the time
+        # on rebuilding them (large studies); the figures at the end.
         since = time.perf_counter() - last_rebuild
         if since > max(RESULTS_REBUILD_INTERVAL_S, 10.0 * rebuild_s):
             t = time.perf_counter()
-            write_results(out_dir, design_keys, spec.methods)
+            table = write_results(out_dir, design_keys, spec.methods)
+            write_summary(out_dir, table, spec.as_dict(), design_keys, spec.methods)
             last_rebuild, rebuild_s = time.perf_counter(), time.perf_counter() - t
