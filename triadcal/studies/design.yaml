@@ -1,5 +1,6 @@
-# Experiment design: which triad and which A/D rate reach which accuracy.
-# QA700 (the paper's, Table 1) against QA3000 (assumed figures, see
+# Experiment design: which triad and which A/D rate reach which accuracy, on
+# the default (harder) rig. QA700 (Table 1, with each sensor's own axis
+# misalignment) against QA3000 (assumed figures; both presets in
 # systems/triaxial_accelerometer_params.py), 500 Hz (the paper's, Section
 # 3.1) against 2 kHz sampling (ad.sample_period 2 ms and 0.5 ms). The A/D
 # period must be a whole number of plant steps and the analog filter's step

@@ -1,8 +1,9 @@
 # The paper's simulation (Canepa et al., Section 4): ten trials of the
-# whole protocol with a QA700 triad, identified with the paper's two
+# whole protocol on the paper's rig (the `paper` scenario: its QA700 triad,
+# held joints fed the exact coupling torque), identified with the paper's two
 # centre-of-rotation methods and with the direct fit. Every trial draws its
 # own noise, triad instance and true robot errors from the study seed.
-scenario: default
+scenario: paper
 trials: 10
 methods: [double-integration, encoder-velocity, direct]
 seed: 0
