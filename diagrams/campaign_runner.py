@@ -37,6 +37,7 @@ from kinematics.lines import joint_lines_in_s0
 from kinematics.sarcos import COUNTS_PER_REVOLUTION, reference_counts, true_robot
 from systems.arm_plant import STANDARD_GRAVITY_M_S2, build_arm_plant
 from systems.hydraulic_servo_params import HydraulicServoParams, servo_params_for_inertia
+from systems.triaxial_accelerometer import sensor_frame_rotation
 from systems.triaxial_accelerometer_params import (
     PERCUSSION_OFFSET,
     PERCUSSION_OFFSET_STD,
@@ -153,14 +154,18 @@ def servo_params_for_campaign(model, q_start, specs, time_step) -> HydraulicServ
     return servo_params_for_inertia(np.sqrt(lo * hi), time_step=time_step, plant_first=True)
 
 
-def campaign_truth(true_model, q_ref, percussion_offset_m) -> Truth:
+def campaign_truth(true_model, q_ref, percussion_offset_m, sensor_frame=None) -> Truth:
     """The truth of a simulated campaign: each joint's line in S0 of
     ``true_model`` at its true reference angles ``q_ref`` (rad), and the true
-    percussion offset (m)."""
+    percussion offset (m). ``sensor_frame`` (3, 3) rotates the model's sensor
+    (case) frame to S, the orthonormal frame nearest the triad's sensing
+    axes (:func:`systems.triaxial_accelerometer.sensor_frame_rotation`),
+    the frame a calibration can recover; None: identity."""
+    u = np.eye(3) if sensor_frame is None else np.asarray(sensor_frame, dtype=float)
     lines = joint_lines_in_s0(true_model, q_ref)
     return Truth(
         joints=[
-            TruthJoint(joint=i, axis_direction=line.direction, axis_point=line.point)
+            TruthJoint(joint=i, axis_direction=u @ line.direction, axis_point=u @ line.point)
             for i, line in enumerate(lines, start=1)
         ],
         percussion_offset_m=float(percussion_offset_m),
@@ -310,7 +315,8 @@ def run_campaign(
                     results[name] = (sim_s, wall)
                     bar.step(name)
         write_truth(
-            os.path.join(tmp, TRUTH_FILE), campaign_truth(model, q_start, triad.percussion_offset)
+            os.path.join(tmp, TRUTH_FILE),
+            campaign_truth(model, q_start, triad.percussion_offset, sensor_frame_rotation(triad)),
         )
         # campaign.yaml last: a folder without it is no campaign.
         write_campaign_yaml(

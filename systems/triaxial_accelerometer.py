@@ -73,6 +73,21 @@ def misaligned_axes(misalignment) -> np.ndarray:
     return M
 
 
+def sensor_frame_rotation(params: TriadParams) -> np.ndarray:
+    """Rotation U (3, 3) from the triad's case frame to S, the orthonormal
+    frame nearest its sensing axes: with the gain matrix L = diag(1 + s_k) M
+    (rows: scale factor times sensing direction m_k, at the reference
+    temperature), the polar decomposition L = P U, P symmetric positive
+    definite. A rotation of the sensing axes as a whole cannot be told from
+    a rotation of the arm (gravity and the motion turn alike), so a
+    calibration recovers lines in S, not in the case frame: a vector v in
+    case coordinates is U v in S. Identity for an orthonormal triad."""
+    gain = np.diag(1.0 + np.asarray(params.scale_factor_error, dtype=float))
+    gain = gain @ misaligned_axes(params.misalignment)
+    u, _, vt = np.linalg.svd(gain)
+    return u @ vt
+
+
 def vibration_basis(direction) -> np.ndarray:
     """Columns [tangential, normal_1, normal_2]: a right-handed orthonormal
     basis of S whose first column is ``direction`` (normalised)."""
