@@ -47,7 +47,7 @@ misses the motion (eq. 11's jump of acceleration) are left out. Each group
 of rows (a static test's windows, a dynamic test) is weighted by its own
 noise level, estimated from its residuals (variance components), and the
 covariance accounts for the residuals' time correlation by the ratio of
-their long-run to their plain variance (batch means over
+their long-run to their plain variance (Newey-West, lags up to
 ``correlation_window_s``). The Cramer-Rao bound uses the white noise of the
 raw samples alone (median absolute second difference).
 
@@ -82,14 +82,14 @@ LOWPASS_HZ = 4.0
 LOWPASS_ORDER = 4
 
 
-#: Batch length for the residuals' long-run variance, s (assumption: longer
-#: than the encoder smoothing window and the arm's ringing, short against a
-#: test).
-CORRELATION_WINDOW_S = 0.5
+#: Longest lag of the residuals' long-run variance, s (assumption: longer
+#: than the encoder smoothing window, the low-pass's memory and the arm's
+#: ringing, short against a test).
+CORRELATION_WINDOW_S = 1.0
 
 #: Finite-difference steps of the kinematic unknowns (rad, m, m/s^2 on f0's
 #: chart, m, s).
-_STEP = {"dz": 1e-6, "dp": 1e-6, "f0": 1e-5, "d": 1e-6, "tau": 1e-5}
+_STEP = {"dz": 1e-6, "dp": 1e-6, "dq": 1e-7, "f0": 1e-5, "d": 1e-6, "tau": 1e-5}
 
 
 @dataclass(frozen=True)
@@ -123,7 +123,7 @@ class CampaignFitOptions:
     lowpass_hz : float
         Low-pass of data and model of dynamic tests, Hz.
     correlation_window_s : float
-        Batch length for the time-correlation inflation, s.
+        Longest lag of the time-correlation inflation, s.
     max_iterations : int
         Gauss-Newton iterations per weighting round.
     weighting_rounds : int
@@ -324,6 +324,7 @@ class _Problem:
             lay.add(f"dz{j}", 2)
             if j in self.dyn_joints:
                 lay.add(f"dp{j}", 2)
+            lay.add(f"dq{j}", 1)
         lay.add("f0", 2)
         lay.add("b", 3)
         if opt.gain:
@@ -342,7 +343,7 @@ class _Problem:
             lay.add(f"db:{name}", 3)
         self.steps = np.zeros(lay.size)
         for name, sl in lay.slices.items():
-            key = name[:2] if name[:2] in ("dz", "dp") else name
+            key = name[:2] if name[:2] in ("dz", "dp", "dq") else name
             self.steps[sl] = _STEP.get(key, 0.0)
         x0 = np.zeros(lay.size)
         if opt.lag:
@@ -396,13 +397,23 @@ class _Problem:
                 dq[:, i], qd[:, i], qdd[:, i] = m.at(tt)
         return dq, qd, qdd
 
+    def reference_offsets(self, x):
+        """(n,) rad: each joint's true angle at its reference reading minus
+        the reading's angle (the reading is quantised; zero for joints
+        without a line)."""
+        out = np.zeros(self.n)
+        for j in self.joints:
+            out[j - 1] = self.get(x, f"dq{j}")[0]
+        return out
+
     def forces(self, x, g, motion=None):
         """Specific force (N, 3, 3) at the three sensing points, in S."""
         dirs, pts = self.lines(x)
+        offsets = self.reference_offsets(x)
         if isinstance(g, _Static):
-            return triad_specific_force(dirs, pts, self.f0(x), self.d(x), g.dq)
+            return triad_specific_force(dirs, pts, self.f0(x), self.d(x), g.dq + offsets)
         dq, qd, qdd = motion if motion is not None else self.motion(g, self.tau(x))
-        return triad_specific_force(dirs, pts, self.f0(x), self.d(x), dq, qd, qdd)
+        return triad_specific_force(dirs, pts, self.f0(x), self.d(x), dq + offsets, qd, qdd)
 
     def readings(self, x, forces, test):
         """Model readings (N, 3), and u = L f (N, 3)."""
@@ -438,9 +449,12 @@ class _Problem:
         # small deflection: its columns are left out there (they would move
         # the solution by that deflection times the residual, and the
         # covariance as little).
+        # Every joint's reading offset enters every test in full (the held
+        # joints sit at their reference readings): their columns stay.
+        offsets = [f"dq{j}" for j in self.joints]
         if isinstance(g, _Static):
-            return [f"dz{g.joint}", "f0"]
-        names = [f"dz{g.joint}", f"dp{g.joint}", "f0"]
+            return [f"dz{g.joint}", "f0"] + offsets
+        names = [f"dz{g.joint}", f"dp{g.joint}", "f0"] + offsets
         names += ["d"] if self.options.percussion else []
         names += ["tau"] if self.options.lag else []
         return names
@@ -489,6 +503,10 @@ class _Problem:
             out += [(c, 0.0, opt.gain_prior_std) for c in lay.columns(["L"])]
         if opt.second_order:
             out += [(c, 0.0, opt.second_order_prior_std) for c in lay.columns(["K2"])]
+        # A reading stands for any angle within one count of it: half a
+        # count (the offset of a floored reading) as the prior's std.
+        for j in self.joints:
+            out.append((lay.slices[f"dq{j}"].start, 0.0, 0.5 * self.resolution[j - 1]))
         return out
 
 
@@ -559,15 +577,20 @@ def _prepare_dynamic(rec, ref, cpr, options):
     )
 
 
-def _long_run_ratio(res, rows_per_batch):
-    """Long-run / plain variance of residual rows, per axis (batch means)."""
-    n = res.shape[0] // rows_per_batch
-    if n < 4 or rows_per_batch < 2:
-        return np.ones(res.shape[1])
-    r = res[: n * rows_per_batch]
+def _long_run_ratio(res, max_lag):
+    """Long-run / plain variance of residual rows, per axis: the Newey-West
+    (Bartlett-weighted) sum of their autocovariances up to ``max_lag`` rows,
+    over their variance. 1 for white residuals; the number of rows per
+    independent one for low-passed white noise; more where the residual
+    holds slow errors (the encoder's quantisation through the smoothing)."""
+    r = res - res.mean(axis=0)
+    n = r.shape[0]
+    lag = int(min(max_lag, n // 4))
     v = np.mean(r * r, axis=0)
-    b = r.reshape(n, rows_per_batch, -1).mean(axis=1)
-    return rows_per_batch * np.mean(b * b, axis=0) / np.maximum(v, 1e-300)
+    total = v.copy()
+    for k in range(1, lag + 1):
+        total += 2.0 * (1.0 - k / (lag + 1.0)) * np.sum(r[k:] * r[:-k], axis=0) / n
+    return np.maximum(total, 0.0) / np.maximum(v, 1e-300)
 
 
 def _robust_weights(wr, options):
@@ -628,6 +651,7 @@ def fit_campaign(campaign, start, options=None):
     prob = _Problem(
         robot.joints, joints, dyn_joints, start, options, campaign.sensor.local_gravity_m_s2
     )
+    prob.resolution = 2 * np.pi / cpr
     x = prob.build(statics, dynamics)
     for g in statics:
         g.var = g.var + _quantisation_variance(prob, x, g, 2 * np.pi / cpr)
@@ -649,8 +673,8 @@ def fit_campaign(campaign, start, options=None):
     for g in groups:
         if isinstance(g, _Dynamic):
             wr = prob.evaluate(x, g, jacobian=False)[0] / sigma[g.test]
-            per_batch = max(1, int(round(options.correlation_window_s * options.model_rate_hz)))
-            inflation[g.test] = _long_run_ratio(wr, per_batch)
+            lags = max(1, int(round(options.correlation_window_s * options.model_rate_hz)))
+            inflation[g.test] = np.maximum(_long_run_ratio(wr, lags), 1e-3)
         else:
             inflation[g.test] = np.ones(3)
     sig_eff = {k: v * np.sqrt(inflation[k]) for k, v in sigma.items()}

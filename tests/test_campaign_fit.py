@@ -10,8 +10,8 @@ from identification.campaign_fit import CampaignFitOptions
 from identification.chain_model import chain_poses, triad_specific_force
 from identification.identify import IdentifyOptions, identify_campaign
 from identification.synthetic import SyntheticProtocol, synthetic_campaign
+from identification.synthetic_triad import distorted_campaign
 from kinematics.transforms import angle_between
-from tests.distorted_triad import distorted_campaign
 
 G = 9.80665
 F0 = G * np.array([0.2, -0.3, 0.93]) / np.linalg.norm([0.2, -0.3, 0.93])

@@ -1,4 +1,4 @@
-"""Closed-form campaigns read by a distorted triad, for the campaign-fit tests.
+"""Closed-form campaigns read by a distorted triad (full gain, second order, bias, lag).
 
 Built on :mod:`identification.synthetic` (rigid rotation about one line at a
 time, no simulator) with the whole specific-force vector at each

@@ -1,0 +1,157 @@
+"""Is the reported uncertainty a promise? RMS of error / reported std over trials.
+
+Usage::
+
+    python benchmarks/uncertainty_honesty.py --synthetic 100        # closed-form trials
+    python benchmarks/uncertainty_honesty.py --study STUDY_DIR      # a triadcal study
+
+``--synthetic N`` runs N closed-form campaigns (identification/synthetic_triad.py:
+rigid rotation about one line at a time, no simulator) of four random joint
+lines, each read by a triad drawn within QA700-like tolerances (Canepa et
+al., Table 1: bias 80 mm/s^2, residual scale 200 ppm, second order
+4.8e-6 s^2/m; a symmetric misalignment of up to 1 mrad, assumption), with d
+drawn from the prior 18.2 +- 0.25 mm, a lag of 0.2-1 ms (assumption) and
+0.5 mm/s^2 white noise (the paper's environmental noise, sec. 4), and
+identifies each with the default ``campaign`` method. ``--study`` reads the
+per-joint errors and reported standard deviations of every trial of a
+study's results.parquet (``triadcal study``).
+
+Prints, for axes and for points, the RMS over trials and joints of
+error / std (an honest std gives 1; the target is 0.8-1.25), the same
+against the white-noise Cramer-Rao bound (synthetic trials), and the RMS
+errors themselves. For a 2-D error e with covariance C, E|e|^2 = trace(C),
+so |e| / sqrt(trace C) has an RMS of 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+from formats.campaign import Campaign  # noqa: E402
+from identification.identify import identify_campaign  # noqa: E402
+from identification.synthetic import SyntheticProtocol  # noqa: E402
+from identification.synthetic_triad import distorted_campaign  # noqa: E402
+from kinematics.transforms import angle_between  # noqa: E402
+
+G = 9.80665
+PROTOCOL = SyntheticProtocol(
+    n_steps=30, settle_s=1.0, collect_s=1.0, settle_amplitude_m_s2=0.0, rest_s=1.0, f0_hz=0.25
+)
+
+
+def _random_lines(rng, f0, n=4):
+    lines = []
+    while len(lines) < n:
+        z = rng.standard_normal(3)
+        z /= np.linalg.norm(z)
+        if np.linalg.norm(np.cross(z, f0 / G)) < 0.6:  # gravity must see the axis
+            continue
+        p = rng.uniform(-0.6, 0.6, 3)
+        p -= (p @ z) * z
+        if np.linalg.norm(p) > 0.2:  # the triad well away from the axis
+            lines.append((z, p))
+    return lines
+
+
+def synthetic_trial(seed):
+    """One closed-form trial: (axis ratios, point ratios, axis crlb ratios,
+    point crlb ratios, axis errors rad, point errors m) per joint."""
+    rng = np.random.default_rng(seed)
+    f0 = rng.standard_normal(3)
+    f0 = G * f0 / np.linalg.norm(f0)
+    sym = rng.uniform(-1, 1, (3, 3)) * 0.5e-3
+    gain = np.eye(3) + (sym + sym.T) / 2 + np.diag(rng.uniform(-2e-4, 2e-4, 3))
+    triad = dict(
+        gain=gain,
+        second_order=rng.uniform(-4.8e-6, 4.8e-6, 3),
+        bias=rng.uniform(-0.08, 0.08, 3),
+    )
+    d = 0.0182 + 0.00025 * rng.standard_normal()
+    lines = _random_lines(rng, f0)
+    robot, sensor, tests, truth = distorted_campaign(
+        lines,
+        f0=f0,
+        d=d,
+        triad=triad,
+        noise_std=0.5e-3,
+        seed=seed,
+        lag_s=rng.uniform(0.0002, 0.001),
+        protocol=PROTOCOL,
+    )
+    sensor.percussion_offset_m = 0.0182  # the prior, not the truth
+    cam = Campaign(
+        path=f"trial {seed}", robot=robot, sensor=sensor, tests=tests, truth=truth, raw={}
+    )
+    out = []
+    for e in identify_campaign(cam, "campaign"):
+        tj = truth.joint(e.joint)
+        fit = e.campaign_fit
+        ea = angle_between(e.direction, tj.axis_direction)
+        ep = float(np.linalg.norm(e.point - tj.axis_point))
+        out.append(
+            (
+                ea / e.direction_std_rad,
+                ep / e.point_std_m,
+                ea / np.sqrt(np.trace(fit.direction_crlb[e.joint])),
+                ep / np.sqrt(np.trace(fit.point_crlb[e.joint])),
+                ea,
+                ep,
+            )
+        )
+    return out
+
+
+def _rms(values):
+    v = np.asarray(values, dtype=float)
+    return float(np.sqrt(np.mean(v * v)))
+
+
+def from_study(folder):
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(os.path.join(folder, "results.parquet")).to_pandas()
+    ra, rp = [], []
+    for method, rows in table.groupby("method"):
+        ra, rp = [], []
+        for c in rows.columns:
+            if c.startswith("axis_error_mrad_j"):
+                j = c.rsplit("_j", 1)[1]
+                ra += list(rows[c] / rows[f"axis_std_mrad_j{j}"])
+                rp += list(rows[f"point_error_mm_j{j}"] / rows[f"point_std_mm_j{j}"])
+        ra = [v for v in ra if np.isfinite(v)]
+        rp = [v for v in rp if np.isfinite(v)]
+        print(
+            f"{method:>20}: {len(rows)} trials, RMS error/std axes {_rms(ra):.3f}, "
+            f"points {_rms(rp):.3f}"
+        )
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--synthetic", type=int, metavar="N", help="run N closed-form trials")
+    ap.add_argument("--study", help="a triadcal study folder (results.parquet)")
+    ap.add_argument("--seed", type=int, default=0, help="first trial's seed")
+    args = ap.parse_args(argv)
+    if args.study:
+        from_study(args.study)
+        return
+    n = args.synthetic or 100
+    t0 = time.perf_counter()
+    rows = [r for k in range(n) for r in synthetic_trial(args.seed + k)]
+    a = np.array(rows)
+    print(f"{n} closed-form trials, {len(rows)} joints, {time.perf_counter() - t0:.0f} s")
+    print(f"axes:   RMS error/std {_rms(a[:, 0]):.3f}, error/CRLB {_rms(a[:, 2]):.3f}, ", end="")
+    print(f"RMS error {1e3 * _rms(a[:, 4]):.4f} mrad")
+    print(f"points: RMS error/std {_rms(a[:, 1]):.3f}, error/CRLB {_rms(a[:, 3]):.3f}, ", end="")
+    print(f"RMS error {1e3 * _rms(a[:, 5]):.4f} mm")
+
+
+if __name__ == "__main__":
+    main()
