@@ -114,23 +114,28 @@ def _rms(values):
 
 
 def from_study(folder):
+    """RMS error / std per method over a study's trials and joints."""
     import pyarrow.parquet as pq
 
-    table = pq.read_table(os.path.join(folder, "results.parquet")).to_pandas()
-    ra, rp = [], []
-    for method, rows in table.groupby("method"):
+    table = pq.read_table(os.path.join(folder, "results.parquet")).to_pydict()
+    methods = np.asarray(table["method"])
+    joints = sorted(int(c.rsplit("_j", 1)[1]) for c in table if c.startswith("axis_error_mrad_j"))
+    for method in sorted(set(methods)):
+        rows = methods == method
         ra, rp = [], []
-        for c in rows.columns:
-            if c.startswith("axis_error_mrad_j"):
-                j = c.rsplit("_j", 1)[1]
-                ra += list(rows[c] / rows[f"axis_std_mrad_j{j}"])
-                rp += list(rows[f"point_error_mm_j{j}"] / rows[f"point_std_mm_j{j}"])
+        for j in joints:
+            col = {k: np.asarray(table[f"{k}_j{j}"], dtype=float)[rows] for k in _STUDY_COLUMNS}
+            ra += list(col["axis_error_mrad"] / col["axis_std_mrad"])
+            rp += list(col["point_error_mm"] / col["point_std_mm"])
         ra = [v for v in ra if np.isfinite(v)]
         rp = [v for v in rp if np.isfinite(v)]
         print(
-            f"{method:>20}: {len(rows)} trials, RMS error/std axes {_rms(ra):.3f}, "
-            f"points {_rms(rp):.3f}"
+            f"{method:>20}: {int(rows.sum())} trials, {len(ra)} joints, RMS error/std "
+            f"axes {_rms(ra):.3f}, points {_rms(rp):.3f}"
         )
+
+
+_STUDY_COLUMNS = ("axis_error_mrad", "axis_std_mrad", "point_error_mm", "point_std_mm")
 
 
 def main(argv=None):

@@ -23,8 +23,9 @@ from formats.atomic import (
     write_text_atomic,
 )
 from formats.calibration import write_calibration
-from formats.campaign import CampaignWarning, read_campaign
+from formats.campaign import CampaignWarning, read_campaign, read_campaign_header
 from formats.dh_model import load_model
+from identification.campaign_fit import MODELLED_HELD_JOINT_MOTION_RAD
 from identification.identify import identify_campaign
 from identification.lines_to_dh import DHFromLines, isotropic_line_covariance, lines_to_dh
 from identification.report import report_markdown
@@ -115,6 +116,25 @@ def _truth_model(campaign, nominal) -> DHModel:
     ).model
 
 
+def _held_joint_checks(folder, method) -> dict:
+    """The reader's held-joint tolerance: the ``campaign`` fit models the
+    motion of held joints through their own lines, so a campaign that tests
+    every joint may let them stray up to
+    :data:`~identification.campaign_fit.MODELLED_HELD_JOINT_MOTION_RAD`;
+    the per-joint methods, and joints without tests, keep the reader's own."""
+    if method != "campaign":
+        return {}
+    header = read_campaign_header(folder)
+    tested = {t.joint for t in header.tests if t.kind == "static"}
+    tested &= {t.joint for t in header.tests if t.kind == "dynamic"}
+    if tested != set(range(1, header.robot.joints + 1)):
+        return {}
+    cpr = min(int(c) for c in header.robot.counts_per_revolution)
+    return {
+        "max_other_joint_motion_counts": int(MODELLED_HELD_JOINT_MOTION_RAD * cpr / (2 * np.pi))
+    }
+
+
 def calibrate(
     campaign_folder,
     *,
@@ -136,7 +156,7 @@ def calibrate(
     t0 = time.perf_counter()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", CampaignWarning)
-        campaign = read_campaign(campaign_folder)
+        campaign = read_campaign(campaign_folder, **_held_joint_checks(campaign_folder, method))
     t_read = time.perf_counter() - t0
     if isinstance(nominal, (str, os.PathLike)):
         nominal = load_model(nominal)

@@ -87,6 +87,12 @@ LOWPASS_ORDER = 4
 #: ringing, short against a test).
 CORRELATION_WINDOW_S = 1.0
 
+#: Held joints with a line of their own are modelled, not refused, while
+#: they stray less than this from their reference reading, rad (assumption:
+#: 2 deg, a hundred times a stiff servo's deflection, small enough that a
+#: test stays the one-joint test its plan commanded).
+MODELLED_HELD_JOINT_MOTION_RAD = np.deg2rad(2.0)
+
 #: Finite-difference steps of the kinematic unknowns (rad, m, m/s^2 on f0's
 #: chart, m, s).
 _STEP = {"dz": 1e-6, "dp": 1e-6, "dq": 1e-7, "f0": 1e-5, "d": 1e-6, "tau": 1e-5}
@@ -397,6 +403,14 @@ class _Problem:
                 dq[:, i], qd[:, i], qdd[:, i] = m.at(tt)
         return dq, qd, qdd
 
+    def modelled(self, dq):
+        """``dq`` (N, n) with the joints that have no line held at zero: their
+        motion cannot be modelled (the reader keeps it within a few counts)."""
+        out = np.zeros_like(dq)
+        cols = [j - 1 for j in self.joints]
+        out[:, cols] = dq[:, cols]
+        return out
+
     def reference_offsets(self, x):
         """(n,) rad: each joint's true angle at its reference reading minus
         the reading's angle (the reading is quantised; zero for joints
@@ -411,9 +425,11 @@ class _Problem:
         dirs, pts = self.lines(x)
         offsets = self.reference_offsets(x)
         if isinstance(g, _Static):
-            return triad_specific_force(dirs, pts, self.f0(x), self.d(x), g.dq + offsets)
+            dq = self.modelled(g.dq) + offsets
+            return triad_specific_force(dirs, pts, self.f0(x), self.d(x), dq)
         dq, qd, qdd = motion if motion is not None else self.motion(g, self.tau(x))
-        return triad_specific_force(dirs, pts, self.f0(x), self.d(x), dq + offsets, qd, qdd)
+        dq, qd, qdd = self.modelled(dq) + offsets, self.modelled(qd), self.modelled(qdd)
+        return triad_specific_force(dirs, pts, self.f0(x), self.d(x), dq, qd, qdd)
 
     def readings(self, x, forces, test):
         """Model readings (N, 3), and u = L f (N, 3)."""

@@ -71,6 +71,58 @@ def _table(header, rows, markdown) -> str:
     return "\n".join("  ".join(c.rjust(w) for c, w in zip(r, widths)) for r in [header, *rows])
 
 
+def campaign_fit_section(fit) -> list:
+    """report.md lines of the whole-campaign fit: per joint the Cramer-Rao
+    bound beside the reported std and the error source that dominates; the
+    triad, d and the lag as estimated."""
+    rows = []
+    for j in fit.joints:
+        crlb_p = f"{1e3 * np.sqrt(np.trace(fit.point_crlb[j])):.4f}" if j in fit.point_crlb else "-"
+        std_p = f"{1e3 * np.sqrt(np.trace(fit.point_cov[j])):.4f}" if j in fit.point_cov else "-"
+        rows.append(
+            [
+                str(j),
+                f"{1e3 * np.sqrt(np.trace(fit.direction_cov[j])):.4f}",
+                f"{1e3 * np.sqrt(np.trace(fit.direction_crlb[j])):.4f}",
+                std_p,
+                crlb_p,
+                fit.dominant_source[j],
+            ]
+        )
+    header = [
+        "joint",
+        "std axis [mrad]",
+        "CRLB axis [mrad]",
+        "std point [mm]",
+        "CRLB point [mm]",
+        "dominant error source",
+    ]
+    gain = np.array2string(fit.gain, precision=6, suppress_small=True)
+    return [
+        "## Whole-campaign fit",
+        "",
+        "The Cramer-Rao bound (CRLB) counts the triad's white noise alone; the dominant source "
+        "is the unknown (or the noise beyond white) whose uncertainty adds most to the point's "
+        "variance (the direction's, for a joint without a dynamic test).",
+        "",
+        _table(header, rows, True),
+        "",
+        f"- percussion offset d = {1e3 * fit.percussion_offset_m:.4f} +- "
+        f"{1e3 * fit.percussion_offset_std_m:.4f} mm",
+        f"- triad lag behind the encoders = {1e3 * fit.lag_s:.4f} +- {1e3 * fit.lag_std_s:.4f} ms",
+        f"- triad bias = {np.array2string(1e3 * fit.bias, precision=3)} mm/s^2, second order "
+        f"K2 = {np.array2string(fit.second_order, precision=3)} s^2/m",
+        f"- {fit.iterations} Gauss-Newton steps",
+        "",
+        "Triad gain L (symmetric part; S is the orthonormal frame nearest the triad's axes):",
+        "",
+        "```",
+        gain,
+        "```",
+        "",
+    ]
+
+
 def report_markdown(result, figures=()) -> str:
     """report.md of a calibration."""
     c = result.campaign
@@ -84,14 +136,19 @@ def report_markdown(result, figures=()) -> str:
         "",
         "Lines are written in S0, the sensor frame at the reference configuration "
         f"q_ref = {list(map(int, c.robot.reference_counts))} counts; a point is the point of "
-        "the axis nearest the S0 origin. Standard deviations are the estimators' own (white noise "
-        "only).",
+        "the axis nearest the S0 origin. Standard deviations are the estimators' own: for the "
+        "`campaign` method from the whole fit, noise beyond white and its time correlation "
+        "included; for the per-joint methods the triad's white noise propagated, or their "
+        "residuals where larger.",
         "",
         "## Joint lines",
         "",
         joint_table(result, markdown=True),
         "",
     ]
+    fit = getattr(result.estimates[0], "campaign_fit", None) if result.estimates else None
+    if fit is not None:
+        out += campaign_fit_section(fit)
     if result.warnings:
         out += ["## Warnings", ""] + [f"- {w}" for w in result.warnings] + [""]
     if result.dh is not None:

@@ -152,3 +152,16 @@ def test_unknown_loss_is_refused():
         identify_campaign(
             _campaign(), "campaign", IdentifyOptions(campaign=CampaignFitOptions(loss="l2"))
         )
+
+
+def test_report_names_each_joints_dominant_source(distorted_fit):
+    from identification.report import campaign_fit_section
+
+    _, estimates = distorted_fit
+    fit = estimates[0].campaign_fit
+    text = "\n".join(campaign_fit_section(fit))
+    for j in fit.joints:
+        row = next(line for line in text.splitlines() if line.startswith(f"| {j} |"))
+        assert fit.dominant_source[j] in row
+        assert f"{1e3 * np.sqrt(np.trace(fit.point_crlb[j])):.4f}" in row
+    assert f"{1e3 * fit.percussion_offset_m:.4f}" in text
