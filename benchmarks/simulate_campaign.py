@@ -1,11 +1,13 @@
 """Simulate a full campaign and print simulated seconds, wall seconds and the
-real-time factor per core.
+real-time factor per test, per kind of test (static, dynamic: simulated s
+over the tests' own wall s, i.e. per core) and overall.
 
     python benchmarks/simulate_campaign.py [--scenario default] [--jobs N] [--out DIR]
 
-Target (the project's issue on the rig): the whole ``default`` campaign
-(7 joints x 2 tests, about 4,300 simulated s) in at most 120 s wall on a
-2-core machine.
+Target (the project's issue on the rig speed): the whole ``default``
+campaign (7 joints x 2 tests, about 4,100 simulated s) in at most 60 s wall
+on a 2-core machine. The machine's load average is printed before and after:
+other work on the cores slows every figure.
 """
 
 import argparse
@@ -19,6 +21,11 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from diagrams.campaign_runner import run_campaign  # noqa: E402
 from diagrams.scenario import load_scenario, with_overrides  # noqa: E402
+
+
+def _load() -> str:
+    one, five, _ = os.getloadavg()
+    return f"load average {one:.2f} (1 min), {five:.2f} (5 min)"
 
 
 def main() -> int:
@@ -38,9 +45,11 @@ def main() -> int:
     if out is None:
         tmp = tempfile.mkdtemp(prefix="triadcal-bench-")
         out = os.path.join(tmp, "campaign")
+    print(f"before: {_load()}")
     start = time.perf_counter()
     summary = run_campaign(scenario, out, joints=joints, jobs=args.jobs, force=True)
     wall = time.perf_counter() - start
+    print(f"after: {_load()}")
     print(
         f"scenario {args.scenario}, {len(summary.tests)} tests, {summary.jobs} processes, "
         f"{os.cpu_count()} cores"
@@ -48,6 +57,14 @@ def main() -> int:
     print(f"{'test':<16} {'simulated s':>12} {'wall s':>8} {'x real time':>12}")
     for name, sim_s, wall_s in summary.tests:
         print(f"{name:<16} {sim_s:12.1f} {wall_s:8.1f} {sim_s / wall_s:12.1f}")
+    for kind in ("static", "dynamic"):
+        rows = [t for t in summary.tests if t[0].endswith(f"_{kind}")]
+        if rows:
+            sim_s, wall_s = sum(t[1] for t in rows), sum(t[2] for t in rows)
+            print(
+                f"{kind} tests: {sim_s:.0f} simulated s in {wall_s:.1f} s of their own wall "
+                f"(real-time factor {sim_s / wall_s:.1f} per core)"
+            )
     per_core = summary.simulated_s / (wall * summary.jobs)
     print(
         f"total: {summary.simulated_s:.0f} simulated s in {wall:.1f} s wall "

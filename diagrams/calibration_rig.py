@@ -245,8 +245,14 @@ def make_calibration_rig(
 
     accel_period = ad_params.sample_period
     joints_period = joint_sensor_params.sample_period
-    accel_log = LogVectorOutput(ad.sampled_output, builder, publish_period=accel_period)
-    joints_log = LogVectorOutput(sensors.counts_output, builder, publish_period=joints_period)
+    # The loggers take the held samples; simulate_rig rounds them to codes
+    # and counts afterwards with the converters' own arithmetic (the same
+    # numbers as logging the rounded ports, without evaluating the
+    # converters at every sample).
+    accel_log = LogVectorOutput(ad.held_output, builder, publish_period=accel_period)
+    joints_log = LogVectorOutput(
+        sensors.sampled_angles_output, builder, publish_period=joints_period
+    )
     state_log = (
         LogVectorOutput(plant.get_state_output_port(), builder, publish_period=joints_period)
         if log_state
@@ -319,12 +325,17 @@ def simulate_rig(rig: CalibrationRig, *, q_start, seed: int) -> RigLogs:
     # then lags the encoders only by its conditioning filter.
     accel_period = rig.ad.params.sample_period
     triad_latency = rig.triad.latency_steps * rig.time_step
+    _, sampled = rig.ad.quantize(accel.data()[:, 1:].T)
+    sensor = rig.joint_sensors.params
+    counts = angles_to_counts(
+        joints.data()[:, 1:].T, sensor.counts_per_revolution, np.asarray(sensor.zero_angle)
+    )
     return RigLogs(
         t_accel=accel.sample_times()[1:] - accel_period - triad_latency,
-        accel=accel.data()[:3, 1:].T.copy(),
-        temperature=accel.data()[3, 1:].copy(),
+        accel=sampled[:, :3].copy(),
+        temperature=sampled[:, 3].copy(),
         t_joints=joints.sample_times()[1:].copy(),
-        counts=np.rint(joints.data()[:, 1:].T).astype(np.int64),
+        counts=counts.astype(np.int64),
         q_true=None if state is None else state.data()[:n, 1:].T.copy(),
         t_analog=None if analog is None else analog.sample_times()[1:] - triad_latency,
         analog=None if analog is None else analog.data()[:, 1:].T.copy(),

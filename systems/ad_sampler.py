@@ -129,6 +129,7 @@ class ADSampler(Diagram):
         - codes
         - sampled
         - filtered
+        - held
 
     m = number of channels.
 
@@ -139,6 +140,10 @@ class ADSampler(Diagram):
       [0, 2^bits - 1], sampled every ``sample_period`` at t = k sample_period
       from the filter's output and held (zero-order hold).
     - ``sampled`` (m): min + code * lsb, channel units.
+    - ``held`` (m): the sampled and held filter output before rounding
+      (channel units); `quantize` turns a log of it into exactly the
+      ``codes`` and ``sampled`` values, so a rig may log this port and round
+      afterwards instead of evaluating the converter at every sample.
     """
 
     def __init__(self, *, params: ADSamplerParams):
@@ -191,6 +196,7 @@ class ADSampler(Diagram):
         builder.ExportOutput(conv.get_output_port(), "codes")
         builder.ExportOutput(scale.get_output_port(), "sampled")
         builder.ExportOutput(filt.get_output_port(), "filtered")
+        builder.ExportOutput(hold.get_output_port(), "held")
         builder.BuildInto(self)
         self._filter = filt
         self._hold = hold
@@ -198,6 +204,7 @@ class ADSampler(Diagram):
         self.codes_output = self.GetOutputPort("codes")
         self.sampled_output = self.GetOutputPort("sampled")
         self.filtered_output = self.GetOutputPort("filtered")
+        self.held_output = self.GetOutputPort("held")
 
     @property
     def params(self) -> ADSamplerParams:
@@ -208,6 +215,17 @@ class ADSampler(Diagram):
     def lsb(self) -> np.ndarray:
         """Code step per channel (channel units)."""
         return self._lsb.copy()
+
+    def quantize(self, held):
+        """(codes, values) of held samples (N, m) in channel units: the
+        ``codes`` and ``sampled`` outputs for those inputs, bit for bit (the
+        converter's own arithmetic: min(max(floor(0.5 + (v - min) / lsb), 0),
+        2^bits - 1), then min + code * lsb)."""
+        lo = self._lo
+        scale = 1.0 / self._lsb
+        top = 2.0 ** np.array([c.bits for c in self._params.channels], dtype=float) - 1
+        codes = np.minimum(np.maximum(np.floor((np.asarray(held) - lo) * scale + 0.5), 0.0), top)
+        return codes, codes * self._lsb + lo
 
     def set_steady_input(self, context, values) -> None:
         """Starts filter and converter as if ``values`` (m, channel units) had

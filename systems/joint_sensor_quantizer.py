@@ -55,10 +55,12 @@ class JointSensorParams:
 
 
 def angles_to_counts(angles, counts_per_revolution, zero_angle=0.0):
-    """floor(cpr (theta - theta0) / 2 pi) per joint: rad -> counts (float64
-    array of integer values).  Works on arrays of any leading shape."""
+    """floor((theta - theta0) cpr / 2 pi) per joint: rad -> counts (float64
+    array of integer values), with the arithmetic of the ``counts`` output
+    of `JointSensorQuantizer` (bit for bit).  Works on arrays of any leading
+    shape."""
     cpr = np.asarray(counts_per_revolution, dtype=float)
-    return np.floor((np.asarray(angles, dtype=float) - zero_angle) * cpr / (2 * math.pi))
+    return np.floor((np.asarray(angles, dtype=float) - zero_angle) * (cpr / (2 * math.pi)))
 
 
 class JointSensorQuantizer(Diagram):
@@ -71,6 +73,7 @@ class JointSensorQuantizer(Diagram):
         - joint_state
         output_ports:
         - counts
+        - sampled_angles
 
     - ``joint_state`` (2n, or n if ``positions_only``): joint angles (rad) and,
       for 2n, then rates (rad/s, ignored) -- the plant's state output fits.
@@ -79,6 +82,10 @@ class JointSensorQuantizer(Diagram):
       t_k = k * sample_period and held until the next sample (Drake event
       order: a logger publishing at exactly t_k still sees the sample of
       t_k-1).  Before the first sample it is 0, or what `set_counts` set.
+    - ``sampled_angles`` (n, rad): the sampled and held angles before the
+      floor; `angles_to_counts` turns a log of them into exactly the
+      ``counts`` values, so a rig may log this port and floor afterwards
+      instead of evaluating the floor at every sample.
     """
 
     def __init__(self, *, params: JointSensorParams, positions_only: bool = False):
@@ -110,11 +117,13 @@ class JointSensorQuantizer(Diagram):
         builder.Connect(hold.get_output_port(), floor.get_input_port())
         builder.ExportInput(select.get_input_port(), "joint_state")
         builder.ExportOutput(floor.get_output_port(), "counts")
+        builder.ExportOutput(hold.get_output_port(), "sampled_angles")
         builder.BuildInto(self)
         self._sampler = hold
         self._cpr, self._zero = cpr, zero
         self.joint_state_input = self.GetInputPort("joint_state")
         self.counts_output = self.GetOutputPort("counts")
+        self.sampled_angles_output = self.GetOutputPort("sampled_angles")
 
     @property
     def params(self) -> JointSensorParams:

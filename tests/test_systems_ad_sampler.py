@@ -120,3 +120,26 @@ def test_params_round_trip_through_yaml():
     assert yaml_load_typed(schema=ADSamplerParams, data=yaml_dump_typed(p)) == p
     assert [c.name for c in p.channels] == ["ax", "ay", "az", "temperature"]
     assert p.channels[0].cutoff_hz == 250.0 and p.channels[3].cutoff_hz == 1.0
+
+
+def test_quantized_held_samples_are_the_converter_outputs_bit_for_bit():
+    # A signal sweeping past both ends of the range, on every channel.
+    params = triad_ad_params()
+    ad_builder = DiagramBuilder()
+    t = np.linspace(0.0, 1.0, 11)
+    values = np.vstack([60.0 * np.sin(7.3 * t), -55.0 * np.cos(5.1 * t), 3.0 * t, 110.0 * t - 25.0])
+    src = ad_builder.AddSystem(TrajectorySource(PiecewisePolynomial.FirstOrderHold(t, values)))
+    ad = ad_builder.AddSystem(ADSampler(params=params))
+    ad_builder.Connect(src.get_output_port(), ad.analog_input)
+    logs = [
+        LogVectorOutput(port, ad_builder, publish_period=params.sample_period)
+        for port in (ad.held_output, ad.codes_output, ad.sampled_output)
+    ]
+    diagram = ad_builder.Build()
+    sim = Simulator(diagram)
+    sim.AdvanceTo(1.0)
+    held, codes, sampled = (log.FindLog(sim.get_context()).data().T for log in logs)
+    got_codes, got_sampled = ad.quantize(held)
+    assert np.any(codes == 0) and np.any(codes == 2**16 - 1)  # both ends clip
+    np.testing.assert_array_equal(got_codes, codes)
+    np.testing.assert_array_equal(got_sampled, sampled)

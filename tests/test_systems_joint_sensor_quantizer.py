@@ -72,6 +72,30 @@ def test_samples_at_1khz_and_holds():
     assert np.all(np.diff(c) >= 0) and c[-1] == 19.0
 
 
+def test_counts_of_the_sampled_angles_are_the_counts_output_bit_for_bit():
+    # Angles on and next to count edges of three resolutions, one zeroed away from 0.
+    cpr = [400000.0, 65536.0, 4096.0]
+    zero = [0.0, 0.3, -1.1]
+    params = JointSensorParams(counts_per_revolution=cpr, zero_angle=zero, sample_period=1e-3)
+    edges = np.arange(-200, 200)[:, None] * (2 * math.pi / np.array(cpr)) + np.array(zero)
+    angles = np.concatenate([edges, np.nextafter(edges, -np.inf), edges + 1e-12])
+    times = 1e-3 * np.arange(len(angles))
+    builder = DiagramBuilder()
+    src = builder.AddSystem(TrajectorySource(PiecewisePolynomial.ZeroOrderHold(times, angles.T)))
+    q = builder.AddSystem(JointSensorQuantizer(params=params, positions_only=True))
+    builder.Connect(src.get_output_port(), q.joint_state_input)
+    logs = [
+        LogVectorOutput(port, builder, publish_period=1e-3)
+        for port in (q.sampled_angles_output, q.counts_output)
+    ]
+    diagram = builder.Build()
+    sim = Simulator(diagram)
+    sim.AdvanceTo(times[-1])
+    sampled, counts = (log.FindLog(sim.get_context()).data().T for log in logs)
+    assert len(np.unique(counts[:, 2])) > 100
+    np.testing.assert_array_equal(angles_to_counts(sampled, cpr, np.array(zero)), counts)
+
+
 def test_rejects_bad_parameters():
     with pytest.raises(ValueError):
         JointSensorQuantizer(
