@@ -31,7 +31,9 @@ def _load() -> str:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", default="default")
-    parser.add_argument("--jobs", type=int, default=os.cpu_count())
+    parser.add_argument(
+        "--jobs", type=int, help="processes (default: the runner's, twice the cores)"
+    )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--joints", default="", help="e.g. 1,2 (default all)")
     parser.add_argument(
@@ -54,21 +56,35 @@ def main() -> int:
         f"scenario {args.scenario}, {len(summary.tests)} tests, {summary.jobs} processes, "
         f"{os.cpu_count()} cores"
     )
-    print(f"{'test':<16} {'simulated s':>12} {'wall s':>8} {'x real time':>12}")
+    print(
+        f"{'test':<16} {'simulated s':>12} {'wall s':>8} {'x real time':>12} "
+        f"{'CPU s':>8} {'x per CPU s':>12}"
+    )
+    cpu = summary.cpu_s
     for name, sim_s, wall_s in summary.tests:
-        print(f"{name:<16} {sim_s:12.1f} {wall_s:8.1f} {sim_s / wall_s:12.1f}")
+        print(
+            f"{name:<16} {sim_s:12.1f} {wall_s:8.1f} {sim_s / wall_s:12.1f} "
+            f"{cpu[name]:8.1f} {sim_s / cpu[name]:12.1f}"
+        )
     for kind in ("static", "dynamic"):
         rows = [t for t in summary.tests if t[0].endswith(f"_{kind}")]
         if rows:
             sim_s, wall_s = sum(t[1] for t in rows), sum(t[2] for t in rows)
+            cpu_s = sum(cpu[t[0]] for t in rows)
             print(
-                f"{kind} tests: {sim_s:.0f} simulated s in {wall_s:.1f} s of their own wall "
-                f"(real-time factor {sim_s / wall_s:.1f} per core)"
+                f"{kind} tests: {sim_s:.0f} simulated s in {wall_s:.1f} s of their own wall, "
+                f"{cpu_s:.1f} CPU s (real-time factor per core {sim_s / wall_s:.1f} by wall, "
+                f"{sim_s / cpu_s:.1f} by CPU)"
             )
-    per_core = summary.simulated_s / (wall * summary.jobs)
+    cores = min(summary.jobs, os.cpu_count() or 1)
+    per_core = summary.simulated_s / (wall * cores)
     print(
         f"total: {summary.simulated_s:.0f} simulated s in {wall:.1f} s wall "
         f"(real-time factor {summary.simulated_s / wall:.1f} overall, {per_core:.1f} per core)"
+    )
+    print(
+        f"simulation CPU: {sum(cpu.values()):.1f} s in all, "
+        f"{sum(cpu.values()) / cores:.1f} s a core on {cores} cores"
     )
     if tmp:
         shutil.rmtree(tmp)

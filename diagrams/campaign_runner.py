@@ -16,7 +16,7 @@ import shutil
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -52,6 +52,17 @@ from systems.triaxial_accelerometer_params import (
 #: where both ways agree exactly, and the Drake Accelerometer costs less a
 #: step on most of the simulated time.
 TRIAD_KINEMATICS = {"dynamic": "second-difference", "static": "drake-accelerometer"}
+
+
+def default_jobs() -> int:
+    """Parallel processes when none are asked for: twice the cores. The
+    static tests are few and long (7 of a few hundred simulated s each on
+    the default campaign): with one process a core, one core idles while
+    the other finishes the last of them; with more processes than cores the
+    operating system shares the cores until the last test is nearly done."""
+    return 2 * (os.cpu_count() or 1)
+
+
 KINDS = ("static", "dynamic")
 
 
@@ -207,9 +218,9 @@ def _run_test(args):
         meshcat=meshcat,
         triad_kinematics=TRIAD_KINEMATICS[spec.kind],
     )
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     logs = simulate_rig(rig, q_start=q_start, seed=spec.seed)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     write_test_files(
         folder,
         TestRecord(
@@ -223,7 +234,7 @@ def _run_test(args):
             counts=logs.counts,
         ),
     )
-    return spec.name, spec.motion.duration_s, wall
+    return spec.name, spec.motion.duration_s, wall, cpu
 
 
 class _Progress:
@@ -254,13 +265,16 @@ class _Progress:
 
 @dataclass
 class CampaignSummary:
-    """What a run did: folder, per-test (name, simulated s, wall s), totals."""
+    """What a run did: folder, per-test (name, simulated s, wall s), totals,
+    and each test's simulation CPU time (s) by name, which other work on the
+    cores inflates less than its wall time."""
 
     folder: str
     tests: list
     simulated_s: float
     wall_s: float
     jobs: int
+    cpu_s: dict = field(default_factory=dict)
 
 
 def run_campaign(
@@ -275,7 +289,7 @@ def run_campaign(
 ) -> CampaignSummary:
     """Simulate ``scenario`` and write the campaign folder ``out_dir``.
 
-    jobs: parallel processes (default: all cores). force: replace a
+    jobs: parallel processes (default: `default_jobs`). force: replace a
     non-empty ``out_dir``. meshcat: a pydrake Meshcat to watch the arm in
     (the tests then run one after the other in this process). Returns a
     ``CampaignSummary``.
@@ -289,7 +303,7 @@ def run_campaign(
     specs = plan_tests(scenario, model, q_start, joints)
     servo_params = servo_params_for_campaign(model, q_start, specs, scenario.plant_time_step_s)
     triad = scenario.triad_params()
-    jobs = 1 if meshcat is not None else max(1, min(jobs or os.cpu_count() or 1, len(specs)))
+    jobs = 1 if meshcat is not None else max(1, min(jobs or default_jobs(), len(specs)))
 
     tmp = temporary_folder_beside(out_dir)
     try:
@@ -303,16 +317,16 @@ def run_campaign(
         results = {}
         if jobs == 1:
             for item in work:
-                name, sim_s, wall = _run_test(item)
-                results[name] = (sim_s, wall)
+                name, sim_s, wall, cpu = _run_test(item)
+                results[name] = (sim_s, wall, cpu)
                 bar.step(name)
         else:
             context = multiprocessing.get_context("spawn")
             with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
                 futures = [pool.submit(_run_test, item) for item in work]
                 for future in as_completed(futures):
-                    name, sim_s, wall = future.result()
-                    results[name] = (sim_s, wall)
+                    name, sim_s, wall, cpu = future.result()
+                    results[name] = (sim_s, wall, cpu)
                     bar.step(name)
         write_truth(
             os.path.join(tmp, TRUTH_FILE),
@@ -347,7 +361,12 @@ def run_campaign(
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    tests = [(s.name, *results[s.name]) for s in specs]
+    tests = [(s.name, *results[s.name][:2]) for s in specs]
     return CampaignSummary(
-        out_dir, tests, sum(t[1] for t in tests), time.perf_counter() - start, jobs
+        out_dir,
+        tests,
+        sum(t[1] for t in tests),
+        time.perf_counter() - start,
+        jobs,
+        {s.name: results[s.name][2] for s in specs},
     )

@@ -37,7 +37,7 @@ def add_arguments(parser) -> None:
     )
     parser.add_argument("--seed", type=int, help="noise seed (default: the scenario's)")
     parser.add_argument(
-        "--jobs", type=int, help="parallel simulation processes (default: all cores)"
+        "--jobs", type=int, help="parallel simulation processes (default: twice the cores)"
     )
 
 

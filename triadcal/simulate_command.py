@@ -38,7 +38,7 @@ def add_arguments(parser) -> None:
     )
     parser.add_argument("--seed", type=int, help="noise seed (default: the scenario's)")
     parser.add_argument("--joints", help="joints to test, e.g. 1,2 (default: all)")
-    parser.add_argument("--jobs", type=int, help="parallel processes (default: all cores)")
+    parser.add_argument("--jobs", type=int, help="parallel processes (default: twice the cores)")
     parser.add_argument("--force", action="store_true", help="replace a non-empty --out folder")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.add_argument(
