@@ -25,15 +25,16 @@ from formats.campaign_checks import clipped_runs
 from formats.dh_model import load_model
 from identification.calibrate import shipped_nominal
 from identification.joint_motion import smooth_joint_angle
+from identification.plan_accuracy import logged_joint_accuracy
 from identification.signal import white_noise_std
 from identification.still_windows import still_windows_of_test
 
-#: Hook for the accuracy each joint can reach: a callable
-#: ``(campaign, joint) -> (axis_std_rad, point_std_m)`` predicting the
-#: one-standard-deviation accuracy of the joint's line from its tests (a
-#: covariance model of the estimators, to be provided). While it is None the
-#: column prints "-".
-ACCURACY_MODEL = None
+#: The accuracy each joint can reach: a callable ``(campaign, joint,
+#: nominal) -> (axis_std_rad, point_std_m)`` predicting the one-standard-
+#: deviation white-noise accuracy of the joint's line from its tests
+#: (identification.plan_accuracy.logged_joint_accuracy: the nominal's line,
+#: the still windows, the encoder's motion and the measured noise; no fit).
+ACCURACY_MODEL = logged_joint_accuracy
 
 
 @dataclass
@@ -230,8 +231,8 @@ def check_campaign(folder, *, nominal=None) -> CampaignCheck:
     for summary in tests:
         problems.extend(summary.problems)
     accuracy = None
-    if ACCURACY_MODEL is not None:
-        accuracy = {j: ACCURACY_MODEL(campaign, j) for j in campaign.joints_tested()}
+    if ACCURACY_MODEL is not None and nominal is not None and not problems:
+        accuracy = {j: ACCURACY_MODEL(campaign, j, nominal) for j in campaign.joints_tested()}
     return CampaignCheck(campaign, tests, notes, problems, accuracy)
 
 
@@ -265,7 +266,9 @@ def format_check(check: CampaignCheck) -> str:
             axis, point = check.accuracy[j]
             rows.append(f"{j:>5}  {1e3 * axis:>20.3f}  {1e3 * point:>19.3f}")
     if check.accuracy is None:
-        rows.append("(no accuracy model yet: identification.campaign_check.ACCURACY_MODEL)")
+        rows.append("(no accuracy without a nominal model and a campaign identify accepts)")
+    else:
+        rows.append("(white noise only: identification/plan_accuracy.py)")
     for w in check.warnings:
         rows.append(f"warning: {w}")
     for p in check.problems:

@@ -54,7 +54,14 @@ import numpy as np
 from identification.axis_direction import tangent_basis
 from identification.centre_direct import direct_regressors
 from identification.centre_fit import percussion_weights
-from identification.joint_motion import REST_MARGIN_S, SMOOTHING_WINDOW_S
+from identification.joint_motion import (
+    REST_MARGIN_S,
+    SMOOTHING_WINDOW_S,
+    motion_range,
+    smooth_joint_angle,
+)
+from identification.still_windows import still_windows_of_test
+from kinematics.lines import joint_lines_in_s0
 from kinematics.transforms import skew
 
 #: The identification drops the samples near a jump of the joint's
@@ -455,3 +462,55 @@ def _well_posed(info, max_condition=1e12):
     if not np.all(np.isfinite(info)):
         return False
     return bool(np.linalg.cond(info) < max_condition)
+
+
+def logged_joint_accuracy(campaign, joint, nominal):
+    """(axis std rad, point std m) that the logged tests of ``joint`` can
+    reach, without fitting them: the nominal model's line and gravity at the
+    campaign's q_ref, the still windows found in the static test, the
+    encoder's smoothed motion over the dynamic test (the samples the direct
+    fit uses) and the white noise measured in the still windows.
+
+    Parameters
+    ----------
+    campaign : formats.campaign.Campaign
+    joint : int
+        1-based joint with a static and a dynamic test.
+    nominal : kinematics.dh.DHModel
+        Nominal model of the arm (its base sets the vertical).
+
+    Returns
+    -------
+    (float, float)
+        rad, m; infinite where the tests cannot determine the line.
+    """
+    q_ref = nominal.counts_to_angles(campaign.robot.reference_counts)
+    line = joint_lines_in_s0(nominal, q_ref)[joint - 1]
+    T_ws0 = nominal.base_matrix @ nominal.forward_kinematics(q_ref)
+    g = campaign.sensor.local_gravity_m_s2
+    rest_force = T_ws0[:3, :3].T @ np.array([0.0, 0.0, g])
+    windows = still_windows_of_test(campaign, campaign.test(joint, "static"))
+    noise_std = float(np.median([np.mean(w.std) for w in windows]))
+    record = campaign.test(joint, "dynamic")
+    i = joint - 1
+    counts = record.counts[:, i]
+    angle = campaign.robot.counts_to_angles(counts, joint=joint)
+    resolution = 2.0 * np.pi / float(campaign.robot.counts_per_revolution[i])
+    motion = smooth_joint_angle(record.t_joints, angle, resolution_rad=resolution)
+    t = record.t_accel[(record.t_accel >= motion.t[0]) & (record.t_accel <= motion.t[-1])]
+    theta, omega, alpha = motion.at(t)
+    start, stop = motion_range(record.t_joints, counts, t)
+    use = np.zeros(t.size, dtype=bool)
+    use[start:stop] = True
+    use &= np.interp(t, motion.t, motion.rough.astype(float)) == 0.0
+    pred = predict_joint_accuracy(
+        joint,
+        JointGeometry(line.direction, line.point, rest_force),
+        StillWindows(
+            np.array([w.angle for w in windows]), np.array([w.n_samples for w in windows])
+        ),
+        DynamicMotion(t[use], omega[use], alpha[use], theta=theta[use]),
+        noise_std=noise_std,
+        percussion_offset_m=campaign.sensor.percussion_offset_m,
+    )
+    return pred.direction_std_rad, pred.point_std_m

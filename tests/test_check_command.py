@@ -49,9 +49,13 @@ def test_check_reports_what_the_data_holds(campaign, capsys):
     folder, nominal, tests = campaign
     assert main(["check", folder, "--nominal", nominal]) == 0
     out = capsys.readouterr().out
-    assert "identify would accept it" in out and "no accuracy model yet" in out
+    assert "identify would accept it" in out and "white noise only" in out
     check = check_campaign(folder, nominal=nominal)
-    assert check.ok and check.accuracy is None
+    # The accuracy column (identification/plan_accuracy.py, tested there);
+    # this nominal's joint 1 is vertical, so its accuracy is infinite.
+    assert check.ok and set(check.accuracy) == {1, 2}
+    assert check.accuracy[1] == (np.inf, np.inf)
+    assert all(0 < x < np.inf for x in check.accuracy[2])
     for summary, record in zip(check.tests, tests):
         assert summary.accel_samples == record.t_accel.size
         assert summary.joint_samples == record.t_joints.size

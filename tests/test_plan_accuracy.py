@@ -15,9 +15,13 @@ from identification.plan_accuracy import (
     JointGeometry,
     StillWindows,
     dynamic_fit_samples,
+    logged_joint_accuracy,
     predict_joint_accuracy,
 )
 from identification.synthetic import SyntheticProtocol, cosine_move, synthetic_campaign
+from kinematics.dh import DHJoint, DHModel
+from kinematics.lines import joint_lines_in_s0
+from kinematics.transforms import rot_x, rot_y, trans
 
 # A generic line and gravity (assumptions: any axis well away from vertical).
 DIRECTION = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
@@ -41,7 +45,7 @@ SIGMA = 0.005
 TRIALS = 40
 
 
-def _prediction(noise_std=SIGMA, direction=DIRECTION):
+def _prediction(noise_std=SIGMA, direction=DIRECTION, geometry=None):
     p = PROTOCOL
     rate = p.accel_rate_hz
     angles = np.deg2rad(p.step_deg) * np.arange(p.n_steps + 1)
@@ -52,7 +56,7 @@ def _prediction(noise_std=SIGMA, direction=DIRECTION):
     theta, omega, alpha = cosine_move(t, p.rest_s, p.f0_hz, 0.0, np.deg2rad(p.theta_s_deg))
     return predict_joint_accuracy(
         1,
-        JointGeometry(direction, POINT, REST_FORCE),
+        geometry or JointGeometry(direction, POINT, REST_FORCE),
         StillWindows(angles, np.round(seconds * rate)),
         DynamicMotion(t, omega, alpha, theta=theta),
         noise_std=noise_std,
@@ -97,3 +101,33 @@ def test_vertical_axis_cannot_be_identified():
     vertical = _prediction(direction=REST_FORCE / np.linalg.norm(REST_FORCE))
     assert not np.isfinite(vertical.direction_std_rad)
     assert not np.isfinite(vertical.point_std_m)
+
+
+def test_logged_accuracy_reproduces_the_planned_one():
+    # A one-joint nominal arm (assumptions: a generic tool, the axis 0.9 rad
+    # from vertical); the closed-form campaign is generated from its line.
+    nominal = DHModel(
+        "one-joint",
+        (DHJoint(0.0, 0.0, 0.0, 0.0),),
+        tool=trans(0.4, 0.1, 0.2) @ rot_x(0.7) @ rot_y(0.4),
+        base=rot_y(0.9),
+    )
+    q_ref = np.zeros(1)
+    line = joint_lines_in_s0(nominal, q_ref)[0]
+    T = nominal.base_matrix @ nominal.forward_kinematics(q_ref)
+    rest = T[:3, :3].T @ np.array([0.0, 0.0, 9.81])
+    robot, sensor, tests, truth = synthetic_campaign(
+        [(line.direction, line.point)],
+        f0=rest,
+        percussion_offset_m=D,
+        protocol=PROTOCOL,
+        noise_std_m_s2=SIGMA,
+        seed=3,
+    )
+    campaign = Campaign("synthetic", robot, sensor, tests, truth, raw={})
+    axis, point = logged_joint_accuracy(campaign, 1, nominal)
+    planned = _prediction(geometry=JointGeometry(line.direction, line.point, rest))
+    # The windows the finder keeps and the noise it measures are close to
+    # the protocol's and the generator's.
+    assert axis == pytest.approx(planned.direction_std_rad, rel=0.15)
+    assert point == pytest.approx(planned.point_std_m, rel=0.15)
