@@ -6,7 +6,9 @@ method, beside the nominal model and the paper's estimate.
 Without CAMPAIGN_DIR the scenario is simulated into a temporary folder first.
 Prints, per method, the end-point position error (mm) and orientation error
 (mrad) of T(q_ref)^-1 T(q) against the simulated truth over 1,000 random
-configurations (RMS, median, max), and the identification time. The paper
+configurations (RMS, median, max), and the identification time; with
+``--span-deg S``, over 1,000 configurations drawn uniformly within +-S deg
+of q_ref (within the joint ranges) instead of over the whole ranges. The paper
 (Canepa et al., Section 6) estimated a cumulative end-point error of 15 mm
 for its experiment. Target (the project's issue): `direct` end-point RMS
 <= 1 mm on the default campaign.
@@ -21,10 +23,28 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from identification.calibrate import calibrate  # noqa: E402
+import numpy as np  # noqa: E402
+
+from identification.calibrate import calibrate, truth_model  # noqa: E402
 from identification.identify import METHODS  # noqa: E402
+from identification.validation import validate  # noqa: E402
 
 PAPER_ENDPOINT_ERROR_MM = 15.0  # Canepa et al., Section 6
+
+
+def _within_span(result, span_deg, count=1000, seed=0):
+    """The validation over configurations within +-span_deg of q_ref."""
+    cam = result.campaign
+    truth = truth_model(cam, result.nominal)
+    ref = np.asarray(cam.robot.reference_counts, dtype=np.int64)
+    cpr = np.asarray(cam.robot.counts_per_revolution, dtype=float)
+    span = np.round(np.deg2rad(span_deg) * cpr / (2 * np.pi)).astype(np.int64)
+    rng = np.random.default_rng(seed)
+    counts = ref + rng.integers(-span, span, size=(count, ref.size), endpoint=True)
+    lo = np.ceil(truth.ranges[:, 0] * cpr / (2 * np.pi)).astype(np.int64)
+    hi = np.floor(truth.ranges[:, 1] * cpr / (2 * np.pi)).astype(np.int64)
+    counts = np.clip(counts, lo, hi)
+    return validate(result.dh.model, truth, ref, nominal=result.nominal, counts=counts)
 
 
 def main() -> int:
@@ -35,6 +55,8 @@ def main() -> int:
     parser.add_argument("--scenario", default="default")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--correct-triad", action="store_true")
+    parser.add_argument("--span-deg", type=float, help="configurations within +-S deg of q_ref")
+    parser.add_argument("--methods", default=",".join(METHODS), help="comma-separated methods")
     args = parser.parse_args()
     tmp = None
     folder = args.campaign
@@ -47,11 +69,13 @@ def main() -> int:
         run_campaign(with_overrides(load_scenario(args.scenario), seed=args.seed), folder)
     rows = []
     nominal = None
-    for method in METHODS:
+    for method in args.methods.split(","):
         start = time.perf_counter()
         result = calibrate(folder, method=method, correct_triad=args.correct_triad)
         wall = time.perf_counter() - start
         v = result.validation
+        if v is not None and args.span_deg is not None:
+            v = _within_span(result, args.span_deg)
         if v is None:
             print("the campaign has no truth.yaml (or not every joint): nothing to compare with")
             return 2

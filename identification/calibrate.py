@@ -101,7 +101,9 @@ def shipped_nominal(campaign) -> DHModel:
     )
 
 
-def _truth_model(campaign, nominal) -> DHModel:
+def truth_model(campaign, nominal) -> DHModel:
+    """The standard DH model of a campaign's truth.yaml lines, with
+    ``nominal``'s joint ranges (rad) and sign conventions."""
     lines = [
         Line(j.axis_direction, j.axis_point)
         for j in sorted(campaign.truth.joints, key=lambda j: j.joint)
@@ -214,7 +216,7 @@ def calibrate(
         if dh is not None and len(campaign.truth.joints) == n:
             validation = validate(
                 dh.model,
-                _truth_model(campaign, nominal),
+                truth_model(campaign, nominal),
                 campaign.robot.reference_counts,
                 nominal=nominal,
                 count=validation_count,

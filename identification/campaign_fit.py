@@ -323,6 +323,7 @@ class _Problem:
         self.fixed_d = float(start["d"])
         self.layout = _Layout()
         self.bias_tests = []
+        self.with_offsets = False
 
     def build(self, statics, dynamics):
         lay, opt = self.layout, self.options
@@ -466,8 +467,10 @@ class _Problem:
         # the solution by that deflection times the residual, and the
         # covariance as little).
         # Every joint's reading offset enters every test in full (the held
-        # joints sit at their reference readings): their columns stay.
-        offsets = [f"dq{j}" for j in self.joints]
+        # joints sit at their reference readings). They stay at their prior
+        # mean while iterating (a common offset of the readings moves S0,
+        # not the fit) and enter the covariance with every column.
+        offsets = [f"dq{j}" for j in self.joints] if self.with_offsets else []
         if isinstance(g, _Static):
             return [f"dz{g.joint}", "f0"] + offsets
         names = [f"dz{g.joint}", f"dp{g.joint}", "f0"] + offsets
@@ -526,8 +529,8 @@ class _Problem:
         return out
 
 
-def _prepare_static(campaign, rec, ref, cpr):
-    wins = still_windows_of_test(campaign, rec)
+def _prepare_static(campaign, rec, ref, cpr, windows=None):
+    wins = windows if windows is not None else still_windows_of_test(campaign, rec)
     if not wins:
         return None
     y, dq, var = [], [], []
@@ -631,7 +634,8 @@ def fit_campaign(campaign, start, options=None):
         Starting values: ``directions`` and ``points`` (dict joint -> (3,),
         unit and m, in S0; points for joints with a dynamic test), ``f0``
         (3,) m/s^2 in S0, ``lag`` s, ``d`` and ``d_std`` m (the campaign's
-        prior).
+        prior); optionally ``windows``, test name -> its still windows
+        (found again when absent).
     options : CampaignFitOptions, optional
 
     Returns
@@ -652,7 +656,7 @@ def fit_campaign(campaign, start, options=None):
         g
         for rec in campaign.tests
         if rec.kind == "static" and rec.joint in start["directions"]
-        for g in [_prepare_static(campaign, rec, ref, cpr)]
+        for g in [_prepare_static(campaign, rec, ref, cpr, start.get("windows", {}).get(rec.name))]
         if g is not None
     ]
     joints = sorted({g.joint for g in statics})
@@ -694,6 +698,7 @@ def fit_campaign(campaign, start, options=None):
         else:
             inflation[g.test] = np.ones(3)
     sig_eff = {k: v * np.sqrt(inflation[k]) for k, v in sigma.items()}
+    prob.with_offsets = True
     h, _, _, h_white = _normal_equations(prob, groups, x, sig_eff, robust, white=True)
     result = _result(prob, x, _inverse(h), _inverse(h_white), groups, inflation)
     result.iterations = iterations
@@ -913,6 +918,7 @@ def starting_values(campaign, estimates):
         lag=float(np.mean([e.centre.delay_s for e in estimates])),
         d=campaign.sensor.percussion_offset_m,
         d_std=campaign.sensor.percussion_offset_std_m,
+        windows={campaign.test(e.joint, "static").name: e.windows for e in estimates},
     )
 
 
