@@ -7,14 +7,15 @@ test, each modelled through the chain of all joints
 (:mod:`identification.chain_model`; held joints that deflect are part of
 the model through their own lines). Accelerometer k reads
 
-    y_k = b_k + db_k(test) + u_k + K2_k u_k^2,     u_k = L_k . f(x_k; lines, f0, d, tau),
+    y_k = b_k + db_k(test) + u_k + sum_{i<=j} Q_kij u_i u_j,   u_k = L_k . f(x_k; lines, f0, d, tau),
 
 with f(x_k) the specific force (m/s^2, in S) at its centre of percussion
 x_k = d e_k, at the encoder instant ``t - tau`` (tau: the triad's lag behind
 the encoders), L = I + sym(dL) the triad's gain (its symmetric part, the
 part the data can see: a rotation of the triad's axes is a rotation of S
 itself, and S is, by convention, the orthonormal frame nearest the triad's
-axes), b its bias, K2 its second-order coefficients, db a bias change of
+axes), b its bias, Q its second-order coefficients (the along-axis K2_k = Q_kkk
+and the cross-axis products of a pendulous accelerometer), db a bias change of
 each dynamic test against the static tests (and, with
 ``bias_change="per-test"``, of each static test), and f0 the specific force
 at rest at q_ref (m/s^2 in S0, of the campaign's local gravity magnitude).
@@ -22,7 +23,7 @@ The campaign's ``percussion_offset_m`` +- ``percussion_offset_std_m`` is a
 prior on d.
 
 Unknowns: every tested joint's line (unit direction, and the point when the
-joint has a dynamic test), f0's direction, b, dL, K2, d, tau and the bias
+joint has a dynamic test), f0's direction, b, dL, Q, d, tau and the bias
 changes. Lines are kept on their manifold by a local chart about the
 per-joint estimates that start the fit (direction z = unit(z0 + B dz),
 point p = p0 + C dp, with B, C bases of the plane perpendicular to z0), so
@@ -108,8 +109,9 @@ class CampaignFitOptions:
         Robust loss on the weighted residuals (iteratively reweighted).
     loss_scale : float
         Residual, in noise standard deviations, where the robust loss turns.
-    second_order : bool
-        Estimate the triad's per-axis second-order coefficients K2 (s^2/m).
+    second_order : {"full", "axial", "none"}
+        The triad's second-order terms estimated (s^2/m): every product
+        u_i u_j in every reading (18), the along-axis u_k^2 only (3), none.
     gain : bool
         Estimate the symmetric part of the triad's gain matrix.
     lag : bool
@@ -120,7 +122,7 @@ class CampaignFitOptions:
         Prior standard deviation of each element of the gain's symmetric
         deviation from identity, dimensionless.
     second_order_prior_std : float
-        Prior standard deviation of each K2, s^2/m.
+        Prior standard deviation of each second-order coefficient, s^2/m.
     bias_change : {"dynamic", "per-test", "none"}
         Bias changes estimated: of each dynamic test against the static
         tests (default), of every test but the first, or none.
@@ -142,7 +144,7 @@ class CampaignFitOptions:
 
     loss: str = "linear"
     loss_scale: float = 3.0
-    second_order: bool = True
+    second_order: str = "axial"
     gain: bool = True
     lag: bool = True
     percussion: bool = True
@@ -212,8 +214,9 @@ class CampaignFit:
         b, m/s^2 per axis.
     gain : ndarray (3, 3)
         L (symmetric), dimensionless.
-    second_order : ndarray (3,)
-        K2 per axis, s^2/m.
+    second_order : ndarray (3, 6)
+        Q: reading k's coefficients of u_x^2, u_y^2, u_z^2, u_x u_y, u_x u_z,
+        u_y u_z, s^2/m (zero where not estimated).
     percussion_offset_m, percussion_offset_std_m : float
         d and its standard deviation, m.
     lag_s, lag_std_s : float
@@ -266,6 +269,20 @@ def _basis(v):
 
 
 _SYM = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)]
+
+
+def _monomials(u):
+    """u_x^2, u_y^2, u_z^2, u_x u_y, u_x u_z, u_y u_z of u (N, 3): (N, 6)."""
+    return np.stack([u[:, i] * u[:, j] for i, j in _SYM], axis=1)
+
+
+def _monomial_slopes(u):
+    """d monomial_m / d u_i (N, 6, 3)."""
+    out = np.zeros((u.shape[0], 6, 3))
+    for m, (i, j) in enumerate(_SYM):
+        out[:, m, i] += u[:, j]
+        out[:, m, j] += u[:, i]
+    return out
 
 
 def _sym(p):
@@ -336,8 +353,8 @@ class _Problem:
         lay.add("b", 3)
         if opt.gain:
             lay.add("L", 6)
-        if opt.second_order:
-            lay.add("K2", 3)
+        if opt.second_order != "none":
+            lay.add("K2", 18 if opt.second_order == "full" else 3)
         if opt.percussion:
             lay.add("d", 1)
         if opt.lag:
@@ -381,7 +398,13 @@ class _Problem:
         return np.eye(3) + (_sym(self.get(x, "L")) if self.options.gain else 0.0)
 
     def k2(self, x):
-        return self.get(x, "K2") if self.options.second_order else np.zeros(3)
+        """Q (3, 6), s^2/m: reading k's coefficients of the monomials of u."""
+        q = np.zeros((3, 6))
+        if self.options.second_order == "full":
+            q[:] = self.get(x, "K2").reshape(3, 6)
+        elif self.options.second_order == "axial":
+            q[[0, 1, 2], [0, 1, 2]] = self.get(x, "K2")
+        return q
 
     def d(self, x):
         return float(self.get(x, "d")[0]) if self.options.percussion else self.fixed_d
@@ -435,27 +458,36 @@ class _Problem:
     def readings(self, x, forces, test):
         """Model readings (N, 3), and u = L f (N, 3)."""
         u = np.einsum("kj,nkj->nk", self.gain(x), forces)
-        return self.get(x, "b") + self.bias_change(x, test) + u + self.k2(x) * u * u, u
+        quad = _monomials(u) @ self.k2(x).T
+        return self.get(x, "b") + self.bias_change(x, test) + u + quad, u
 
     def _triad_jacobian(self, x, forces, u, test):
         """d readings / d (triad unknowns): column names and (N, 3, c)."""
         names = ["b"] + (["L"] if self.options.gain else [])
-        names += ["K2"] if self.options.second_order else []
+        names += ["K2"] if self.options.second_order != "none" else []
         names += [f"db:{test}"] if test in self.bias_tests else []
         cols = self.layout.columns(names)
         jac = np.zeros((forces.shape[0], 3, len(cols)))
         jac[:, :, 0:3] = np.eye(3)
         c = 3
-        chain = 1.0 + 2.0 * self.k2(x) * u  # d reading / d u
+        # d reading_k / d u_i (N, 3, 3)
+        chain = np.eye(3) + np.einsum("km,nmi->nki", self.k2(x), _monomial_slopes(u))
         if self.options.gain:
             for m, (i, j) in enumerate(_SYM):
-                jac[:, i, c + m] = forces[:, i, j] * chain[:, i]
+                du = np.zeros((forces.shape[0], 3))
+                du[:, i] = forces[:, i, j]
                 if i != j:
-                    jac[:, j, c + m] = forces[:, j, i] * chain[:, j]
+                    du[:, j] = forces[:, j, i]
+                jac[:, :, c + m] = np.einsum("nki,ni->nk", chain, du)
             c += 6
-        if self.options.second_order:
+        mono = _monomials(u)
+        if self.options.second_order == "full":
             for k in range(3):
-                jac[:, k, c + k] = u[:, k] ** 2
+                jac[:, k, c + 6 * k : c + 6 * k + 6] = mono
+            c += 18
+        elif self.options.second_order == "axial":
+            for k in range(3):
+                jac[:, k, c + k] = mono[:, k]
             c += 3
         if test in self.bias_tests:
             jac[:, :, c : c + 3] = np.eye(3)
@@ -520,7 +552,7 @@ class _Problem:
             out.append((lay.slices["d"].start, *self.d_prior))
         if opt.gain:
             out += [(c, 0.0, opt.gain_prior_std) for c in lay.columns(["L"])]
-        if opt.second_order:
+        if opt.second_order != "none":
             out += [(c, 0.0, opt.second_order_prior_std) for c in lay.columns(["K2"])]
         # A reading stands for any angle within one count of it: half a
         # count (the offset of a floored reading) as the prior's std.

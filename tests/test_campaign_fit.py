@@ -165,3 +165,14 @@ def test_report_names_each_joints_dominant_source(distorted_fit):
         assert fit.dominant_source[j] in row
         assert f"{1e3 * np.sqrt(np.trace(fit.point_crlb[j])):.4f}" in row
     assert f"{1e3 * fit.percussion_offset_m:.4f}" in text
+
+
+def test_full_second_order_option_keeps_lines_within_uncertainty(distorted_fit):
+    # 18 second-order coefficients instead of 3: the axial truth is a special case.
+    cam, _ = distorted_fit
+    options = IdentifyOptions(campaign=CampaignFitOptions(second_order="full"))
+    for e in identify_campaign(cam, "campaign", options):
+        tj = cam.truth.joint(e.joint)
+        assert angle_between(e.direction, tj.axis_direction) < 4 * e.direction_std_rad
+        assert np.linalg.norm(e.point - tj.axis_point) < 4 * e.point_std_m
+    assert e.campaign_fit.second_order.shape == (3, 6)
