@@ -40,6 +40,7 @@ from formats.atomic import check_output_folder, install_folder, temporary_folder
 from formats.campaign import TestEntry, TestRecord, write_campaign_yaml, write_test_files
 from formats.plan import command_path, read_command, read_plan
 from formats.truth import TRUTH_FILE, write_truth
+from systems.triaxial_accelerometer import sensor_frame_rotation
 from systems.triaxial_accelerometer_params import TriadPreset, with_paper_vibration
 
 #: Commanded angles of a held joint may differ from q_ref by this much (rad)
@@ -243,7 +244,10 @@ def run_plan(
             for s in sorted(specs, key=lambda s: -s.motion.duration_s)
         ]
         results = _run_all(work, jobs, progress)
-        truth = campaign_truth(model, q_start, scenario.triad_params().percussion_offset)
+        triad = scenario.triad_params()
+        truth = campaign_truth(
+            model, q_start, triad.percussion_offset, sensor_frame_rotation(triad)
+        )
         write_truth(os.path.join(tmp, TRUTH_FILE), truth)
         # campaign.yaml last (a folder without it is no campaign): the plan's,
         # its extra keys kept, with the tests run and how they were simulated.
