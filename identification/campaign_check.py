@@ -23,7 +23,7 @@ import numpy as np
 from formats.campaign import CampaignWarning, read_campaign
 from formats.campaign_checks import clipped_runs
 from formats.dh_model import load_model
-from identification.calibrate import shipped_nominal
+from identification.calibrate import _held_joint_checks, shipped_nominal  # identify's own
 from identification.joint_motion import smooth_joint_angle
 from identification.plan_accuracy import logged_joint_accuracy
 from identification.signal import white_noise_std
@@ -187,7 +187,7 @@ def summarize_test(campaign, record) -> TestSummary:
     )
 
 
-def check_campaign(folder, *, nominal=None) -> CampaignCheck:
+def check_campaign(folder, *, nominal=None, method="campaign") -> CampaignCheck:
     """Read and validate a campaign folder without fitting it.
 
     Parameters
@@ -196,6 +196,11 @@ def check_campaign(folder, *, nominal=None) -> CampaignCheck:
         Campaign folder (``triadcal-campaign/1``).
     nominal : DHModel or str, optional
         The arm's nominal model or its YAML path, as ``identify --nominal``.
+    method : str
+        The identification method, as ``identify --method``: the
+        ``campaign`` fit lets held joints of a fully tested campaign move
+        further (their own lines model it), and the reader is run with the
+        same tolerance identify gives it.
 
     Returns
     -------
@@ -210,7 +215,7 @@ def check_campaign(folder, *, nominal=None) -> CampaignCheck:
     """
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", CampaignWarning)
-        campaign = read_campaign(folder)
+        campaign = read_campaign(folder, **_held_joint_checks(folder, method))
     notes = [str(w.message) for w in caught if issubclass(w.category, CampaignWarning)]
     problems = []
     if isinstance(nominal, str):

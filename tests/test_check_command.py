@@ -93,3 +93,19 @@ def test_check_exits_non_zero_when_identify_would_refuse(campaign, capsys):
     os.remove(os.path.join(folder, "joint1_dynamic.accel.csv"))
     assert main(["check", folder, "--nominal", nominal]) == 2
     assert "joint1_dynamic.accel.csv: file not found" in capsys.readouterr().err
+
+
+def test_check_reads_with_the_tolerance_identify_gives_its_method(campaign):
+    folder, nominal, _ = campaign
+    # Joint 2 held 60 counts away from its first reading while joint 1 moves:
+    # over the per-joint methods' 50 counts, within the campaign fit's 2 deg.
+    path = os.path.join(folder, "joint1_dynamic.joints.csv")
+    with open(path) as f:
+        lines = f.read().rstrip("\n").split("\n")
+    for k in range(len(lines) // 2, len(lines)):
+        t, q1, q2 = lines[k].split(",")
+        lines[k] = ",".join([t, q1, str(int(q2) + 60)])
+    with open(path, "w") as f:
+        f.write("\n".join(lines) + "\n")
+    assert main(["check", folder, "--nominal", nominal]) == 0
+    assert main(["check", folder, "--nominal", nominal, "--method", "direct"]) == 2

@@ -5,18 +5,25 @@ import sys
 from formats.campaign import CampaignFormatError
 from formats.dh_model import ModelFormatError
 from identification.campaign_check import check_campaign, format_check
+from identification.identify import METHODS
 
 
 def add_arguments(parser) -> None:
     parser.add_argument("campaign", help="campaign folder (format triadcal-campaign/1)")
     parser.add_argument("--nominal", help="DH model YAML of the uncalibrated arm, as for identify")
+    parser.add_argument(
+        "--method",
+        choices=METHODS,
+        default="campaign",
+        help="the identify method to check for (its reader tolerances), as for identify",
+    )
 
 
 def run(args) -> int:
     """Print the per-test table; 0 if identify would accept the campaign,
     2 if it would refuse it (the reasons are printed)."""
     try:
-        check = check_campaign(args.campaign, nominal=args.nominal)
+        check = check_campaign(args.campaign, nominal=args.nominal, method=args.method)
     except (CampaignFormatError, ModelFormatError, FileNotFoundError) as exc:
         print(f"triadcal check: {exc}", file=sys.stderr)
         return 2
