@@ -118,7 +118,7 @@ def truth_model(campaign, nominal) -> DHModel:
     ).model
 
 
-def _held_joint_checks(folder, method) -> dict:
+def held_joint_checks(folder, method) -> dict:
     """The reader's held-joint tolerance: the ``campaign`` fit models the
     motion of held joints through their own lines, so a campaign that tests
     every joint may let them stray up to
@@ -158,7 +158,7 @@ def calibrate(
     t0 = time.perf_counter()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", CampaignWarning)
-        campaign = read_campaign(campaign_folder, **_held_joint_checks(campaign_folder, method))
+        campaign = read_campaign(campaign_folder, **held_joint_checks(campaign_folder, method))
     t_read = time.perf_counter() - t0
     if isinstance(nominal, (str, os.PathLike)):
         nominal = load_model(nominal)

@@ -23,7 +23,7 @@ import numpy as np
 from formats.campaign import CampaignWarning, read_campaign
 from formats.campaign_checks import clipped_runs
 from formats.dh_model import load_model
-from identification.calibrate import _held_joint_checks, shipped_nominal  # identify's own
+from identification.calibrate import held_joint_checks, shipped_nominal  # identify's own
 from identification.joint_motion import smooth_joint_angle
 from identification.plan_accuracy import logged_joint_accuracy
 from identification.signal import white_noise_std
@@ -215,7 +215,7 @@ def check_campaign(folder, *, nominal=None, method="campaign") -> CampaignCheck:
     """
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", CampaignWarning)
-        campaign = read_campaign(folder, **_held_joint_checks(folder, method))
+        campaign = read_campaign(folder, **held_joint_checks(folder, method))
     notes = [str(w.message) for w in caught if issubclass(w.category, CampaignWarning)]
     problems = []
     if isinstance(nominal, str):

@@ -7,7 +7,8 @@ test, each modelled through the chain of all joints
 (:mod:`identification.chain_model`; held joints that deflect are part of
 the model through their own lines). Accelerometer k reads
 
-    y_k = b_k + db_k(test) + u_k + sum_{i<=j} Q_kij u_i u_j,   u_k = L_k . f(x_k; lines, f0, d, tau),
+    y_k = b_k + db_k(test) + u_k + sum_{i<=j} Q_kij u_i u_j,
+    u_k = L_k . f(x_k; lines, f0, d, tau),
 
 with f(x_k) the specific force (m/s^2, in S) at its centre of percussion
 x_k = d e_k, at the encoder instant ``t - tau`` (tau: the triad's lag behind
