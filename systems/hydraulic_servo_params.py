@@ -103,32 +103,18 @@ DEFAULT_TORQUE_PER_INERTIA = 500.0  # rad/s^2: Dm * supply pressure = J * this
 DEFAULT_LEAKAGE_FRACTION = 0.3  # share of Kc + Ctl that is actuator leakage
 
 
-def servo_params_for_inertia(
-    inertia,
-    *,
-    bandwidth_hz=DEFAULT_BANDWIDTH_HZ,
-    hydraulic_frequency_hz=DEFAULT_HYDRAULIC_FREQUENCY_HZ,
-    decay_rate_per_s=DEFAULT_DECAY_RATE_PER_S,
-    spool_bandwidth_hz=DEFAULT_SPOOL_BANDWIDTH_HZ,
-    no_load_speed=DEFAULT_NO_LOAD_SPEED,
-    supply_pressure=DEFAULT_SUPPLY_PRESSURE,
-    bulk_modulus=DEFAULT_BULK_MODULUS,
-    torque_capacity=None,
-    leakage_fraction=DEFAULT_LEAKAGE_FRACTION,
-    time_step=None,
-    plant_first=False,
-) -> HydraulicServoParams:
-    """Sizes one servo per joint from the inertia it drives.
+@dc.dataclass(frozen=True)
+class ServoSizing:
+    """Targets and hardware constants of `servo_params_for_inertia`; every
+    default is an assumption (module docstring).  Scalars apply to every
+    joint; entries marked (n,) may also give one value per joint.
 
-    Parameters
+    Attributes
     ----------
-    inertia : array_like, shape (n,)
-        Inertia about each joint axis (kg m^2), e.g. the diagonal of the mass
-        matrix at the reference configuration.
     bandwidth_hz, hydraulic_frequency_hz, decay_rate_per_s : float or (n,)
         Closed-loop targets: dominant real pole p = 2 pi bandwidth_hz (rad/s),
         oil-column mode at Omega = 2 pi hydraulic_frequency_hz with decay rate
-        sigma (1/s).  Scalars apply to every joint.
+        sigma (1/s).
     spool_bandwidth_hz : float or (n,)
         Valve corner frequency; tau_v = 1 / (2 pi f).
     no_load_speed : float or (n,)
@@ -142,11 +128,45 @@ def servo_params_for_inertia(
         pressure; it does not change the closed-loop dynamics.
     leakage_fraction : float
         Split of the total flow-pressure coefficient Kce = Kc + Ctl.
+    """
+
+    bandwidth_hz: object = DEFAULT_BANDWIDTH_HZ
+    hydraulic_frequency_hz: object = DEFAULT_HYDRAULIC_FREQUENCY_HZ
+    decay_rate_per_s: object = DEFAULT_DECAY_RATE_PER_S
+    spool_bandwidth_hz: object = DEFAULT_SPOOL_BANDWIDTH_HZ
+    no_load_speed: object = DEFAULT_NO_LOAD_SPEED
+    supply_pressure: float = DEFAULT_SUPPLY_PRESSURE
+    bulk_modulus: float = DEFAULT_BULK_MODULUS
+    torque_capacity: object = None
+    leakage_fraction: float = DEFAULT_LEAKAGE_FRACTION
+
+
+#: Fields of `ServoSizing` that are one number for all joints.
+_SHARED_SIZING_FIELDS = ("supply_pressure", "bulk_modulus", "leakage_fraction")
+
+
+def servo_params_for_inertia(
+    inertia,
+    sizing: ServoSizing = ServoSizing(),
+    *,
+    time_step=None,
+    plant_first=False,
+) -> HydraulicServoParams:
+    """Sizes one servo per joint from the inertia it drives.
+
+    Parameters
+    ----------
+    inertia : array_like, shape (n,)
+        Inertia about each joint axis (kg m^2), e.g. the diagonal of the mass
+        matrix at the reference configuration.
+    sizing : ServoSizing
+        Closed-loop targets and hardware constants (defaults: assumptions).
     time_step : float or None
         If given (s), the design is corrected for the sampled, explicit
         coupling to a discrete plant at that step: the continuous decay rate is
         raised until the sampled loop's oil-column mode decays at
-        ``decay_rate_per_s`` (see `systems.hydraulic_servo.coupled_loop_poles`).
+        ``sizing.decay_rate_per_s`` (see
+        `systems.hydraulic_servo.coupled_loop_poles`).
     plant_first : bool
         Which coupling to correct for: True for a MultibodyPlant with sampled
         output ports (Drake's default; nearly no correction needed at 1 ms),
@@ -165,20 +185,13 @@ def servo_params_for_inertia(
     """
     J = np.atleast_1d(np.asarray(inertia, dtype=float))
     if time_step is not None:
-        return _params_for_sampled_loop(
-            J,
-            time_step=time_step,
-            plant_first=plant_first,
-            bandwidth_hz=bandwidth_hz,
-            hydraulic_frequency_hz=hydraulic_frequency_hz,
-            decay_rate_per_s=decay_rate_per_s,
-            spool_bandwidth_hz=spool_bandwidth_hz,
-            no_load_speed=no_load_speed,
-            supply_pressure=supply_pressure,
-            bulk_modulus=bulk_modulus,
-            torque_capacity=torque_capacity,
-            leakage_fraction=leakage_fraction,
-        )
+        return _params_for_sampled_loop(J, sizing, time_step=time_step, plant_first=plant_first)
+    return _params_for_continuous_loop(J, sizing)
+
+
+def _params_for_continuous_loop(J, sizing: ServoSizing) -> HydraulicServoParams:
+    """Exact pole placement of the linearised continuous closed loop, per
+    joint of inertia J (kg m^2)."""
     if np.any(J <= 0):
         raise ValueError(f"inertias must be positive, got {J}")
     n = J.size
@@ -187,16 +200,20 @@ def servo_params_for_inertia(
         a = np.broadcast_to(np.asarray(x, dtype=float), (n,)).copy()
         return a
 
-    p = 2 * math.pi * per_joint(bandwidth_hz)
-    Omega = 2 * math.pi * per_joint(hydraulic_frequency_hz)
-    sigma = per_joint(decay_rate_per_s)
-    q = 2 * math.pi * per_joint(spool_bandwidth_hz)
+    p = 2 * math.pi * per_joint(sizing.bandwidth_hz)
+    Omega = 2 * math.pi * per_joint(sizing.hydraulic_frequency_hz)
+    sigma = per_joint(sizing.decay_rate_per_s)
+    q = 2 * math.pi * per_joint(sizing.spool_bandwidth_hz)
     if np.any(sigma >= Omega) or np.any(sigma <= 0):
         raise ValueError("need 0 < decay_rate_per_s < 2 pi hydraulic_frequency_hz")
     tau_v = 1.0 / q
-    cap = J * DEFAULT_TORQUE_PER_INERTIA if torque_capacity is None else per_joint(torque_capacity)
-    Dm = cap / supply_pressure
-    Kq = per_joint(no_load_speed) * Dm  # x_max = 1
+    cap = (
+        J * DEFAULT_TORQUE_PER_INERTIA
+        if sizing.torque_capacity is None
+        else per_joint(sizing.torque_capacity)
+    )
+    Dm = cap / sizing.supply_pressure
+    Kq = per_joint(sizing.no_load_speed) * Dm  # x_max = 1
 
     # Match s^4 + (q + c) s^3 + (c q + w0^2) s^2 + w0^2 (1 + kd) q s + w0^2 Kv q
     # with (s + p)(s + q)(s^2 + 2 sigma s + Omega^2), where c = Kce/Ch,
@@ -207,6 +224,7 @@ def servo_params_for_inertia(
     Kv = p * Omega**2 / w0sq
     Ch = Dm**2 / (J * w0sq)  # V / (4 beta)
     Kce = c * Ch
+    leakage_fraction, bulk_modulus = sizing.leakage_fraction, sizing.bulk_modulus
 
     def fl(x):
         return [float(v) for v in np.broadcast_to(x, (n,))]
@@ -225,7 +243,7 @@ def servo_params_for_inertia(
     )
 
 
-def _params_for_sampled_loop(J, *, time_step, plant_first, decay_rate_per_s, **kw):
+def _params_for_sampled_loop(J, sizing: ServoSizing, *, time_step, plant_first):
     """Per joint, finds the continuous decay rate whose sampled loop (see
     `systems.hydraulic_servo.coupled_loop_poles`) decays at the target."""
     from scipy.optimize import brentq
@@ -233,24 +251,23 @@ def _params_for_sampled_loop(J, *, time_step, plant_first, decay_rate_per_s, **k
     from systems.hydraulic_servo import coupled_loop_poles
 
     n = J.size
-    target = np.broadcast_to(np.asarray(decay_rate_per_s, dtype=float), (n,))
+    target = np.broadcast_to(np.asarray(sizing.decay_rate_per_s, dtype=float), (n,))
     omega = (
-        2 * math.pi * np.broadcast_to(np.asarray(kw["hydraulic_frequency_hz"], dtype=float), (n,))
+        2 * math.pi * np.broadcast_to(np.asarray(sizing.hydraulic_frequency_hz, dtype=float), (n,))
     )
     per = {
-        k: np.broadcast_to(np.asarray(v, dtype=float), (n,))
-        for k, v in kw.items()
-        if v is not None and k not in ("supply_pressure", "bulk_modulus", "leakage_fraction")
+        f.name: np.broadcast_to(np.asarray(getattr(sizing, f.name), dtype=float), (n,))
+        for f in dc.fields(sizing)
+        if getattr(sizing, f.name) is not None
+        and f.name not in _SHARED_SIZING_FIELDS
+        and f.name != "decay_rate_per_s"
     }
     parts = []
     for i in range(n):
-        one = {k: float(v[i]) for k, v in per.items()}
-        one["supply_pressure"] = kw["supply_pressure"]
-        one["bulk_modulus"] = kw["bulk_modulus"]
-        one["leakage_fraction"] = kw["leakage_fraction"]
+        one = dc.replace(sizing, **{k: float(v[i]) for k, v in per.items()})
 
         def make(sig, J_i=J[i], one=one):
-            return servo_params_for_inertia([J_i], decay_rate_per_s=sig, **one)
+            return servo_params_for_inertia([J_i], dc.replace(one, decay_rate_per_s=sig))
 
         def miss(sig, J_i=J[i], target_i=target[i]):
             s = coupled_loop_poles(make(sig), [J_i], time_step, plant_first=plant_first)[0]

@@ -16,6 +16,7 @@ from pydrake.trajectories import PiecewisePolynomial
 from systems.hydraulic_servo import HydraulicServo, coupled_loop_poles
 from systems.hydraulic_servo_params import (
     HydraulicServoParams,
+    ServoSizing,
     oil_spring_frequency_hz,
     servo_params_for_inertia,
     static_stiffness,
@@ -45,10 +46,12 @@ def closed_loop_matrix(p: HydraulicServoParams, J: float) -> np.ndarray:
 def test_sizing_places_the_closed_loop_poles(J):
     p = servo_params_for_inertia(
         [J],
-        bandwidth_hz=7.0,
-        hydraulic_frequency_hz=30.0,
-        decay_rate_per_s=10.0,
-        spool_bandwidth_hz=120.0,
+        ServoSizing(
+            bandwidth_hz=7.0,
+            hydraulic_frequency_hz=30.0,
+            decay_rate_per_s=10.0,
+            spool_bandwidth_hz=120.0,
+        ),
     )
     ev = np.sort_complex(np.linalg.eigvals(closed_loop_matrix(p, J)))
     W = 2 * math.pi * 30.0
