@@ -235,6 +235,152 @@ def percussion_poses(X_BS: RigidTransform, d: float) -> list[RigidTransform]:
 KINEMATICS = ("second-difference", "drake-accelerometer")
 
 
+def _add_second_difference_source(builder, params, body, X_BS, g, time_step):
+    """Adds the ``second-difference`` kinematics and exports ``body_poses``;
+    returns the stacked ideal specific forces (9, m/s^2 in S) and the system
+    holding the pose history."""
+    source = builder.AddNamedSystem(
+        "percussion_points",
+        PercussionPointSpecificForce(
+            body_index=int(body.index()),
+            X_BS=X_BS,
+            percussion_offset=params.percussion_offset,
+            gravity_vector=g,
+            time_step=time_step,
+        ),
+    )
+    builder.ExportInput(source.body_poses_input, "body_poses")
+    return source.specific_force_output, source
+
+
+def _add_drake_accelerometer_source(builder, params, body, X_BS, g, time_step):
+    """Adds the ``drake-accelerometer`` kinematics and exports ``body_poses``,
+    ``body_spatial_velocities`` and ``body_spatial_accelerations``; returns
+    the stacked ideal specific forces (9, m/s^2 in S) and the pose hold."""
+    # The pose one step old, as the body acceleration (v_n - v_(n-1)) / h.
+    hold = builder.AddNamedSystem(
+        "pose_hold",
+        ZeroOrderHold(time_step, body.GetParentPlant().get_body_poses_output_port().Allocate()),
+    )
+    builder.ExportInput(hold.get_input_port(), "body_poses")
+    accs = [
+        builder.AddNamedSystem(f"accelerometer_{'xyz'[k]}", Accelerometer(body, X, g))
+        for k, X in enumerate(percussion_poses(X_BS, params.percussion_offset))
+    ]
+    mux9 = builder.AddNamedSystem("percussion_mux", Multiplexer([3, 3, 3]))
+    for k, a in enumerate(accs):
+        builder.Connect(hold.get_output_port(), a.get_body_poses_input_port())
+        builder.Connect(a.get_measurement_output_port(), mux9.get_input_port(k))
+    for name, getter in (
+        ("body_spatial_velocities", "get_body_velocities_input_port"),
+        ("body_spatial_accelerations", "get_body_accelerations_input_port"),
+    ):
+        builder.ExportInput(getattr(accs[0], getter)(), name)
+        for a in accs[1:]:
+            builder.ConnectInput(name, getattr(a, getter)())
+    return mux9.get_output_port(), hold
+
+
+def _add_temperature_model(builder, params):
+    """Adds the triad's temperature (degC) and its noise source; returns the
+    temperature system."""
+    # Temperature: x = [ramp, gauss_markov], T = T0 + ramp + gm.
+    h_t = params.temperature_update_period
+    phi = math.exp(-h_t / params.temperature_correlation_time)
+    sig = params.temperature_fluctuation_std * math.sqrt(1 - phi * phi)
+    temp = builder.AddNamedSystem(
+        "temperature_model",
+        AffineSystem(
+            np.diag([1.0, phi]),
+            np.array([[0.0], [sig]]),
+            np.array([params.temperature_drift_rate * h_t, 0.0]),
+            np.array([[1.0, 1.0]]),
+            np.zeros((1, 1)),
+            np.array([params.initial_temperature]),
+            h_t,
+        ),
+    )
+    temp_noise = builder.AddNamedSystem(
+        "temperature_noise", RandomSource(RandomDistribution.kGaussian, 1, h_t)
+    )
+    builder.Connect(temp_noise.get_output_port(), temp.get_input_port())
+    return temp
+
+
+def _add_error_model(builder, params, ideal9, temperature, time_step):
+    """Adds the error model from the stacked ideal specific forces ``ideal9``
+    (9, m/s^2 in S) and the ``temperature`` port (degC) to the clipped
+    readings; returns the clipping system."""
+    # Error model (see module docstring): the linear parts in C++
+    # primitives, only scale, bias and K2 (3 sensed components and T) in a
+    # SymbolicVectorSystem, whose cost grows with its number of inputs.
+    sensed = builder.AddNamedSystem("misalignment", MatrixGain(misalignment_matrix(params)))
+    builder.Connect(ideal9, sensed.get_input_port())
+    avar = sym.MakeVectorVariable(3, "a")
+    tvar = sym.Variable("T")
+    # The cross-axis components are inputs only when they matter.
+    cvar = sym.MakeVectorVariable(6, "c") if has_cross_axis_terms(params) else None
+    y = scale_bias_nonlinearity(params, avar, tvar, cvar)
+    y = [e if isinstance(e, sym.Expression) else sym.Expression(e) for e in y]
+    inputs = [avar] + ([cvar] if cvar is not None else []) + [[tvar]]
+    # Stateless, so the diagram must have no continuous state (a discrete
+    # plant): stateless SymbolicVectorSystems refuse CalcTimeDerivatives.
+    errors = builder.AddNamedSystem(
+        "scale_bias_nonlinearity",
+        SymbolicVectorSystem(input=np.concatenate(inputs), output=y),
+    )
+    emux = builder.AddNamedSystem("error_mux", Multiplexer([len(v) for v in inputs]))
+    builder.Connect(sensed.get_output_port(), emux.get_input_port(0))
+    if cvar is not None:
+        cross = builder.AddNamedSystem("cross_axis", MatrixGain(cross_axis_matrix()))
+        builder.Connect(ideal9, cross.get_input_port())
+        builder.Connect(cross.get_output_port(), emux.get_input_port(1))
+    builder.Connect(temperature, emux.get_input_port(len(inputs) - 1))
+    builder.Connect(emux.get_output_port(), errors.get_input_port())
+    terms = [errors.get_output_port()] + _add_noise_and_vibration(builder, params, time_step)
+    total = builder.AddNamedSystem("add_noise_vibration", Adder(len(terms), 3))
+    for k, port in enumerate(terms):
+        builder.Connect(port, total.get_input_port(k))
+    r = params.output_range
+    clip = builder.AddNamedSystem("output_range", Saturation(-r * np.ones(3), r * np.ones(3)))
+    builder.Connect(total.get_output_port(), clip.get_input_port())
+    return clip
+
+
+def _add_noise_and_vibration(builder, params, time_step):
+    """Adds the additive white noise and vibration of the readings; returns
+    their output ports (3, m/s^2 in S), none for a term that is off."""
+    # Additive white noise (density -> per-sample std at time_step) and
+    # vibration (amplitudes along the tangential basis), then clipping.
+    # A term that is off adds no systems (each one costs a little at
+    # every step, even when it outputs zeros).
+    terms = []
+    sig_n = np.asarray(params.noise_density, dtype=float) * math.sqrt(0.5 / time_step)
+    if np.any(sig_n > 0):
+        noise_src = builder.AddNamedSystem(
+            "accel_noise", RandomSource(RandomDistribution.kGaussian, 3, time_step)
+        )
+        noise_gain = builder.AddNamedSystem("noise_std", MatrixGain(np.diag(sig_n)))
+        builder.Connect(noise_src.get_output_port(), noise_gain.get_input_port())
+        terms.append(noise_gain.get_output_port())
+    amp = np.asarray(params.vibration_amplitude, dtype=float)
+    if np.any(amp != 0):
+        sine = builder.AddNamedSystem(
+            "vibration",
+            Sine(
+                amp,
+                2 * math.pi * np.asarray(params.vibration_frequency_hz, dtype=float),
+                np.asarray(params.vibration_phase, dtype=float),
+            ),
+        )
+        vib_gain = builder.AddNamedSystem(
+            "vibration_axes", MatrixGain(vibration_basis(params.vibration_tangential_direction))
+        )
+        builder.Connect(sine.get_output_port(0), vib_gain.get_input_port())
+        terms.append(vib_gain.get_output_port())
+    return terms
+
+
 class TriaxialAccelerometer(Diagram):
     """Three single-axis accelerometers at their centres of percussion, with
     scale, bias, nonlinearity, misalignment, thermal, noise and vibration errors.
@@ -305,132 +451,20 @@ class TriaxialAccelerometer(Diagram):
             raise ValueError(f"kinematics {kinematics!r} is not one of {', '.join(KINEMATICS)}")
         self._kinematics = kinematics
         if kinematics == "second-difference":
-            source = builder.AddNamedSystem(
-                "percussion_points",
-                PercussionPointSpecificForce(
-                    body_index=int(body.index()),
-                    X_BS=X_BS,
-                    percussion_offset=params.percussion_offset,
-                    gravity_vector=g,
-                    time_step=time_step,
-                ),
+            ideal9, self._source = _add_second_difference_source(
+                builder, params, body, X_BS, g, time_step
             )
-            builder.ExportInput(source.body_poses_input, "body_poses")
-            ideal9 = source.specific_force_output
-            self._source = source
         else:
-            # The pose one step old, as the body acceleration (v_n - v_(n-1)) / h.
-            hold = builder.AddNamedSystem(
-                "pose_hold",
-                ZeroOrderHold(
-                    time_step, body.GetParentPlant().get_body_poses_output_port().Allocate()
-                ),
+            ideal9, self._source = _add_drake_accelerometer_source(
+                builder, params, body, X_BS, g, time_step
             )
-            builder.ExportInput(hold.get_input_port(), "body_poses")
-            accs = [
-                builder.AddNamedSystem(f"accelerometer_{'xyz'[k]}", Accelerometer(body, X, g))
-                for k, X in enumerate(percussion_poses(X_BS, params.percussion_offset))
-            ]
-            mux9 = builder.AddNamedSystem("percussion_mux", Multiplexer([3, 3, 3]))
-            for k, a in enumerate(accs):
-                builder.Connect(hold.get_output_port(), a.get_body_poses_input_port())
-                builder.Connect(a.get_measurement_output_port(), mux9.get_input_port(k))
-            for name, getter in (
-                ("body_spatial_velocities", "get_body_velocities_input_port"),
-                ("body_spatial_accelerations", "get_body_accelerations_input_port"),
-            ):
-                builder.ExportInput(getattr(accs[0], getter)(), name)
-                for a in accs[1:]:
-                    builder.ConnectInput(name, getattr(a, getter)())
-            ideal9 = mux9.get_output_port()
-            self._source = hold
         select = np.zeros((3, 9))
         for k in range(3):
             select[k, 4 * k] = 1.0  # component k of f(p_k)
         ideal_out = builder.AddNamedSystem("ideal_readings", MatrixGain(select))
         builder.Connect(ideal9, ideal_out.get_input_port())
-
-        # Temperature: x = [ramp, gauss_markov], T = T0 + ramp + gm.
-        h_t = params.temperature_update_period
-        phi = math.exp(-h_t / params.temperature_correlation_time)
-        sig = params.temperature_fluctuation_std * math.sqrt(1 - phi * phi)
-        temp = builder.AddNamedSystem(
-            "temperature_model",
-            AffineSystem(
-                np.diag([1.0, phi]),
-                np.array([[0.0], [sig]]),
-                np.array([params.temperature_drift_rate * h_t, 0.0]),
-                np.array([[1.0, 1.0]]),
-                np.zeros((1, 1)),
-                np.array([params.initial_temperature]),
-                h_t,
-            ),
-        )
-        temp_noise = builder.AddNamedSystem(
-            "temperature_noise", RandomSource(RandomDistribution.kGaussian, 1, h_t)
-        )
-        builder.Connect(temp_noise.get_output_port(), temp.get_input_port())
-
-        # Error model (see module docstring): the linear parts in C++
-        # primitives, only scale, bias and K2 (3 sensed components and T) in a
-        # SymbolicVectorSystem, whose cost grows with its number of inputs.
-        sensed = builder.AddNamedSystem("misalignment", MatrixGain(misalignment_matrix(params)))
-        builder.Connect(ideal9, sensed.get_input_port())
-        avar = sym.MakeVectorVariable(3, "a")
-        tvar = sym.Variable("T")
-        # The cross-axis components are inputs only when they matter.
-        cvar = sym.MakeVectorVariable(6, "c") if has_cross_axis_terms(params) else None
-        y = scale_bias_nonlinearity(params, avar, tvar, cvar)
-        y = [e if isinstance(e, sym.Expression) else sym.Expression(e) for e in y]
-        inputs = [avar] + ([cvar] if cvar is not None else []) + [[tvar]]
-        # Stateless, so the diagram must have no continuous state (a discrete
-        # plant): stateless SymbolicVectorSystems refuse CalcTimeDerivatives.
-        errors = builder.AddNamedSystem(
-            "scale_bias_nonlinearity",
-            SymbolicVectorSystem(input=np.concatenate(inputs), output=y),
-        )
-        emux = builder.AddNamedSystem("error_mux", Multiplexer([len(v) for v in inputs]))
-        builder.Connect(sensed.get_output_port(), emux.get_input_port(0))
-        if cvar is not None:
-            cross = builder.AddNamedSystem("cross_axis", MatrixGain(cross_axis_matrix()))
-            builder.Connect(ideal9, cross.get_input_port())
-            builder.Connect(cross.get_output_port(), emux.get_input_port(1))
-        builder.Connect(temp.get_output_port(), emux.get_input_port(len(inputs) - 1))
-        builder.Connect(emux.get_output_port(), errors.get_input_port())
-        # Additive white noise (density -> per-sample std at time_step) and
-        # vibration (amplitudes along the tangential basis), then clipping.
-        # A term that is off adds no systems (each one costs a little at
-        # every step, even when it outputs zeros).
-        terms = [errors.get_output_port()]
-        sig_n = np.asarray(params.noise_density, dtype=float) * math.sqrt(0.5 / time_step)
-        if np.any(sig_n > 0):
-            noise_src = builder.AddNamedSystem(
-                "accel_noise", RandomSource(RandomDistribution.kGaussian, 3, time_step)
-            )
-            noise_gain = builder.AddNamedSystem("noise_std", MatrixGain(np.diag(sig_n)))
-            builder.Connect(noise_src.get_output_port(), noise_gain.get_input_port())
-            terms.append(noise_gain.get_output_port())
-        amp = np.asarray(params.vibration_amplitude, dtype=float)
-        if np.any(amp != 0):
-            sine = builder.AddNamedSystem(
-                "vibration",
-                Sine(
-                    amp,
-                    2 * math.pi * np.asarray(params.vibration_frequency_hz, dtype=float),
-                    np.asarray(params.vibration_phase, dtype=float),
-                ),
-            )
-            vib_gain = builder.AddNamedSystem(
-                "vibration_axes", MatrixGain(vibration_basis(params.vibration_tangential_direction))
-            )
-            builder.Connect(sine.get_output_port(0), vib_gain.get_input_port())
-            terms.append(vib_gain.get_output_port())
-        total = builder.AddNamedSystem("add_noise_vibration", Adder(len(terms), 3))
-        for k, port in enumerate(terms):
-            builder.Connect(port, total.get_input_port(k))
-        r = params.output_range
-        clip = builder.AddNamedSystem("output_range", Saturation(-r * np.ones(3), r * np.ones(3)))
-        builder.Connect(total.get_output_port(), clip.get_input_port())
+        temp = _add_temperature_model(builder, params)
+        clip = _add_error_model(builder, params, ideal9, temp.get_output_port(), time_step)
         builder.ExportOutput(clip.get_output_port(), "specific_force")
         builder.ExportOutput(ideal_out.get_output_port(), "ideal_specific_force")
         builder.ExportOutput(temp.get_output_port(), "temperature")

@@ -38,7 +38,6 @@ PACKAGES = tuple(ALLOWED_IMPORTS)
 #: (issue 9); an entry that is no longer needed fails the test, so the list
 #: only shrinks.
 KNOWN_OVER_LIMIT = {
-    "systems/triaxial_accelerometer.py:TriaxialAccelerometer.__init__",
     "diagrams/calibration_rig.py:make_calibration_rig",
 }
 
