@@ -145,6 +145,35 @@ class CalibrationRig:
     time_step: float
 
 
+@dataclass(frozen=True)
+class RigOptions:
+    """Options of `make_calibration_rig`.
+
+    Attributes
+    ----------
+    coupling_feedforward_fraction : float
+        Share, in [0, 1], of the held joints' dynamic coupling torque in the
+        servo feed-forward (`feedforward_torque`).
+    log_analog : bool
+        Also log the triad's analog output (before the A/D, m/s^2) at every
+        plant step.
+    log_state : bool
+        Also log the plant's joint angles (rad) at the joint-sensor rate
+        (for tests).
+    meshcat : Meshcat or None
+        Optional Meshcat to watch the arm.
+    triad_kinematics : str
+        How the triad's ideal specific force is computed, one of
+        ``systems.triaxial_accelerometer.KINEMATICS``.
+    """
+
+    coupling_feedforward_fraction: float = 1.0
+    log_analog: bool = False
+    log_state: bool = False
+    meshcat: object = None
+    triad_kinematics: str = "second-difference"
+
+
 def make_calibration_rig(
     *,
     true_model,
@@ -156,11 +185,7 @@ def make_calibration_rig(
     joint_index: int,
     motion: JointMotion,
     time_step: float,
-    coupling_feedforward_fraction: float = 1.0,
-    log_analog: bool = False,
-    log_state: bool = False,
-    meshcat=None,
-    triad_kinematics: str = "second-difference",
+    options: RigOptions = RigOptions(),
 ) -> CalibrationRig:
     """Build the rig for one test of joint ``joint_index`` (0-based).
 
@@ -169,14 +194,8 @@ def make_calibration_rig(
     joint_sensor_params: the joint sensors (one counts per revolution per
     joint, zero angles 0). q_start: (n,) rad, where every test starts (q_ref).
     motion: the joint's commanded motion. time_step: plant and servo step (s).
-    coupling_feedforward_fraction: share of the held joints' dynamic coupling
-    torque in the servo feed-forward (`feedforward_torque`). log_analog: also
-    log the triad's analog output (before the A/D) at every plant step.
-    log_state: also log the plant's joint angles at the joint-sensor rate
-    (for tests). meshcat: optional
-    Meshcat to watch the arm. triad_kinematics: how the triad's ideal
-    specific force is computed, one of
-    ``systems.triaxial_accelerometer.KINEMATICS``.
+    options: feed-forward share, extra loggers, viewer and triad kinematics
+    (`RigOptions`).
     """
     builder = DiagramBuilder()
     # A discrete plant and a discrete servo, both updated every ``time_step``
@@ -189,12 +208,57 @@ def make_calibration_rig(
         builder,
         true_model,
         time_step=time_step,
-        with_scene_graph=meshcat is not None,
+        with_scene_graph=options.meshcat is not None,
         discrete_contact_approximation="kTamsi",
     )
     plant = arm.plant
-    n = plant.num_positions()
-    trajectory = arm_trajectory(q_start, joint_index, motion)
+    servo, ff_trajectory = _add_commanded_servo(
+        builder,
+        plant,
+        servo_params,
+        trajectory=arm_trajectory(q_start, joint_index, motion),
+        joint_index=joint_index,
+        time_step=time_step,
+        coupling_fraction=options.coupling_feedforward_fraction,
+    )
+    triad = add_triaxial_accelerometer(
+        builder,
+        plant,
+        arm.triad_body,
+        RigidTransform(),
+        params=triad_params,
+        time_step=time_step,
+        name="triad",
+        kinematics=options.triad_kinematics,
+    )
+    ad, sensors = _add_sensor_chain(
+        builder, plant, triad, ad_params, joint_sensor_params, time_step
+    )
+    logs = _add_loggers(builder, plant, triad, ad, sensors, time_step, options)
+    if options.meshcat is not None:
+        from pydrake.geometry import MeshcatVisualizer
+
+        MeshcatVisualizer.AddToBuilder(builder, arm.scene_graph, options.meshcat)
+    diagram = builder.Build()
+    return CalibrationRig(
+        diagram,
+        arm,
+        servo,
+        triad,
+        ad,
+        sensors,
+        *logs,
+        ff_trajectory,
+        motion.duration_s,
+        time_step,
+    )
+
+
+def _add_commanded_servo(
+    builder, plant, servo_params, *, trajectory, joint_index, time_step, coupling_fraction
+):
+    """Adds the commanded motion, its feed-forward and the servo driving the
+    plant; returns the servo and the feed-forward torque trajectory (N m)."""
     command = builder.AddNamedSystem(
         "command", TrajectorySource(trajectory, output_derivative_order=1)
     )
@@ -203,7 +267,7 @@ def make_calibration_rig(
         trajectory,
         servo_params,
         moving_joint=joint_index,
-        coupling_fraction=coupling_feedforward_fraction,
+        coupling_fraction=coupling_fraction,
     )
     feedforward = builder.AddNamedSystem("feedforward", TrajectorySource(ff_trajectory))
     servo = builder.AddNamedSystem(
@@ -213,17 +277,13 @@ def make_calibration_rig(
     builder.Connect(plant.get_state_output_port(), servo.measured_state_input)
     builder.Connect(feedforward.get_output_port(), servo.feedforward_torque_input)
     builder.Connect(servo.torque_output, plant.get_actuation_input_port())
+    return servo, ff_trajectory
 
-    triad = add_triaxial_accelerometer(
-        builder,
-        plant,
-        arm.triad_body,
-        RigidTransform(),
-        params=triad_params,
-        time_step=time_step,
-        name="triad",
-        kinematics=triad_kinematics,
-    )
+
+def _add_sensor_chain(builder, plant, triad, ad_params, joint_sensor_params, time_step):
+    """Adds the triad's A/D and the joint sensors, after checking their
+    parameters against the plant; returns both systems."""
+    n = plant.num_positions()
     if abs(ad_params.filter_period - time_step) > 1e-12 * time_step:
         raise ValueError(
             f"ad_params.filter_period {ad_params.filter_period} s is not the plant step "
@@ -242,9 +302,14 @@ def make_calibration_rig(
         JointSensorQuantizer(params=joint_sensor_params),
     )
     builder.Connect(plant.get_state_output_port(), sensors.joint_state_input)
+    return ad, sensors
 
-    accel_period = ad_params.sample_period
-    joints_period = joint_sensor_params.sample_period
+
+def _add_loggers(builder, plant, triad, ad, sensors, time_step, options):
+    """Adds the loggers; returns (accel_log, joints_log, state_log,
+    analog_log), the last two None unless ``options`` asks for them."""
+    accel_period = ad.params.sample_period
+    joints_period = sensors.params.sample_period
     # The loggers take the held samples; simulate_rig rounds them to codes
     # and counts afterwards with the converters' own arithmetic (the same
     # numbers as logging the rounded ports, without evaluating the
@@ -255,34 +320,15 @@ def make_calibration_rig(
     )
     state_log = (
         LogVectorOutput(plant.get_state_output_port(), builder, publish_period=joints_period)
-        if log_state
+        if options.log_state
         else None
     )
     analog_log = (
         LogVectorOutput(triad.specific_force_output, builder, publish_period=time_step)
-        if log_analog
+        if options.log_analog
         else None
     )
-    if meshcat is not None:
-        from pydrake.geometry import MeshcatVisualizer
-
-        MeshcatVisualizer.AddToBuilder(builder, arm.scene_graph, meshcat)
-    diagram = builder.Build()
-    return CalibrationRig(
-        diagram,
-        arm,
-        servo,
-        triad,
-        ad,
-        sensors,
-        accel_log,
-        joints_log,
-        state_log,
-        analog_log,
-        ff_trajectory,
-        motion.duration_s,
-        time_step,
-    )
+    return accel_log, joints_log, state_log, analog_log
 
 
 def simulate_rig(rig: CalibrationRig, *, q_start, seed: int) -> RigLogs:

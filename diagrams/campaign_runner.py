@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from diagrams.calibration_rig import make_calibration_rig, simulate_rig
+from diagrams.calibration_rig import RigOptions, make_calibration_rig, simulate_rig
 from diagrams.motion_plans import JointMotion, dynamic_motion, static_motion
 from diagrams.scenario import Scenario, ScenarioError
 from formats.atomic import check_output_folder, install_folder, temporary_folder_beside
@@ -214,9 +214,11 @@ def _run_test(args):
         joint_index=spec.joint - 1,
         motion=spec.motion,
         time_step=scenario.plant_time_step_s,
-        coupling_feedforward_fraction=scenario.coupling_feedforward_fraction,
-        meshcat=meshcat,
-        triad_kinematics=TRIAD_KINEMATICS[spec.kind],
+        options=RigOptions(
+            coupling_feedforward_fraction=scenario.coupling_feedforward_fraction,
+            meshcat=meshcat,
+            triad_kinematics=TRIAD_KINEMATICS[spec.kind],
+        ),
     )
     t0, c0 = time.perf_counter(), time.process_time()
     logs = simulate_rig(rig, q_start=q_start, seed=spec.seed)

@@ -21,7 +21,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 import numpy as np
 from pydrake.trajectories import PiecewisePolynomial
 
-from diagrams.calibration_rig import make_calibration_rig, simulate_rig
+from diagrams.calibration_rig import RigOptions, make_calibration_rig, simulate_rig
 from diagrams.campaign_runner import (
     TRIAD_KINEMATICS,
     CampaignSummary,
@@ -122,8 +122,10 @@ def _run_plan_test(args):
         joint_index=joint - 1,
         motion=motion,
         time_step=scenario.plant_time_step_s,
-        coupling_feedforward_fraction=scenario.coupling_feedforward_fraction,
-        triad_kinematics=TRIAD_KINEMATICS[kind],
+        options=RigOptions(
+            coupling_feedforward_fraction=scenario.coupling_feedforward_fraction,
+            triad_kinematics=TRIAD_KINEMATICS[kind],
+        ),
     )
     t0 = time.perf_counter()
     logs = simulate_rig(rig, q_start=q_start, seed=seed)

@@ -37,9 +37,7 @@ PACKAGES = tuple(ALLOWED_IMPORTS)
 #: Functions still over a limit, each to be reshaped in its own package
 #: (issue 9); an entry that is no longer needed fails the test, so the list
 #: only shrinks.
-KNOWN_OVER_LIMIT = {
-    "diagrams/calibration_rig.py:make_calibration_rig",
-}
+KNOWN_OVER_LIMIT = set()
 
 
 def _is_public(name):

@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 from scipy.signal import lfilter, lfilter_zi
 
-from diagrams.calibration_rig import make_calibration_rig, simulate_rig
+from diagrams.calibration_rig import RigOptions, make_calibration_rig, simulate_rig
 from diagrams.campaign_runner import (
     TRIAD_KINEMATICS,
     plan_tests,
@@ -42,9 +42,9 @@ def _simulate(joint, kind, triad_params, scenario=None):
         joint_index=joint - 1,
         motion=spec.motion,
         time_step=scenario.plant_time_step_s,
-        log_analog=True,
-        log_state=True,
-        triad_kinematics=TRIAD_KINEMATICS[kind],
+        options=RigOptions(
+            log_analog=True, log_state=True, triad_kinematics=TRIAD_KINEMATICS[kind]
+        ),
     )
     return model, q_start, spec, simulate_rig(rig, q_start=q_start, seed=3)
 
@@ -171,8 +171,7 @@ def test_held_joints_deflect_by_the_missing_coupling_torque_over_the_servo_stiff
             joint_index=1,
             motion=spec.motion,
             time_step=scenario.plant_time_step_s,
-            coupling_feedforward_fraction=fraction,
-            log_state=True,
+            options=RigOptions(coupling_feedforward_fraction=fraction, log_state=True),
         )
         logs = simulate_rig(rig, q_start=q_start, seed=3)
         q[fraction] = logs.q_true
