@@ -115,7 +115,7 @@ def main(argv=None):
             ep = float(np.linalg.norm(e.point - tj.axis_point))
             axis_err.append(ea)
             point_err.append(ep)
-            fit = getattr(e, "campaign_fit", None)
+            fit = e.campaign_fit
             if fit is not None:
                 ca = f"{1e3 * np.sqrt(np.trace(fit.direction_crlb[e.joint])):>7.4f}"
                 cp = f"{1e3 * np.sqrt(np.trace(fit.point_crlb[e.joint])):>7.4f}"

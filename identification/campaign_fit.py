@@ -1009,7 +1009,7 @@ def identify_with_campaign_fit(campaign, options):
             percussion_offset_m=fit.percussion_offset_m,
             centre=centre,
             wall_time_s=wall,
+            campaign_fit=fit,
         )
-        est.campaign_fit = fit
         out.append(est)
     return out

@@ -90,6 +90,9 @@ class JointEstimate:
     windows : list of StillWindow
     wall_time_s : float
         Time spent identifying this joint, s.
+    campaign_fit : CampaignFit or None
+        The whole-campaign fit this line came from (method ``campaign``),
+        shared by every joint's estimate; None for the per-joint methods.
     """
 
     joint: int
@@ -107,6 +110,7 @@ class JointEstimate:
     centre: CentreFit
     windows: list
     wall_time_s: float
+    campaign_fit: object = None
 
     def as_line(self):
         """The line as a :class:`kinematics.lines.Line` (S0, m)."""

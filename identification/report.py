@@ -146,7 +146,7 @@ def report_markdown(result, figures=()) -> str:
         joint_table(result, markdown=True),
         "",
     ]
-    fit = getattr(result.estimates[0], "campaign_fit", None) if result.estimates else None
+    fit = result.estimates[0].campaign_fit if result.estimates else None
     if fit is not None:
         out += campaign_fit_section(fit)
     if result.warnings:
