@@ -55,7 +55,9 @@ CAMPAIGN_FILE = "campaign.yaml"
 ACCEL_COLUMNS = ("t", "ax", "ay", "az")
 #: ... and the triad's temperature (deg C), optional.
 ACCEL_OPTIONAL_COLUMNS = ("temperature",)
-#: Tests read at once by :func:`read_campaign` (at most the cores).
+#: Tests read at once by :func:`read_campaign` (at most the cores), each file
+#: parsed by pyarrow in one thread: on few cores one thread a test costs less
+#: CPU than pyarrow's own threads inside each file.
 READ_THREADS = 4
 
 
@@ -227,8 +229,9 @@ def _check_options(options):
     return {**CHECK_DEFAULTS, **options}
 
 
-def _read_test(folder, name, joint, kind, robot, sensor, options):
-    """:func:`read_test` without issuing warnings (safe in threads).
+def _read_test(folder, name, joint, kind, robot, sensor, options, threads=True):
+    """:func:`read_test` without issuing warnings (safe in threads);
+    ``threads`` lets pyarrow parse each file in several threads.
 
     Returns
     -------
@@ -238,8 +241,12 @@ def _read_test(folder, name, joint, kind, robot, sensor, options):
     opt = _check_options(options)
     n = robot.joints
     qnames = [f"q{i}" for i in range(1, n + 1)]
-    acc = read_table(folder, f"{name}.accel", ACCEL_COLUMNS, ACCEL_OPTIONAL_COLUMNS)
-    jt = read_table(folder, f"{name}.joints", ["t"] + qnames, integer_columns=qnames)
+    acc = read_table(
+        folder, f"{name}.accel", ACCEL_COLUMNS, ACCEL_OPTIONAL_COLUMNS, threads=threads
+    )
+    jt = read_table(
+        folder, f"{name}.joints", ["t"] + qnames, integer_columns=qnames, threads=threads
+    )
     checks.check_times(acc)
     checks.check_times(jt)
     limit, what = checks.finite_limit(None if sensor is None else sensor.range_m_s2)
@@ -277,7 +284,7 @@ def _read_test(folder, name, joint, kind, robot, sensor, options):
         int(robot.reference_counts[joint - 1]),
         int(robot.counts_per_revolution[joint - 1]),
     )
-    notes += checks.saturation_notes(acc, accel, ["ax", "ay", "az"], opt["saturation_run_length"])
+    notes += checks.saturation_notes(acc, ["ax", "ay", "az"], opt["saturation_run_length"])
     if kind == "static":
         checks.check_static_change(acc, accel, joint, opt["min_static_change_m_s2"])
     record = TestRecord(
@@ -515,7 +522,14 @@ def read_campaign(folder, *, read_truth=True, **test_checks):
 
     def read(entry):
         return _read_test(
-            folder, entry.name, entry.joint, entry.kind, header.robot, header.sensor, test_checks
+            folder,
+            entry.name,
+            entry.joint,
+            entry.kind,
+            header.robot,
+            header.sensor,
+            test_checks,
+            threads=workers == 1,
         )
 
     # Tests in parallel threads (pyarrow and numpy release the GIL); the

@@ -155,10 +155,10 @@ def check_values(table: Table, names, limit, what):
     ``what`` says what the limit is, for the message (e.g. "the A/D range").
     """
     for name in names:
-        x = table.columns[name]
-        lo, hi = x.min(), x.max()  # NaN propagates
+        lo, hi = table.extremes(name)  # NaN propagates
         if np.isfinite(lo) and np.isfinite(hi) and max(-lo, hi) <= limit:
             continue
+        x = table.columns[name]
         bad = ~np.isfinite(x)
         if bad.any():
             row = int(np.flatnonzero(bad)[0])
@@ -177,8 +177,8 @@ def check_times(table: Table):
         table, ["t"], MAX_ABS_TIME_S, f"beyond +-{MAX_ABS_TIME_S:g} s, no plausible time stamp"
     )
     t = table.columns["t"]
-    d = np.diff(t)
-    if np.any(d <= 0):
+    d = table.steps("t")
+    if d.size and d.min() <= 0:  # the stamps are finite here, so are their steps
         i = int(np.flatnonzero(d <= 0)[0])
         raise CampaignFormatError(
             f"{table.at(i + 1, 't')}: time must strictly increase, "
@@ -189,10 +189,11 @@ def check_times(table: Table):
 def check_counts(table: Table, qnames, counts_per_revolution):
     """Joint readings within MAX_ABS_REVOLUTIONS turns of each joint's zero."""
     for name, cpr in zip(qnames, counts_per_revolution):
-        x = table.columns[name]
         limit = MAX_ABS_REVOLUTIONS * int(cpr)
-        if max(-int(x.min()), int(x.max())) <= limit:
+        lo, hi = table.extremes(name)
+        if max(-int(lo), int(hi)) <= limit:
             continue
+        x = table.columns[name]
         over = np.abs(x) > limit
         if over.any():
             row = int(np.flatnonzero(over)[0])
@@ -209,7 +210,7 @@ def find_gaps(table: Table, factor=GAP_FACTOR) -> list:
     t = table.columns["t"]
     if t.size < 3:
         return []
-    d = np.diff(t)
+    d = table.steps("t")
     # The median of at most ~1000 evenly spread steps: enough for a threshold.
     step = float(np.median(d[:: max(1, d.size // 1000)]))
     if d.max() <= factor * step:
@@ -401,17 +402,20 @@ def check_joint_motion(
     max_other_joint_motion_counts=MAX_OTHER_JOINT_MOTION_COUNTS,
     min_test_joint_motion_counts=MIN_TEST_JOINT_MOTION_COUNTS,
 ):
-    """The joint under test moved; every other joint stayed still."""
+    """The joint under test moved; every other joint stayed still.
+
+    ``counts`` is ``table.integer_matrix(qnames)`` (counts, int64).
+    """
     t = table.columns["t"]
     for i, name in enumerate(qnames):
         col = counts[:, i]
-        lo, hi = int(col.min()), int(col.max())
+        lo, hi = (int(v) for v in table.extremes(name))
         farthest = max(hi - int(col[0]), int(col[0]) - lo)
         if i == joint - 1:
             if farthest <= min_test_joint_motion_counts:
                 raise CampaignFormatError(
                     f"{table.fname}: {table.column(name)}: joint {joint} is under test but "
-                    f"never moved (its readings span {int(col.max() - col.min())} counts, "
+                    f"never moved (its readings span {hi - lo} counts, "
                     f"expected more than {min_test_joint_motion_counts})"
                 )
             continue
@@ -474,7 +478,7 @@ def check_static_change(table: Table, accel, joint, min_static_change_m_s2):
         )
 
 
-def clipped_runs(x, run_length=SATURATION_RUN_LENGTH):
+def clipped_runs(x, run_length=SATURATION_RUN_LENGTH, extremes=None):
     """(start, stop) rows of the first run of identical samples at the
     column's extreme that looks clipped, or None.
 
@@ -484,43 +488,54 @@ def clipped_runs(x, run_length=SATURATION_RUN_LENGTH):
     steps away from it: a flat top reached and left steeply, as an A/D or
     amplifier clip looks, rather than the quantized dither of a still sensor
     or a rest at the start or end of a record.
+
+    Parameters
+    ----------
+    x : ndarray, shape (N,)
+        One column of readings (m/s^2).
+    run_length : int
+        Shortest run reported, samples.
+    extremes : (float, float), optional
+        ``(x.min(), x.max())`` when the caller has them.
     """
-    candidates = []
-    for extreme in (x.max(), x.min()):
-        at = x == extreme
-        if np.count_nonzero(at) >= run_length:
-            candidates.append((extreme, at))
-    if not candidates:
+    lo, hi = (x.min(), x.max()) if extremes is None else extremes
+    runs = []  # (extreme, start, stop) of the runs long enough, inside the record
+    for extreme in (hi, lo):
+        at = np.flatnonzero(x == extreme)
+        if at.size < run_length:
+            continue
+        breaks = np.flatnonzero(np.diff(at) != 1)
+        starts = at[np.concatenate(([0], breaks + 1))]
+        stops = at[np.concatenate((breaks, [at.size - 1]))] + 1
+        for s, e in zip(starts.tolist(), stops.tolist()):
+            if e - s >= run_length and s > 0 and e < x.size:
+                runs.append((extreme, s, e))
+    if not runs:
         return None
     steps = np.abs(np.diff(x))
     nz = steps[steps > 0]
     if nz.size == 0:
         return None
     typical = float(np.median(nz))
-    for extreme, at in candidates:
-        edges = np.diff(np.concatenate(([0], at.astype(np.int8), [0])))
-        starts = np.flatnonzero(edges == 1)
-        stops = np.flatnonzero(edges == -1)
-        for s, e in zip(starts, stops):
-            if e - s < run_length or s == 0 or e == x.size:
-                continue
-            if min(abs(x[s - 1] - extreme), abs(x[e] - extreme)) > 10.0 * typical:
-                return int(s), int(e)
+    for extreme, s, e in runs:
+        if min(abs(x[s - 1] - extreme), abs(x[e] - extreme)) > 10.0 * typical:
+            return s, e
     return None
 
 
-def saturation_notes(table: Table, accel, names, run_length=SATURATION_RUN_LENGTH):
+def saturation_notes(table: Table, names, run_length=SATURATION_RUN_LENGTH):
     """Warning messages about runs of identical samples at a column's extreme
-    value (see :func:`clipped_runs`), one a column at most."""
+    value (see :func:`clipped_runs`), one a column (m/s^2) at most."""
     notes = []
-    for k, name in enumerate(names):
-        run = clipped_runs(accel[:, k], run_length)
+    for name in names:
+        x = table.columns[name]
+        run = clipped_runs(x, run_length, table.extremes(name))
         if run is not None:
             s, e = run
             where = f"rows {s + 1}-{e}" if table.parquet else f"lines {s + 2}-{e + 1}"
             notes.append(
                 f"{table.fname}: {where}, column '{name}': {e - s} identical samples at the "
-                f"column's extreme {plain(accel[s, k])} m/s^2; the accelerometer may be "
+                f"column's extreme {plain(x[s])} m/s^2; the accelerometer may be "
                 f"saturated or clipped there"
             )
     return notes

@@ -8,18 +8,18 @@ written as ``-1.25``, ``3e-4`` or ``+7`` (spaces around a field are allowed),
 LF or CR LF line ends, blank lines only at the end. Integer columns (joint
 counts) hold integers; ``1000`` and ``1000.0`` are both accepted.
 
-Clean files are parsed by ``pyarrow.csv`` (columnar, multi-threaded); a file
-it refuses is scanned line by line to report the first bad line and column
-exactly. A Parquet file (``<test>.accel.parquet``, ``<test>.joints.parquet``)
-holds the same columns with numeric types; its messages name rows (1-based)
-instead of lines.
+Clean files are parsed by ``pyarrow.csv`` (columnar, with explicit column
+types so nothing is inferred); a file it refuses is scanned line by line to
+report the first bad line and column exactly. A Parquet file
+(``<test>.accel.parquet``, ``<test>.joints.parquet``) holds the same columns
+with numeric types; its messages name rows (1-based) instead of lines.
 """
 
 from __future__ import annotations
 
 import os
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -52,6 +52,10 @@ class Table:
         whose columns the integer entries of ``columns`` are views of.
     parquet : bool
         Whether the file is Parquet (messages name rows, not lines).
+
+    The checks ask the same summaries of a column more than once (a column's
+    extremes, the steps between time stamps): :meth:`extremes` and
+    :meth:`steps` compute each once per table.
     """
 
     fname: str
@@ -59,6 +63,23 @@ class Table:
     columns: dict
     integers: tuple = ((), None)
     parquet: bool = False
+    _summaries: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def extremes(self, name):
+        """(min, max) of column ``name`` (NaN when the column holds one),
+        as numpy scalars of the column's type."""
+        key = ("extremes", name)
+        if key not in self._summaries:
+            x = self.columns[name]
+            self._summaries[key] = (x.min(), x.max())
+        return self._summaries[key]
+
+    def steps(self, name="t"):
+        """``np.diff`` of column ``name`` (s for the time column), shape (rows - 1,)."""
+        key = ("steps", name)
+        if key not in self._summaries:
+            self._summaries[key] = np.diff(self.columns[name])
+        return self._summaries[key]
 
     def integer_matrix(self, names):
         """The integer columns ``names`` as one (rows, k) int64 array; no copy
@@ -161,9 +182,10 @@ def _integer_matrix(rows, count):
     return np.empty((count, rows), dtype=np.int64).T
 
 
-def _arrow_columns(path, header, integer_columns):
+def _arrow_columns(path, header, integer_columns, threads):
     """(columns, integer matrix) parsed by pyarrow.csv, or None if it refuses
-    the file. The integer columns are views of the matrix's columns."""
+    the file. The integer columns are views of the matrix's columns. Each
+    column's pyarrow buffers are released as soon as its numpy copy exists."""
     import pyarrow as pa
     import pyarrow.csv as pcsv
 
@@ -171,7 +193,7 @@ def _arrow_columns(path, header, integer_columns):
     try:
         table = pcsv.read_csv(
             path,
-            read_options=pcsv.ReadOptions(skip_rows=1, column_names=header),
+            read_options=pcsv.ReadOptions(skip_rows=1, column_names=header, use_threads=threads),
             parse_options=pcsv.ParseOptions(quote_char=False, ignore_empty_lines=False),
             convert_options=pcsv.ConvertOptions(
                 column_types=types,
@@ -184,13 +206,14 @@ def _arrow_columns(path, header, integer_columns):
         return None
     ints = [h for h in header if h in integer_columns]
     matrix = _integer_matrix(table.num_rows, len(ints))
+    chunked = dict(zip(header, table.columns))
+    del table  # the columns alone now hold the buffers
     out = {}
     for h in header:
         if h in integer_columns:
-            out[h] = _to_numpy(table.column(h), matrix[:, ints.index(h)])
+            out[h] = _to_numpy(chunked.pop(h), matrix[:, ints.index(h)])
         else:
-            out[h] = _to_numpy(table.column(h))
-    del table
+            out[h] = _to_numpy(chunked.pop(h))
     return out, matrix
 
 
@@ -253,7 +276,7 @@ def _scan_columns(path, fname, header, integer_columns):
     return out, matrix
 
 
-def read_csv_table(path, required, optional=(), integer_columns=()):
+def read_csv_table(path, required, optional=(), integer_columns=(), *, threads=True):
     """Read a campaign CSV file.
 
     Parameters
@@ -266,6 +289,9 @@ def read_csv_table(path, required, optional=(), integer_columns=()):
         Column names that may be present.
     integer_columns : sequence of str
         Columns that must hold integers (returned as int64).
+    threads : bool
+        Let pyarrow parse the file in several threads (False when the caller
+        reads several files at once in its own threads).
 
     Returns
     -------
@@ -286,7 +312,7 @@ def read_csv_table(path, required, optional=(), integer_columns=()):
     _check_header(header, fname, required, optional)
     if os.path.getsize(path) <= header_bytes:
         raise CampaignFormatError(f"{fname}: no data rows after the header")
-    parsed = _arrow_columns(path, header, set(integer_columns))
+    parsed = _arrow_columns(path, header, set(integer_columns), threads)
     if parsed is None:
         parsed = _scan_columns(path, fname, header, set(integer_columns))
     columns, matrix = parsed
@@ -356,9 +382,9 @@ def read_parquet_table(path, required, optional=(), integer_columns=()):
     return Table(fname=fname, header=header, columns=columns, integers=(ints, matrix), parquet=True)
 
 
-def read_table(folder, stem, required, optional=(), integer_columns=()):
+def read_table(folder, stem, required, optional=(), integer_columns=(), *, threads=True):
     """Read ``<stem>.csv`` or ``<stem>.parquet`` from ``folder`` (one of the
-    two must exist, not both)."""
+    two must exist, not both); ``threads`` as :func:`read_csv_table`."""
     csv = os.path.join(folder, f"{stem}.csv")
     parquet = os.path.join(folder, f"{stem}.parquet")
     if os.path.exists(parquet):
@@ -367,4 +393,4 @@ def read_table(folder, stem, required, optional=(), integer_columns=()):
                 f"{stem}.csv and {stem}.parquet: both exist in {folder}; keep one"
             )
         return read_parquet_table(parquet, required, optional, integer_columns)
-    return read_csv_table(csv, required, optional, integer_columns)
+    return read_csv_table(csv, required, optional, integer_columns, threads=threads)
