@@ -229,9 +229,27 @@ def _check_options(options):
     return {**CHECK_DEFAULTS, **options}
 
 
-def _read_test(folder, name, joint, kind, robot, sensor, options, threads=True):
-    """:func:`read_test` without issuing warnings (safe in threads);
-    ``threads`` lets pyarrow parse each file in several threads.
+def _joint_names(robot):
+    return [f"q{i}" for i in range(1, robot.joints + 1)]
+
+
+def _read_accel(folder, name, threads=True):
+    """The Table of ``<name>.accel.csv`` (or ``.parquet``)."""
+    return read_table(
+        folder, f"{name}.accel", ACCEL_COLUMNS, ACCEL_OPTIONAL_COLUMNS, threads=threads
+    )
+
+
+def _read_joints(folder, name, robot, threads=True):
+    """The Table of ``<name>.joints.csv`` (or ``.parquet``), counts as int64."""
+    qnames = _joint_names(robot)
+    return read_table(
+        folder, f"{name}.joints", ["t"] + qnames, integer_columns=qnames, threads=threads
+    )
+
+
+def _read_test(folder, name, joint, kind, robot, sensor, options):
+    """:func:`read_test` without issuing warnings.
 
     Returns
     -------
@@ -239,14 +257,21 @@ def _read_test(folder, name, joint, kind, robot, sensor, options, threads=True):
         The record and the warning messages (clipped samples, usable gaps).
     """
     opt = _check_options(options)
-    n = robot.joints
-    qnames = [f"q{i}" for i in range(1, n + 1)]
-    acc = read_table(
-        folder, f"{name}.accel", ACCEL_COLUMNS, ACCEL_OPTIONAL_COLUMNS, threads=threads
-    )
-    jt = read_table(
-        folder, f"{name}.joints", ["t"] + qnames, integer_columns=qnames, threads=threads
-    )
+    acc = _read_accel(folder, name)
+    jt = _read_joints(folder, name, robot)
+    return _check_test(acc, jt, TestEntry(name, joint, kind), robot, sensor, opt)
+
+
+def _check_test(acc, jt, entry, robot, sensor, opt):
+    """Check one test's two Tables (refusals raise) and make its record.
+
+    Returns
+    -------
+    (TestRecord, list of str)
+        The record and the warning messages (clipped samples, usable gaps).
+    """
+    name, joint, kind = entry.name, entry.joint, entry.kind
+    qnames = _joint_names(robot)
     checks.check_times(acc)
     checks.check_times(jt)
     limit, what = checks.finite_limit(None if sensor is None else sensor.range_m_s2)
@@ -492,6 +517,60 @@ def read_campaign_header(folder) -> CampaignHeader:
     return CampaignHeader(robot=robot, sensor=sensor, tests=tests, raw=doc)
 
 
+def _data_file_size(folder, stem):
+    """Bytes of ``<stem>.csv`` or ``<stem>.parquet`` (0 if neither exists)."""
+    for ext in (".parquet", ".csv"):
+        path = os.path.join(folder, stem + ext)
+        if os.path.isfile(path):
+            return os.path.getsize(path)
+    return 0
+
+
+def _read_tests(folder, header, opt):
+    """(TestRecord, warning messages) of every test of ``header``, in order.
+
+    The data files are parsed in parallel threads (pyarrow and numpy release
+    the GIL), the largest first so that the threads finish together, each
+    file by one pyarrow thread; each test is checked once both its files are
+    read. The first refusal in file order is raised (within a test, the
+    triad's file before the joints' file, as :func:`read_test` reads them).
+    """
+    robot, sensor = header.robot, header.sensor
+    workers = max(1, min(READ_THREADS, os.cpu_count() or 1, 2 * len(header.tests)))
+    if workers == 1:
+        return [
+            _check_test(
+                _read_accel(folder, e.name),
+                _read_joints(folder, e.name, robot),
+                e,
+                robot,
+                sensor,
+                opt,
+            )
+            for e in header.tests
+        ]
+    jobs = [(e.name, "accel") for e in header.tests] + [(e.name, "joints") for e in header.tests]
+    jobs = list(dict.fromkeys(jobs))  # a test named twice is read once
+    jobs.sort(key=lambda job: -_data_file_size(folder, f"{job[0]}.{job[1]}"))
+
+    def read(job):
+        if job[1] == "accel":
+            return _read_accel(folder, job[0], threads=False)
+        return _read_joints(folder, job[0], robot, threads=False)
+
+    def check(entry, tables):
+        acc = tables[(entry.name, "accel")].result()
+        jt = tables[(entry.name, "joints")].result()
+        return _check_test(acc, jt, entry, robot, sensor, opt)
+
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        # Every read is queued before any check: a check waits only on reads
+        # already running in other threads.
+        tables = {job: pool.submit(read, job) for job in jobs}
+        checked = [pool.submit(check, e, tables) for e in header.tests]
+        return [f.result() for f in checked]
+
+
 def read_campaign(folder, *, read_truth=True, **test_checks):
     """Read a campaign folder of format ``triadcal-campaign/1``.
 
@@ -517,27 +596,9 @@ def read_campaign(folder, *, read_truth=True, **test_checks):
         On any departure from the format (``truth.yaml`` included); the
         message names file, line and/or column and what was expected.
     """
-    _check_options(test_checks)
+    opt = _check_options(test_checks)
     header = read_campaign_header(folder)
-
-    def read(entry):
-        return _read_test(
-            folder,
-            entry.name,
-            entry.joint,
-            entry.kind,
-            header.robot,
-            header.sensor,
-            test_checks,
-            threads=workers == 1,
-        )
-
-    # Tests in parallel threads (pyarrow and numpy release the GIL); the
-    # first refusal in file order is raised and the warnings keep that order.
-    workers = max(1, min(READ_THREADS, os.cpu_count() or 1, len(header.tests)))
-    with ThreadPoolExecutor(max_workers=workers) as pool:
-        futures = [pool.submit(read, e) for e in header.tests]
-        results = [f.result() for f in futures]
+    results = _read_tests(folder, header, opt)
     tests = []
     for record, notes in results:
         for note in notes:
