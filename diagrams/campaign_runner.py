@@ -22,7 +22,7 @@ import numpy as np
 
 from diagrams.calibration_rig import RigOptions, make_calibration_rig, simulate_rig
 from diagrams.motion_plans import JointMotion, dynamic_motion, static_motion
-from diagrams.scenario import Scenario, ScenarioError
+from diagrams.scenario import Scenario, ScenarioError, check_reference
 from formats.atomic import check_output_folder, install_folder, temporary_folder_beside
 from formats.campaign import (
     RobotInfo,
@@ -34,7 +34,7 @@ from formats.campaign import (
 from formats.dh_model import load_model
 from formats.truth import TRUTH_FILE, Truth, TruthJoint, write_truth
 from kinematics.lines import joint_lines_in_s0
-from kinematics.sarcos import COUNTS_PER_REVOLUTION, reference_counts, true_robot
+from kinematics.sarcos import COUNTS_PER_REVOLUTION, nominal_model, reference_counts, true_robot
 from systems.arm_plant import STANDARD_GRAVITY_M_S2, build_arm_plant
 from systems.hydraulic_servo_params import HydraulicServoParams, servo_params_for_inertia
 from systems.triaxial_accelerometer import sensor_frame_rotation
@@ -79,11 +79,17 @@ class PlannedTest:
 
 def scenario_true_model(scenario: Scenario):
     """The simulated true robot of ``scenario`` (DHModel), each joint with the
-    counts per revolution of its sensor."""
+    counts per revolution of its sensor: ``true_model_file``, or the
+    Sarcos-like arm with a handle of ``handle_length_m`` (m) and errors drawn
+    with ``true_robot_seed`` (a ``kinematics.sarcos.SarcosArm``)."""
     if scenario.true_model_file:
         model = load_model(scenario.true_model_file)
     else:
-        model = true_robot(scenario.true_robot_seed, scenario.true_robot_errors)
+        model = true_robot(
+            scenario.true_robot_seed,
+            scenario.true_robot_errors,
+            nominal_model(scenario.handle_length_m),
+        )
     cpr = scenario.joint_sensors.counts_per_revolution
     if len(cpr) != model.n:
         raise ScenarioError(
@@ -95,11 +101,19 @@ def scenario_true_model(scenario: Scenario):
     return dataclasses.replace(model, joints=joints)
 
 
-def scenario_reference_counts(model) -> np.ndarray:
+def scenario_reference_counts(scenario: Scenario, model) -> np.ndarray:
     """q_ref in counts (int64, (n,)) at the model's counts per revolution:
-    ``kinematics.sarcos.reference_counts`` rescaled from its resolution."""
-    scale = model.counts_per_revolution / COUNTS_PER_REVOLUTION
-    return np.rint(reference_counts() * scale).astype(np.int64)
+    the scenario's ``q_ref_deg`` rounded to the nearest count, or when it
+    is empty ``kinematics.sarcos.reference_counts`` rescaled from its
+    resolution. Raises ``ScenarioError`` naming ``q_ref_deg`` for angles
+    outside ``model``'s joint ranges."""
+    q_deg = scenario.reference_degrees()
+    if q_deg is None:
+        scale = model.counts_per_revolution / COUNTS_PER_REVOLUTION
+        return np.rint(reference_counts() * scale).astype(np.int64)
+    check_reference(scenario, model.ranges)
+    cpr = np.asarray(model.counts_per_revolution, dtype=float)
+    return np.rint(np.asarray(q_deg, dtype=float) / 360.0 * cpr).astype(np.int64)
 
 
 def start_configuration(model, counts) -> np.ndarray:
@@ -196,7 +210,7 @@ def _run_test(args):
     scenario, name, joints, servo_params, folder = args[:5]
     meshcat = args[5] if len(args) > 5 else None
     model = scenario_true_model(scenario)
-    q_start = start_configuration(model, scenario_reference_counts(model))
+    q_start = start_configuration(model, scenario_reference_counts(scenario, model))
     spec = next(s for s in plan_tests(scenario, model, q_start, joints) if s.name == name)
     triad = scenario.triad_params()
     preset = scenario.triad
@@ -300,7 +314,7 @@ def run_campaign(
     out_dir = os.path.abspath(out_dir)
     check_output_folder(out_dir, force)
     model = scenario_true_model(scenario)
-    ref = scenario_reference_counts(model)
+    ref = scenario_reference_counts(scenario, model)
     q_start = start_configuration(model, ref)
     specs = plan_tests(scenario, model, q_start, joints)
     servo_params = servo_params_for_campaign(model, q_start, specs, scenario.plant_time_step_s)
@@ -356,6 +370,7 @@ def run_campaign(
                     "seed": int(scenario.seed),
                     "true_robot": model.name,
                     "triad_preset": scenario.triad_label(),
+                    **scenario.simulation_record(),
                 }
             },
         )

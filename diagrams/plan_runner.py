@@ -160,6 +160,11 @@ def _planned_tests(scenario, model, plan_dir, joints):
             f"{plan_dir}: robot.counts_per_revolution {robot.counts_per_revolution.tolist()} "
             f"differs from the simulated encoders' {model.counts_per_revolution.tolist()}"
         )
+    if scenario.reference_degrees() is not None:
+        raise ScenarioError(
+            f"{plan_dir}: the plan gives q_ref; the scenario's q_ref_deg would be ignored "
+            "(leave it empty to rehearse a plan)"
+        )
     ref = np.asarray(robot.reference_counts, dtype=np.int64)
     q_start = start_configuration(model, ref)
     q_ref = 2 * np.pi * ref / model.counts_per_revolution
@@ -261,6 +266,7 @@ def run_plan(
             "true_robot": model.name,
             "triad_preset": scenario.triad_label(),
             "plan": os.path.basename(os.path.normpath(os.fspath(plan_dir))),
+            **scenario.simulation_record(),
         }
         entries = [TestEntry(e.name, e.joint, e.kind) for e in tests]
         write_campaign_yaml(tmp, header.robot, header.sensor, entries, extra)

@@ -24,7 +24,13 @@ from dataclasses import dataclass, field
 from pydrake.common.yaml import yaml_load_typed
 
 from diagrams.motion_plans import DynamicTestConfig, StaticTestConfig
-from kinematics.sarcos import COUNTS_PER_REVOLUTION, REFERENCE_COUNTS, DHErrors
+from kinematics.sarcos import (
+    COUNTS_PER_REVOLUTION,
+    HANDLE_LENGTH_M,
+    REFERENCE_COUNTS,
+    DHErrors,
+    nominal_model,
+)
 from systems.ad_sampler import ADSamplerParams, triad_ad_params
 from systems.joint_sensor_quantizer import JointSensorParams
 from systems.triaxial_accelerometer_params import PRESETS, TriadParams, TriadPreset
@@ -57,6 +63,18 @@ class Scenario:
     true_robot_errors: DHErrors = field(default_factory=DHErrors)
     # ... or, when not empty, this DH model file (format triadcal-dh/1) instead.
     true_model_file: str = ""
+    # Handle length (m): the flange-to-triad distance along x7 of the
+    # Sarcos-like arm, in both the true robot (before its tool errors) and
+    # the nominal model its campaign is identified against; the simulated
+    # handle's mass scales with it (systems.arm_plant.handle_mass_kg). The
+    # paper's is 0.5 m (Canepa et al., Section 3.1). Must stay 0.5 with a
+    # true_model_file, whose tool transform is the handle.
+    handle_length_m: float = HANDLE_LENGTH_M
+    # q_ref, where every test starts: one angle per joint (deg, from the
+    # joint's zero), each within the true robot's joint range, rounded to the
+    # nearest encoder count; empty or null: the shipped arm's
+    # (kinematics.sarcos.reference_counts, rescaled to joint_sensors).
+    q_ref_deg: list[float] | None = None
     # The triad: a preset instance (YAML: {preset: qa700, instance_seed: 0};
     # presets in systems.triaxial_accelerometer_params.PRESETS, qa700-paper
     # the paper's own triad; dynamic tests add the paper's vibration to every
@@ -91,6 +109,19 @@ class Scenario:
     seed: int = 0
     # Joints to test (1-based); empty: all.
     joints: list[int] = field(default_factory=list)
+
+    def reference_degrees(self) -> list[float] | None:
+        """q_ref in deg (one per joint), or None for the shipped arm's."""
+        return list(self.q_ref_deg) if self.q_ref_deg else None
+
+    def simulation_record(self) -> dict:
+        """What an identification must know of the simulated arm beyond the
+        true robot's name, for campaign.yaml's ``simulation`` block: the
+        handle length (m), only when it is not the paper's (so a campaign of
+        the shipped arm reads as before)."""
+        if self.handle_length_m == HANDLE_LENGTH_M:
+            return {}
+        return {"handle_length_m": float(self.handle_length_m)}
 
     def triad_params(self) -> TriadParams:
         """The triad's parameters, before any per-test vibration."""
@@ -183,6 +214,44 @@ def check_scenario(scenario: Scenario, source: str = "scenario") -> None:
             f"{source}: joint_sensors.zero_angle must be 0 (the true robot's joint offsets "
             "place each sensor's zero)"
         )
+    check_handle(scenario, source)
+    if not scenario.true_model_file:
+        check_reference(scenario, nominal_model().ranges, source)
+
+
+def check_handle(scenario: Scenario, source: str = "scenario") -> None:
+    """Raise ``ScenarioError`` naming ``source`` and ``handle_length_m`` for a
+    length that is not positive and finite, or not the default with a
+    ``true_model_file`` (whose tool transform is the handle)."""
+    length = scenario.handle_length_m
+    if not (isinstance(length, (int, float)) and math.isfinite(length) and length > 0.0):
+        raise ScenarioError(
+            f"{source}: handle_length_m must be a positive length (m), got {length!r}"
+        )
+    if scenario.true_model_file and length != HANDLE_LENGTH_M:
+        raise ScenarioError(
+            f"{source}: handle_length_m ({length}) applies to the shipped Sarcos-like arm; with "
+            f"true_model_file the model's tool transform is the handle (leave handle_length_m "
+            f"at {HANDLE_LENGTH_M})"
+        )
+
+
+def check_reference(scenario: Scenario, ranges, source: str = "scenario") -> None:
+    """Raise ``ScenarioError`` naming ``source`` and ``q_ref_deg`` unless it is
+    empty or holds one finite angle (deg) per joint within ``ranges``
+    ((min, max) rad per joint, the true robot's joint ranges)."""
+    q_deg = scenario.reference_degrees()
+    if q_deg is None:
+        return
+    if len(q_deg) != len(ranges):
+        raise ScenarioError(f"{source}: q_ref_deg has {len(q_deg)} angles for {len(ranges)} joints")
+    for i, (q, (lo, hi)) in enumerate(zip(q_deg, ranges), start=1):
+        lo_deg, hi_deg = math.degrees(lo), math.degrees(hi)
+        if not (math.isfinite(q) and lo_deg <= q <= hi_deg):
+            raise ScenarioError(
+                f"{source}: q_ref_deg[{i - 1}] (joint {i}) is {q!r} deg, outside the joint's "
+                f"range [{lo_deg:.1f}, {hi_deg:.1f}] deg"
+            )
 
 
 def with_overrides(scenario: Scenario, **changes) -> Scenario:

@@ -33,7 +33,7 @@ from identification.triad_calibration import corrected_campaign, triad_correctio
 from identification.validation import ValidationResult, validate
 from kinematics.dh import DHModel
 from kinematics.lines import Line
-from kinematics.sarcos import nominal_model
+from kinematics.sarcos import HANDLE_LENGTH_M, nominal_model
 from kinematics.transforms import angle_between
 from kinematics.urdf import model_to_urdf
 
@@ -80,7 +80,8 @@ def shipped_nominal(campaign) -> DHModel:
     campaign.yaml; its ``true_robot`` names a seeded true robot of the
     shipped model (``kinematics.sarcos.true_robot``: ``sarcos-like-true-seed<N>``).
     Any other campaign (a real arm's, a synthetic one) must be given its
-    nominal model.
+    nominal model. The nominal's handle is the block's ``handle_length_m``
+    (m) when present (:func:`simulated_handle_length`).
 
     Raises
     ------
@@ -92,13 +93,31 @@ def shipped_nominal(campaign) -> DHModel:
     true_robot = simulation.get("true_robot") if isinstance(simulation, dict) else None
     prefix = f"{nominal.name}-true-seed"
     if isinstance(true_robot, str) and true_robot.startswith(prefix):
-        return nominal
+        return nominal_model(simulated_handle_length(campaign, simulation))
     raise ValueError(
         f"{os.path.join(campaign.path, 'campaign.yaml')}: no 'simulation: true_robot: "
         f"{prefix}<N>' entry, so this is not a campaign simulated on the shipped "
         f"{nominal.name!r} arm; give the arm's nominal DH model (--nominal model.yaml, "
         f"format triadcal-dh/1)"
     )
+
+
+def simulated_handle_length(campaign, simulation: dict) -> float:
+    """The handle length (m) a simulated campaign's ``simulation`` block
+    records (``handle_length_m``), the paper's 0.5 m when absent.
+
+    Raises
+    ------
+    ValueError
+        Naming campaign.yaml, for a value that is not a positive length.
+    """
+    length = simulation.get("handle_length_m", HANDLE_LENGTH_M)
+    if isinstance(length, bool) or not isinstance(length, (int, float)) or not length > 0:
+        raise ValueError(
+            f"{os.path.join(campaign.path, 'campaign.yaml')}: simulation: handle_length_m must "
+            f"be a positive length in m, got {length!r}"
+        )
+    return float(length)
 
 
 def truth_model(campaign, nominal) -> DHModel:

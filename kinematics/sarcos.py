@@ -11,6 +11,7 @@ gravity).
 """
 
 import dataclasses
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,10 +38,10 @@ _NOMINAL_TABLE = (
 )
 
 # Flange (frame 7) to sensor frame S: the 0.5 m handle (Canepa et al., Section
-# 3.1) sticks out perpendicular to the roll axis, so the triad is 0.5 m from
-# axis 7; the triad's axes are turned to a generic attitude (ASSUMPTION).
+# 3.1) sticks out perpendicular to the roll axis (along x7), so the triad is
+# the handle's length from axis 7; the triad's axes are turned to a generic
+# attitude (ASSUMPTION).
 HANDLE_LENGTH_M = 0.5
-_TOOL = trans(HANDLE_LENGTH_M, 0.0, 0.0) @ rot_z(30.0 * _DEG) @ rot_x(20.0 * _DEG)
 
 # Frame 0 in the world: z0 (joint 1) horizontal along world x, 1 m above the
 # floor (ASSUMPTION). Gravity is along world -z.
@@ -55,8 +56,34 @@ _REFERENCE_DEG = (-43.0, -50.0, 89.0, 5.0, 25.0, 38.0, -24.0)
 REFERENCE_COUNTS = tuple(int(round(q / 360.0 * COUNTS_PER_REVOLUTION)) for q in _REFERENCE_DEG)
 
 
-def nominal_model() -> DHModel:
-    """The Sarcos-like nominal model (standard DH, all numbers assumptions)."""
+@dataclass(frozen=True)
+class SarcosArm(DHModel):
+    """A DH model of the Sarcos-like arm that also knows its handle.
+
+    handle_length_m: nominal flange-to-triad distance (m) along x7, the
+    handle's design length; the tool transform holds the actual one (with a
+    true robot's machining errors). The simulated plant sizes the handle's
+    mass from it (``systems.arm_plant.handle_mass_kg``).
+    """
+
+    handle_length_m: float = HANDLE_LENGTH_M
+
+
+def tool_transform(handle_length_m: float = HANDLE_LENGTH_M) -> np.ndarray:
+    """T_7S (4x4): the triad ``handle_length_m`` (m) along x7 from the
+    flange, its axes turned to the shipped arm's attitude."""
+    return trans(float(handle_length_m), 0.0, 0.0) @ rot_z(30.0 * _DEG) @ rot_x(20.0 * _DEG)
+
+
+def nominal_model(handle_length_m: float = HANDLE_LENGTH_M) -> SarcosArm:
+    """The Sarcos-like nominal model (standard DH, all numbers assumptions).
+
+    handle_length_m: flange-to-triad distance (m); the paper's 0.5 m
+    (Canepa et al., Section 3.1) by default. Raises ``ValueError`` unless
+    it is positive and finite.
+    """
+    if not (math.isfinite(handle_length_m) and handle_length_m > 0.0):
+        raise ValueError(f"handle_length_m must be positive, got {handle_length_m!r}")
     joints = tuple(
         DHJoint(
             a=a,
@@ -68,7 +95,13 @@ def nominal_model() -> DHModel:
         )
         for a, alpha, d, (lo, hi) in _NOMINAL_TABLE
     )
-    return DHModel(name="sarcos-like", joints=joints, tool=_TOOL, base=_BASE)
+    return SarcosArm(
+        name="sarcos-like",
+        joints=joints,
+        tool=tool_transform(handle_length_m),
+        base=_BASE,
+        handle_length_m=float(handle_length_m),
+    )
 
 
 def reference_counts() -> np.ndarray:

@@ -10,7 +10,8 @@ transform T_W0. Gravity is along world -z.
 Mass properties are ASSUMPTIONS for a human-sized hydraulic arm (no data for
 the Sarcos Dextrous Arm was found), except the handle and triad weights,
 which are the paper's (Canepa et al., Section 3.1: sensor 6.55 N, handle
-7.38 N).
+7.38 N for its 0.5 m handle; a handle of another length weighs in
+proportion, see ``handle_mass_kg``).
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from pydrake.multibody.tree import (
 )
 
 from kinematics.dh import DHModel
+from kinematics.sarcos import HANDLE_LENGTH_M, SarcosArm
 from kinematics.transforms import dh_link_offset, inverse_transform, rot_z
 
 STANDARD_GRAVITY_M_S2 = 9.80665
@@ -46,7 +48,8 @@ LINK_MASSES_KG = (4.0, 3.0, 8.0, 3.0, 5.0, 1.5, 1.0)
 # (ASSUMPTIONS).
 LINK_RADIUS_M = 0.06
 MIN_LINK_LENGTH_M = 0.12
-# Weights from Canepa et al., Section 3.1, divided by standard gravity.
+# Weights from Canepa et al., Section 3.1, divided by standard gravity; the
+# handle's is that of its 0.5 m handle (kinematics.sarcos.HANDLE_LENGTH_M).
 TRIAD_MASS_KG = 6.55 / STANDARD_GRAVITY_M_S2
 HANDLE_MASS_KG = 7.38 / STANDARD_GRAVITY_M_S2
 # Triad block edge (m), ASSUMPTION; handle radius (m), ASSUMPTION.
@@ -73,6 +76,26 @@ class ArmPlant:
     triad_body: RigidBody
     sensor_frame: Frame
     frame0: Frame
+
+
+def handle_mass_kg(handle_length_m: float = HANDLE_LENGTH_M) -> float:
+    """Mass (kg) of a handle ``handle_length_m`` (m) long.
+
+    ASSUMPTION: a uniform rod of the paper's handle cross-section and
+    material, so its mass is the paper's 7.38 N (``HANDLE_MASS_KG``, for
+    ``HANDLE_LENGTH_M``) in proportion to the length. The rod's inertia
+    follows from its geometry in ``build_arm_plant`` (a solid cylinder from
+    the flange to the triad).
+    """
+    return HANDLE_MASS_KG * float(handle_length_m) / HANDLE_LENGTH_M
+
+
+def model_handle_mass_kg(model: DHModel) -> float:
+    """The handle's mass (kg) for ``model``: from its nominal handle length
+    when it is a ``kinematics.sarcos.SarcosArm``, else the paper's handle."""
+    if isinstance(model, SarcosArm):
+        return handle_mass_kg(model.handle_length_m)
+    return HANDLE_MASS_KG
 
 
 def _rigid(T) -> RigidTransform:
@@ -131,6 +154,8 @@ def build_arm_plant(
     with_scene_graph: also add a SceneGraph and visual geometry (cylinders
     for the links and the handle, a box for the triad), to watch the arm in
     Meshcat; a plant without them is cheaper to simulate.
+    The handle is a solid cylinder from the flange to the triad (S) of
+    ``model_handle_mass_kg(model)``.
     """
     if model is None:
         raise ValueError("build_arm_plant needs a DHModel")
@@ -180,7 +205,9 @@ def build_arm_plant(
     tool = model.tool_matrix
     handle = plant.AddRigidBody(
         "handle",
-        _cylinder_between(HANDLE_MASS_KG, HANDLE_RADIUS_M, np.zeros(3), tool[:3, 3], 0.01),
+        _cylinder_between(
+            model_handle_mass_kg(model), HANDLE_RADIUS_M, np.zeros(3), tool[:3, 3], 0.01
+        ),
     )
     plant.WeldFrames(links[-1].body_frame(), handle.body_frame(), RigidTransform())
     triad = plant.AddRigidBody(

@@ -28,7 +28,7 @@ from systems.triaxial_accelerometer_params import ideal
 def _simulate(joint, kind, triad_params, scenario=None):
     scenario = scenario or load_scenario("quick")
     model = scenario_true_model(scenario)
-    q_start = start_configuration(model, scenario_reference_counts(model))
+    q_start = start_configuration(model, scenario_reference_counts(scenario, model))
     specs = plan_tests(scenario, model, q_start, [joint])
     spec = next(s for s in specs if s.kind == kind)
     servo = servo_params_for_campaign(model, q_start, specs, scenario.plant_time_step_s)
@@ -155,7 +155,7 @@ def test_held_joints_deflect_by_the_missing_coupling_torque_over_the_servo_stiff
     stiffness, lagging by the position loop."""
     scenario = load_scenario("quick-hard")
     model = scenario_true_model(scenario)
-    q_start = start_configuration(model, scenario_reference_counts(model))
+    q_start = start_configuration(model, scenario_reference_counts(scenario, model))
     specs = plan_tests(scenario, model, q_start, [2])
     spec = next(s for s in specs if s.kind == "dynamic")
     servo = servo_params_for_campaign(model, q_start, specs, scenario.plant_time_step_s)

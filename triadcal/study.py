@@ -35,6 +35,7 @@ import time
 import traceback
 from dataclasses import dataclass
 
+from diagrams.scenario import Scenario
 from formats.atomic import write_text_atomic
 from triadcal.study_results import (
     failed_trials,
@@ -218,7 +219,10 @@ def prepare_study_folder(out_dir: str, spec: StudySpec) -> None:
         if old.get("format") != STUDY_FORMAT:
             raise StudyFolderError(f"{path}: format {old.get('format')!r}, not {STUDY_FORMAT}")
         for part in ("arguments", "scenario"):
-            diff = _first_difference(old.get(part), stored[part])
+            before = old.get(part)
+            if part == "scenario" and isinstance(before, dict):
+                before = _with_new_scenario_keys(before)
+            diff = _first_difference(before, stored[part])
             if diff is not None:
                 raise StudyFolderError(
                     f"{out_dir} holds a study with other {part}: {diff}; rerun with the "
@@ -232,6 +236,14 @@ def prepare_study_folder(out_dir: str, spec: StudySpec) -> None:
             raise StudyFolderError(f"{out_dir} is not empty and holds no {STUDY_FILE}")
     os.makedirs(out_dir, exist_ok=True)
     write_text_atomic(path, json.dumps(stored, indent=2, sort_keys=True) + "\n")
+
+
+def _with_new_scenario_keys(stored: dict) -> dict:
+    """A stored scenario with the ``Scenario`` fields added since it was
+    stored at their defaults, so a study begun before a key existed resumes
+    when that key is at its default."""
+    defaults = json.loads(scenario_json(Scenario()))
+    return {**{k: v for k, v in defaults.items() if k not in stored}, **stored}
 
 
 def _first_difference(old, new, prefix="") -> str | None:

@@ -1,0 +1,263 @@
+"""The scenario keys handle_length_m and q_ref_deg: what they change in the
+true robot, the nominal model, the plant and the campaign, and how bad
+values are refused (no long simulation)."""
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+import yaml
+
+from diagrams.campaign_runner import (
+    run_campaign,
+    scenario_reference_counts,
+    scenario_true_model,
+)
+from diagrams.scenario import Scenario, ScenarioError, check_scenario, load_scenario
+from formats.campaign import EXACT_PRECISION, write_campaign
+from identification.calibrate import calibrate
+from identification.synthetic import SyntheticProtocol, synthetic_campaign
+from kinematics.sarcos import (
+    COUNTS_PER_REVOLUTION,
+    REFERENCE_COUNTS,
+    nominal_model,
+    reference_counts,
+)
+from systems.arm_plant import build_arm_plant, sensor_pose_in_frame0
+from triadcal.study import StudyFolderError, prepare_study_folder
+from triadcal.study_spec import StudySpec, StudySpecError, plan_trials
+
+# The paper's handle: 0.5 m, 7.38 N (Canepa et al., Section 3.1).
+PAPER_HANDLE_M = 0.5
+PAPER_HANDLE_N = 7.38
+G = 9.80665
+
+
+def _dh(theta, d, a, alpha):
+    """One standard DH link transform, written out here (not the project's)."""
+    ct, st, ca, sa = np.cos(theta), np.sin(theta), np.cos(alpha), np.sin(alpha)
+    return np.array(
+        [
+            [ct, -st * ca, st * sa, a * ct],
+            [st, ct * ca, -ct * sa, a * st],
+            [0.0, sa, ca, d],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
+
+
+def _flange(model, q):
+    """T_07 by hand from the model's DH table."""
+    T = np.eye(4)
+    for j, qi in zip(model.joints, q):
+        T = T @ _dh(j.theta_offset + qi, j.d, j.a, j.alpha)
+    return T
+
+
+def test_the_end_point_moves_by_the_length_difference_along_the_handle():
+    """The handle sticks out along x7: the triad of a 0.9 m handle sits 0.4 m
+    further along the flange's x axis than that of the paper's 0.5 m."""
+    short, long = nominal_model(), nominal_model(0.9)
+    assert short.handle_length_m == PAPER_HANDLE_M and long.handle_length_m == 0.9
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        q = rng.uniform(short.ranges[:, 0], short.ranges[:, 1])
+        x7 = _flange(short, q)[:3, 0]
+        moved = long.forward_kinematics(q)[:3, 3] - short.forward_kinematics(q)[:3, 3]
+        np.testing.assert_allclose(moved, 0.4 * x7, atol=1e-12)
+        # The triad's attitude does not depend on the handle.
+        np.testing.assert_allclose(
+            long.forward_kinematics(q)[:3, :3], short.forward_kinematics(q)[:3, :3], atol=1e-12
+        )
+
+
+def test_the_true_robot_has_the_same_errors_on_a_longer_handle():
+    base = load_scenario("quick")
+    short = scenario_true_model(base)
+    long = scenario_true_model(dataclasses.replace(base, handle_length_m=0.9))
+    assert long.joints == short.joints and long.name == short.name
+    np.testing.assert_allclose(long.tool_matrix[:3, :3], short.tool_matrix[:3, :3], atol=0)
+    np.testing.assert_allclose(
+        long.tool_matrix[:3, 3] - short.tool_matrix[:3, 3], [0.4, 0.0, 0.0], atol=1e-15
+    )
+    # The default scenario's true robot is the one drawn on the paper's handle.
+    assert short.handle_length_m == PAPER_HANDLE_M
+
+
+@pytest.mark.parametrize("length", [0.4, 0.5, 0.9])
+def test_the_plant_handle_weighs_in_proportion_and_puts_the_triad_at_the_tool(length):
+    model = nominal_model(length)
+    arm = build_arm_plant(None, model, with_scene_graph=False)
+    context = arm.plant.CreateDefaultContext()
+    handle = arm.plant.GetBodyByName("handle")
+    mass = handle.default_mass()
+    assert mass == pytest.approx(PAPER_HANDLE_N / G * length / PAPER_HANDLE_M, rel=1e-12)
+    q = model.ranges.mean(axis=1) + 0.1
+    # Drake's pose of the triad body against the hand-written DH chain.
+    np.testing.assert_allclose(
+        sensor_pose_in_frame0(arm, context, q), _flange(model, q) @ model.tool_matrix, atol=1e-12
+    )
+
+
+def test_q_ref_deg_gives_the_start_counts():
+    scenario = load_scenario("quick")
+    model = scenario_true_model(scenario)
+    np.testing.assert_array_equal(scenario_reference_counts(scenario, model), reference_counts())
+    q_deg = [-40.0, -45.5, 80.0, 10.0, 20.0, 30.0, -20.0]
+    moved = dataclasses.replace(scenario, q_ref_deg=q_deg)
+    check_scenario(moved)
+    expected = [round(q / 360.0 * COUNTS_PER_REVOLUTION) for q in q_deg]
+    np.testing.assert_array_equal(scenario_reference_counts(moved, model), expected)
+    # An empty list is the shipped q_ref.
+    empty = dataclasses.replace(scenario, q_ref_deg=[])
+    np.testing.assert_array_equal(scenario_reference_counts(empty, model), REFERENCE_COUNTS)
+
+
+@pytest.mark.parametrize(
+    "q_deg, match",
+    [
+        ([0.0] * 6, r"q_ref_deg has 6 angles for 7 joints"),
+        ([0.0, 0.0, 0.0, -30.0, 0.0, 0.0, 0.0], r"q_ref_deg\[3\] \(joint 4\).*-30.0 deg.*-10.0"),
+        ([0.0, 0.0, 0.0, 5.0, 0.0, float("nan"), 0.0], r"q_ref_deg\[5\] \(joint 6\)"),
+    ],
+)
+def test_bad_q_ref_is_a_scenario_error_naming_the_key_and_the_file(tmp_path, q_deg, match):
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump({"name": "bad", "q_ref_deg": q_deg}))
+    with pytest.raises(ScenarioError, match=match) as info:
+        load_scenario(str(path))
+    assert str(path) in str(info.value)
+
+
+@pytest.mark.parametrize("length", [0.0, -0.4, float("inf")])
+def test_bad_handle_length_is_a_scenario_error(tmp_path, length):
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump({"name": "bad", "handle_length_m": length}))
+    with pytest.raises(ScenarioError, match=r"bad\.yaml: handle_length_m must be a positive"):
+        load_scenario(str(path))
+
+
+def test_a_handle_length_with_a_true_model_file_is_refused():
+    scenario = Scenario(true_model_file="arm.yaml", handle_length_m=0.9)
+    with pytest.raises(ScenarioError, match="handle_length_m.*true_model_file"):
+        check_scenario(scenario, "s.yaml")
+
+
+def test_vary_and_set_take_both_keys():
+    spec = StudySpec(
+        scenario="quick",
+        trials=2,
+        methods=["direct"],
+        set={"q_ref_deg": "[-40, -45, 80, 10, 20, 30, -20]"},
+        vary={"handle_length_m": ["0.4", "0.9"]},
+    )
+    tasks = plan_trials(spec)
+    assert [t.design["handle_length_m"] for t in tasks] == [0.4, 0.4, 0.9, 0.9]
+    assert [t.scenario.handle_length_m for t in tasks] == [0.4, 0.4, 0.9, 0.9]
+    assert all(t.scenario.q_ref_deg == [-40, -45, 80, 10, 20, 30, -20] for t in tasks)
+    # Common random numbers: replicate r has the same seeds at both lengths.
+    assert tasks[0].scenario.true_robot_seed == tasks[2].scenario.true_robot_seed
+    vary_q = StudySpec(
+        scenario="quick",
+        trials=1,
+        methods=["direct"],
+        vary={"q_ref_deg": ["null", "[-40, -45, 80, 10, 20, 30, -20]"]},
+    )
+    assert [t.scenario.reference_degrees() for t in plan_trials(vary_q)] == [
+        None,
+        [-40, -45, 80, 10, 20, 30, -20],
+    ]
+
+
+def test_a_bad_q_ref_in_a_study_names_the_design_point_and_the_key():
+    spec = StudySpec(
+        scenario="quick",
+        trials=1,
+        methods=["direct"],
+        vary={"q_ref_deg": ["[0, 0, 0, 0, 0, 0, 0]", "[0, 0, 0, 170, 0, 0, 0]"]},
+    )
+    with pytest.raises(StudySpecError, match=r"design point q_ref_deg=.*q_ref_deg\[3\]"):
+        plan_trials(spec)
+    with pytest.raises(StudySpecError, match="handle_length_m"):
+        plan_trials(StudySpec(scenario="quick", methods=["direct"], set={"handle_length_m": "-1"}))
+
+
+def _synthetic(folder, simulation):
+    """A closed-form 7-joint campaign whose campaign.yaml carries ``simulation``
+    (assumed geometry: two alternating directions, both seen by gravity)."""
+    directions = (np.array([1.0, 0.2, 0.1]), np.array([0.1, 1.0, -0.3]))
+    lines = [(directions[k % 2], np.array([0.0, 0.3, -0.2]) + 0.1 * k) for k in range(7)]
+    protocol = SyntheticProtocol(
+        n_steps=3,
+        move_s=0.2,
+        settle_s=0.5,
+        collect_s=0.5,
+        settle_amplitude_m_s2=0.0,
+        f0_hz=2.0,
+        theta_s_deg=40.0,
+        rest_s=0.3,
+    )
+    f0 = G * np.array([0.2, -0.3, 0.93]) / np.linalg.norm([0.2, -0.3, 0.93])
+    robot, sensor, tests, _ = synthetic_campaign(
+        lines, f0=f0, protocol=protocol, noise_std_m_s2=1e-3, seed=7
+    )
+    extra = {"simulation": simulation}
+    write_campaign(str(folder), robot, sensor, tests, None, extra, precision=EXACT_PRECISION)
+    return str(folder)
+
+
+def test_a_simulated_campaign_is_identified_against_a_nominal_with_its_handle(tmp_path):
+    """The handle length in campaign.yaml's simulation block (what the
+    simulator writes) picks the nominal's handle; none is the paper's."""
+    sim = {"true_robot": "sarcos-like-true-seed1", "seed": 0}
+    plain = calibrate(_synthetic(tmp_path / "a", sim), method="direct")
+    assert plain.nominal == nominal_model()
+    long = calibrate(_synthetic(tmp_path / "b", {**sim, "handle_length_m": 0.9}), method="direct")
+    assert long.nominal == nominal_model(0.9)
+    with pytest.raises(ValueError, match=r"campaign\.yaml: simulation: handle_length_m"):
+        calibrate(_synthetic(tmp_path / "c", {**sim, "handle_length_m": "long"}), method="direct")
+
+
+def test_a_short_campaign_on_a_long_handle_records_it_and_its_truth_shows_it(tmp_path):
+    """One joint-7 campaign on a 0.9 m handle: campaign.yaml says so, the
+    identification takes a 0.9 m nominal, and the true axis 7 passes about
+    0.9 m from the triad (the handle is perpendicular to it)."""
+    base = load_scenario("quick")
+    # At the default 1 ms plant step the servo-plant loop of a 0.9 m handle
+    # is unstable (README, "Studies"); 0.5 ms, as the design study runs it.
+    scenario = dataclasses.replace(
+        base,
+        handle_length_m=0.9,
+        plant_time_step_s=0.0005,
+        ad=dataclasses.replace(base.ad, filter_period=0.0005),
+    )
+    folder = tmp_path / "campaign"
+    run_campaign(scenario, str(folder), joints=[7], jobs=1, progress=False)
+    header = yaml.safe_load((folder / "campaign.yaml").read_text())
+    assert header["simulation"]["handle_length_m"] == 0.9
+    result = calibrate(str(folder), method="direct")
+    assert result.nominal.handle_length_m == 0.9
+    truth = yaml.safe_load((folder / "truth.yaml").read_text())
+    line = next(j for j in truth["joints"] if j["joint"] == 7)
+    u, p = np.array(line["axis_direction"]), np.array(line["axis_point"])
+    distance = np.linalg.norm(p - (p @ u) * u)  # of the S0 origin from the line
+    assert distance == pytest.approx(0.9, abs=0.01)  # the tool errors are ~2 mm
+    # and the identified line agrees with it.
+    assert result.errors[0].point_error_m < 1e-3
+
+
+def test_a_study_begun_before_the_keys_existed_resumes_at_their_defaults(tmp_path):
+    folder = tmp_path / "s"
+    spec = StudySpec(scenario="quick", trials=2, methods=["direct"])
+    prepare_study_folder(str(folder), spec)
+    stored = json.loads((folder / "study.json").read_text())
+    for key in ("handle_length_m", "q_ref_deg"):
+        del stored["scenario"][key]
+    (folder / "study.json").write_text(json.dumps(stored))
+    prepare_study_folder(str(folder), spec)  # resumes
+    longer = StudySpec(
+        scenario="quick", trials=2, methods=["direct"], set={"handle_length_m": "0.9"}
+    )
+    with pytest.raises(StudyFolderError, match=r"handle_length_m was None, now .0\.9"):
+        prepare_study_folder(str(folder), longer)
