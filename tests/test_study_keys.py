@@ -189,14 +189,20 @@ def test_shipped_studies_plan():
     assert paper.trials == 10 and len(plan_trials(paper)) == 10
     design = load_study_file("design")
     tasks = plan_trials(design)
-    assert len(tasks) == 4 * design.trials
-    assert {(t.design["triad.preset"], t.design["ad.sample_period"]) for t in tasks} == {
-        ("qa700", 0.002),
-        ("qa700", 0.0005),
-        ("qa3000", 0.002),
-        ("qa3000", 0.0005),
+    assert len(tasks) == 8 * design.trials and 3 <= design.trials <= 5
+    points = {
+        (t.design["triad.preset"], t.design["ad.sample_period"], t.design["handle_length_m"])
+        for t in tasks
     }
+    assert points == {
+        (preset, period, length)
+        for preset in ("qa700", "qa3000")
+        for period in (0.002, 0.0005)
+        for length in (0.4, 0.9)
+    }
+    assert {t.scenario.handle_length_m for t in tasks} == {0.4, 0.9}
     assert all(t.scenario.plant_time_step_s == 0.0005 for t in tasks)
+    assert design.methods == ["campaign", "direct"]
 
 
 def test_rerun_with_other_arguments_is_refused(tmp_path):

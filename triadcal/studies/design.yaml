@@ -1,19 +1,32 @@
-# Experiment design: which triad and which A/D rate reach which accuracy, on
-# the default (harder) rig. QA700 (Table 1, with each sensor's own axis
-# misalignment) against QA3000 (assumed figures; both presets in
-# systems/triaxial_accelerometer_params.py), 500 Hz (the paper's, Section
-# 3.1) against 2 kHz sampling (ad.sample_period 2 ms and 0.5 ms). The A/D
-# period must be a whole number of plant steps and the analog filter's step
-# is the plant step, so every design point runs the plant at 0.5 ms (an
-# ASSUMPTION: half the default step, so both rates are exact).
+# Experiment design: which triad, which A/D rate and which handle reach
+# which accuracy, on the harder rig (1-2 mrad triad axes, cross-axis terms,
+# held joints that deflect) with the short protocol of scenario quick-hard.
+# QA700 (Table 1, with each sensor's own axis misalignment) against QA3000
+# (assumed figures; both presets in systems/triaxial_accelerometer_params.py),
+# 500 Hz (the paper's, Section 3.1) against 2 kHz sampling (ad.sample_period
+# 2 ms and 0.5 ms), a 0.4 m against a 0.9 m handle (the paper's is 0.5 m,
+# Section 3.1; true robot and nominal model alike, scenario key
+# handle_length_m). Identified with the whole-campaign fit (the default
+# method) and, for comparison, the paper's per-joint direct fit.
 #
-# The handle length (0.4 vs 0.9 m) is not a scenario key yet: the handle is
-# kinematics.sarcos.HANDLE_LENGTH_M (0.5 m, the paper's), fixed in the
-# nominal tool transform and the arm plant. Once the scenario carries it,
-# add it under vary, e.g. handle_length_m: [0.4, 0.9].
-scenario: default
-trials: 10
-methods: [direct, encoder-velocity]
+# Plant step: the A/D period must be a whole number of plant steps and the
+# analog filter's step is the plant step, so every design point runs the
+# plant at 0.5 ms (an ASSUMPTION: half the default step, so both rates are
+# exact). 0.5 ms is also what the 0.9 m handle needs: at 1 ms the explicit
+# servo-plant coupling of the wrist joints is unstable with it (README,
+# "Studies").
+#
+# Cost: 8 design points x 3 trials. A quick-hard trial costs about 25 s of
+# one core at 1 ms and twice that at 0.5 ms, so the study is about 20 core
+# minutes, some 10-15 min on 2 workers. The full-protocol version (the
+# paper's 1 degree steps over 150 degrees, 3 s settle, 3 dynamic cycles:
+# about 4,100 simulated s a trial, some 40 times the cost) is the same study
+# on the default scenario, e.g.
+#   triadcal study --study design --scenario default --trials 10 ...
+# (--scenario and --trials override this file's).
+scenario: quick-hard
+trials: 3
+methods: [campaign, direct]
 seed: 0
 set:
   plant_time_step_s: 0.0005
@@ -21,3 +34,4 @@ set:
 vary:
   triad.preset: [qa700, qa3000]
   ad.sample_period: [0.002, 0.0005]
+  handle_length_m: [0.4, 0.9]
