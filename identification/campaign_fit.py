@@ -7,8 +7,8 @@ test, each modelled through the chain of all joints
 (:mod:`identification.chain_model`; held joints that deflect are part of
 the model through their own lines). Accelerometer k reads
 
-    y_k = b_k + db_k(test) + u_k + sum_{i<=j} Q_kij u_i u_j,
-    u_k = L_k . f(x_k; lines, f0, d, tau),
+    y_k = b_k + db_k(test) + cb_k dT + u_k + sum_{i<=j} Q_kij u_i u_j,
+    u_k = (1 + cs_k dT) L_k . f(x_k; lines, f0, d, tau),
 
 with f(x_k) the specific force (m/s^2, in S) at its centre of percussion
 x_k = d e_k, at the encoder instant ``t - tau`` (tau: the triad's lag behind
@@ -16,7 +16,10 @@ the encoders), L = I + sym(dL) the triad's gain (its symmetric part, the
 part the data can see: a rotation of the triad's axes is a rotation of S
 itself, and S is, by convention, the orthonormal frame nearest the triad's
 axes), b its bias, Q its second-order coefficients (the along-axis K2_k = Q_kkk
-and the cross-axis products of a pendulous accelerometer), db a bias change of
+and the cross-axis products of a pendulous accelerometer), cb and cs the
+bias's and the scale factor's thermal coefficients (dT: the triad's logged
+temperature less its campaign mean; the paper's QA700 carries its own
+temperature sensor for this, Section 3.1), db a bias change of
 each dynamic test against the static tests (and, with
 ``bias_change="per-test"``, of each static test), and f0 the specific force
 at rest at q_ref (m/s^2 in S0, of the campaign's local gravity magnitude).
@@ -24,10 +27,11 @@ The campaign's ``percussion_offset_m`` +- ``percussion_offset_std_m`` is a
 prior on d.
 
 Unknowns: every tested joint's line (unit direction, and the point when the
-joint has a dynamic test), f0's direction, b, dL, Q, d, tau and the bias
-changes. Lines are kept on their manifold by a local chart about the
-per-joint estimates that start the fit (direction z = unit(z0 + B dz),
-point p = p0 + C dp, with B, C bases of the plane perpendicular to z0), so
+joint has a dynamic test), f0's direction, b, dL, Q, cb and cs (when the
+accelerometer files log the temperature), d, tau and the bias changes.
+Lines are kept on their manifold by a local chart about the per-joint
+estimates that start the fit (direction z = unit(z0 + B dz), point
+p = p0 + C dp, with B, C bases of the plane perpendicular to z0), so
 the problem is an unconstrained nonlinear least squares of a few dozen
 unknowns and 10^4-10^5 residuals; it is solved by Gauss-Newton with
 Levenberg damping. A MathematicalProgram with unit-norm constraints (IPOPT
@@ -48,9 +52,11 @@ encoder smoothing's noise; rows near a place where the encoder smoothing
 misses the motion (eq. 11's jump of acceleration) are left out. Each group
 of rows (a static test's windows, a dynamic test) is weighted by its own
 noise level, estimated from its residuals (variance components), and the
-covariance accounts for the residuals' time correlation by the ratio of
-their long-run to their plain variance (Newey-West, lags up to
-``correlation_window_s``). The Cramer-Rao bound uses the white noise of the
+covariance accounts for the residuals' time correlation as it falls on each
+unknown: the sandwich H^-1 M H^-1, H the information J^T W J, M the
+long-run covariance of the scores J^T W r (Newey-West, lags up to
+``correlation_window_s`` in a dynamic test, 4 (W/100)^(2/9) windows in a
+static test of W windows), priors counted in both. The Cramer-Rao bound uses the white noise of the
 raw samples alone (median absolute second difference).
 
 Units: m, rad, s, m/s^2; lines in S0. Formats: docs/formats/campaign.md.
@@ -124,6 +130,15 @@ class CampaignFitOptions:
         deviation from identity, dimensionless.
     second_order_prior_std : float
         Prior standard deviation of each second-order coefficient, s^2/m.
+    thermal : bool
+        Estimate a bias and a scale factor linear in the triad's logged
+        temperature (when the accelerometer files have it).
+    thermal_bias_prior_std : float
+        Prior standard deviation of each axis's bias thermal coefficient,
+        m/s^2/degC.
+    thermal_scale_prior_std : float
+        Prior standard deviation of each axis's scale-factor thermal
+        coefficient, 1/degC.
     bias_change : {"dynamic", "per-test", "none"}
         Bias changes estimated: of each dynamic test against the static
         tests (default), of every test but the first, or none.
@@ -157,6 +172,12 @@ class CampaignFitOptions:
     # not (a few joints, short arcs) from trading the gain for the axes.
     gain_prior_std: float = 1e-3
     second_order_prior_std: float = 1e-5
+    thermal: bool = True
+    # Canepa et al., Table 1 (QA700): bias thermal coefficient 700 um/s^2/degC
+    # max, scale factor thermal coefficient 200 ppm/degC max; the priors are
+    # those bounds (a triad with a compensation table leaves less).
+    thermal_bias_prior_std: float = 700e-6
+    thermal_scale_prior_std: float = 200e-6
     bias_change: str = "dynamic"
     model_rate_hz: float = MODEL_RATE_HZ
     lowpass_hz: float = LOWPASS_HZ
@@ -172,6 +193,7 @@ class _Static:
     y: np.ndarray  # (W, 3) window means, m/s^2
     dq: np.ndarray  # (W, n) joint angles from q_ref, rad
     var: np.ndarray  # (W, 3) variance of the means, (m/s^2)^2
+    temp: np.ndarray  # (W,) mean triad temperature, degC (NaN: not logged)
     test: str
     joint: int
 
@@ -180,6 +202,7 @@ class _Static:
 class _Dynamic:
     y: np.ndarray  # (M, 3) anti-aliased readings at the model instants, m/s^2
     t: np.ndarray  # (M,) model instants on the triad's clock, s
+    temp: np.ndarray  # (M,) triad temperature at the model instants, degC (NaN: not logged)
     keep: np.ndarray  # (M,) bool: instants used (not at rough places)
     rows: np.ndarray  # (M,) bool: filtered rows compared (away from them)
     motions: list  # per joint: JointMotion, or None for a joint that never moved
@@ -227,13 +250,20 @@ class CampaignFit:
     residual_rms : dict str -> ndarray (3,)
         Per test, RMS residual per axis, m/s^2 (dynamic: of the filtered rows).
     correlation_inflation : dict str -> ndarray (3,)
-        Per test and axis, long-run / plain variance of the residuals.
+        Per test and axis, long-run / plain variance of the residuals (a
+        diagnostic: dynamic tests only, 1 for static tests).
     covariance : ndarray
-        Covariance of the whole unknown vector (chart coordinates).
+        Covariance of the whole unknown vector (chart coordinates): the
+        sandwich of the information and the scores' long-run covariance.
     names : list of str
         Name of every unknown, in that order.
     iterations : int
         Gauss-Newton steps taken.
+    thermal_bias, thermal_scale : ndarray (3,)
+        Per axis, the bias's (m/s^2/degC) and the scale factor's (1/degC)
+        change with the triad's temperature (zero when not estimated).
+    reference_temperature : float
+        Temperature b and L refer to, degC: the mean of the logged one.
     """
 
     joints: list
@@ -258,6 +288,9 @@ class CampaignFit:
     covariance: np.ndarray
     names: list
     iterations: int = 0
+    thermal_bias: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
+    thermal_scale: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
+    reference_temperature: float = 0.0
 
 
 def _basis(v):
@@ -356,6 +389,13 @@ class _Problem:
             lay.add("L", 6)
         if opt.second_order != "none":
             lay.add("K2", 18 if opt.second_order == "full" else 3)
+        logged = [g.temp[np.isfinite(g.temp)] for g in statics + dynamics]
+        logged = np.concatenate(logged) if logged else np.zeros(0)
+        self.thermal = bool(opt.thermal and logged.size)
+        self.reference_temperature = float(np.mean(logged)) if logged.size else 0.0
+        if self.thermal:
+            lay.add("bT", 3)
+            lay.add("sT", 3)
         if opt.percussion:
             lay.add("d", 1)
         if opt.lag:
@@ -416,6 +456,17 @@ class _Problem:
     def bias_change(self, x, test):
         return self.get(x, f"db:{test}") if test in self.bias_tests else np.zeros(3)
 
+    def delta_temperature(self, g):
+        """(N,) the group's triad temperature less the campaign's mean, degC
+        (0 where not logged)."""
+        return np.where(np.isfinite(g.temp), g.temp - self.reference_temperature, 0.0)
+
+    def thermal_terms(self, x):
+        """Bias (m/s^2/degC) and scale-factor (1/degC) thermal coefficients, (3,) each."""
+        if not self.thermal:
+            return np.zeros(3), np.zeros(3)
+        return self.get(x, "bT"), self.get(x, "sT")
+
     # -- model ------------------------------------------------------------
     def motion(self, g, tau):
         """Every joint's angle, rate, acceleration at the model instants - tau."""
@@ -456,16 +507,20 @@ class _Problem:
         dq, qd, qdd = self.modelled(dq) + offsets, self.modelled(qd), self.modelled(qdd)
         return triad_specific_force(dirs, pts, self.f0(x), self.d(x), dq, qd, qdd)
 
-    def readings(self, x, forces, test):
-        """Model readings (N, 3), and u = L f (N, 3)."""
-        u = np.einsum("kj,nkj->nk", self.gain(x), forces)
+    def readings(self, x, forces, g):
+        """Model readings (N, 3) of group ``g``, and u = (1 + sT dT) L f (N, 3)."""
+        b_t, s_t = self.thermal_terms(x)
+        dt = self.delta_temperature(g)[:, None]
+        u = np.einsum("kj,nkj->nk", self.gain(x), forces) * (1.0 + s_t * dt)
         quad = _monomials(u) @ self.k2(x).T
-        return self.get(x, "b") + self.bias_change(x, test) + u + quad, u
+        return self.get(x, "b") + self.bias_change(x, g.test) + b_t * dt + u + quad, u
 
-    def _triad_jacobian(self, x, forces, u, test):
+    def _triad_jacobian(self, x, forces, u, g):
         """d readings / d (triad unknowns): column names and (N, 3, c)."""
+        test = g.test
         names = ["b"] + (["L"] if self.options.gain else [])
         names += ["K2"] if self.options.second_order != "none" else []
+        names += ["bT", "sT"] if self.thermal else []
         names += [f"db:{test}"] if test in self.bias_tests else []
         cols = self.layout.columns(names)
         jac = np.zeros((forces.shape[0], 3, len(cols)))
@@ -473,13 +528,15 @@ class _Problem:
         c = 3
         # d reading_k / d u_i (N, 3, 3)
         chain = np.eye(3) + np.einsum("km,nmi->nki", self.k2(x), _monomial_slopes(u))
+        dt = self.delta_temperature(g)
+        scale = 1.0 + self.thermal_terms(x)[1] * dt[:, None]
         if self.options.gain:
             for m, (i, j) in enumerate(_SYM):
                 du = np.zeros((forces.shape[0], 3))
                 du[:, i] = forces[:, i, j]
                 if i != j:
                     du[:, j] = forces[:, j, i]
-                jac[:, :, c + m] = np.einsum("nki,ni->nk", chain, du)
+                jac[:, :, c + m] = np.einsum("nki,ni->nk", chain, du * scale)
             c += 6
         mono = _monomials(u)
         if self.options.second_order == "full":
@@ -490,6 +547,12 @@ class _Problem:
             for k in range(3):
                 jac[:, k, c + k] = mono[:, k]
             c += 3
+        if self.thermal:
+            unscaled = u / scale
+            for k in range(3):
+                jac[:, k, c + k] = dt
+                jac[:, :, c + 3 + k] = chain[:, :, k] * (unscaled[:, k] * dt)[:, None]
+            c += 6
         if test in self.bias_tests:
             jac[:, :, c : c + 3] = np.eye(3)
         return cols, jac
@@ -518,11 +581,11 @@ class _Problem:
         dynamic = isinstance(g, _Dynamic)
         motion = self.motion(g, self.tau(x)) if dynamic else None
         forces = self.forces(x, g, motion)
-        pred, u = self.readings(x, forces, g.test)
+        pred, u = self.readings(x, forces, g)
         res = self._rows(g, g.y - pred)
         if not jacobian:
             return res, None, None, None
-        cols, jac = self._triad_jacobian(x, forces, u, g.test)
+        cols, jac = self._triad_jacobian(x, forces, u, g)
         kin_cols = self.layout.columns(self._kinematic_names(g))
         kin = np.empty((pred.shape[0], 3, len(kin_cols)))
         tau_col = self.layout.slices["tau"].start if self.options.lag else -1
@@ -531,7 +594,7 @@ class _Problem:
             h = self.steps[c]
             xp[c] += h
             mo = None if c == tau_col else motion
-            kin[:, :, m] = (self.readings(xp, self.forces(xp, g, mo), g.test)[0] - pred) / h
+            kin[:, :, m] = (self.readings(xp, self.forces(xp, g, mo), g)[0] - pred) / h
         raw = np.concatenate([jac, kin], axis=2)
         return res, cols + kin_cols, self._rows(g, raw), raw
 
@@ -555,6 +618,9 @@ class _Problem:
             out += [(c, 0.0, opt.gain_prior_std) for c in lay.columns(["L"])]
         if opt.second_order != "none":
             out += [(c, 0.0, opt.second_order_prior_std) for c in lay.columns(["K2"])]
+        if self.thermal:
+            out += [(c, 0.0, opt.thermal_bias_prior_std) for c in lay.columns(["bT"])]
+            out += [(c, 0.0, opt.thermal_scale_prior_std) for c in lay.columns(["sT"])]
         # A reading stands for any angle within one count of it: half a
         # count (the offset of a floored reading) as the prior's std.
         for j in self.joints:
@@ -566,14 +632,19 @@ def _prepare_static(campaign, rec, ref, cpr, windows=None):
     wins = windows if windows is not None else still_windows_of_test(campaign, rec)
     if not wins:
         return None
-    y, dq, var = [], [], []
+    y, dq, var, temp = [], [], [], []
     for w in wins:
         js, je = np.searchsorted(rec.t_joints, [w.t_start, w.t_end])
         c = rec.counts[js : max(je, js + 1)].mean(axis=0)
         y.append(w.specific_force)
         dq.append(2 * np.pi * (c - ref) / cpr)
         var.append(w.std**2 / w.n_samples)
-    return _Static(np.array(y), np.array(dq), np.array(var), rec.name, rec.joint)
+        if rec.temperature is None:
+            temp.append(np.nan)
+        else:
+            ts, te = np.searchsorted(rec.t_accel, [w.t_start, w.t_end])
+            temp.append(float(rec.temperature[ts : max(te, ts + 1)].mean()))
+    return _Static(np.array(y), np.array(dq), np.array(var), np.array(temp), rec.name, rec.joint)
 
 
 def _prepare_dynamic(rec, ref, cpr, options):
@@ -605,6 +676,10 @@ def _prepare_dynamic(rec, ref, cpr, options):
     t = ta[::step]
     inside = (t > m.t[0]) & (t < m.t[-1])
     t, y = t[inside], y[inside]
+    if rec.temperature is None:
+        temp = np.full(t.size, np.nan)
+    else:
+        temp = np.interp(t, ta, rec.temperature)
     sos = butter(LOWPASS_ORDER, options.lowpass_hz, fs=rate, output="sos")
     # Instants where the encoder smoothing misses the motion (and the
     # record's first and last half windows) are zeroed before the low-pass;
@@ -618,6 +693,7 @@ def _prepare_dynamic(rec, ref, cpr, options):
     return _Dynamic(
         y=y,
         t=t,
+        temp=temp,
         keep=keep,
         rows=rows,
         motions=motions,
@@ -730,10 +806,14 @@ def fit_campaign(campaign, start, options=None):
             inflation[g.test] = np.maximum(_long_run_ratio(wr, lags), 1e-3)
         else:
             inflation[g.test] = np.ones(3)
-    sig_eff = {k: v * np.sqrt(inflation[k]) for k, v in sigma.items()}
     prob.with_offsets = True
-    h, _, _, h_white = _normal_equations(prob, groups, x, sig_eff, robust, white=True)
-    result = _result(prob, x, _inverse(h), _inverse(h_white), groups, inflation)
+    lags = {g.test: _score_lags(g, options) for g in groups}
+    h, _, _, h_white, meat = _normal_equations(
+        prob, groups, x, sigma, robust, white=True, score_lags=lags
+    )
+    h_inv = _inverse(h)
+    cov = h_inv @ meat @ h_inv
+    result = _result(prob, x, 0.5 * (cov + cov.T), _inverse(h_white), groups, inflation)
     result.iterations = iterations
     return result
 
@@ -744,11 +824,11 @@ def _quantisation_variance(prob, x, g, resolution_rad):
     of each joint's angle (uniform over one count, variance h^2 / 12, h in
     rad) does not average out; it moves the modelled gravity by
     dy/dq_j h_j."""
-    base = prob.readings(x, prob.forces(x, g), g.test)[0]
+    base = prob.readings(x, prob.forces(x, g), g)[0]
     var = np.zeros_like(base)
     for j, h in enumerate(resolution_rad):
         moved = dataclasses.replace(g, dq=g.dq + np.eye(g.dq.shape[1])[j] * 1e-6)
-        slope = (prob.readings(x, prob.forces(x, moved), g.test)[0] - base) / 1e-6
+        slope = (prob.readings(x, prob.forces(x, moved), moved)[0] - base) / 1e-6
         var += slope**2 * h**2 / 12.0
     return var
 
@@ -795,12 +875,37 @@ def _inverse(h):
         return np.linalg.pinv(h)
 
 
-def _normal_equations(prob, groups, x, sigma, robust, *, jacobian=True, white=False):
+def _score_lags(g, options):
+    """Rows of a group whose scores are taken as correlated: a dynamic test's
+    within ``correlation_window_s``; a static test's windows by Newey and
+    West's rule, 4 (W / 100)^(2/9) (slow drifts and model errors smooth in
+    the angle correlate neighbouring windows)."""
+    if isinstance(g, _Dynamic):
+        return max(1, int(round(options.correlation_window_s * options.model_rate_hz)))
+    return int(np.floor(4.0 * (g.y.shape[0] / 100.0) ** (2.0 / 9.0)))
+
+
+def _score_covariance(scores, lags):
+    """Newey-West (Bartlett-weighted) long-run covariance of score rows (R, c)."""
+    out = scores.T @ scores
+    for k in range(1, min(lags, scores.shape[0] - 1) + 1):
+        c = scores[k:].T @ scores[:-k]
+        out += (1.0 - k / (lags + 1.0)) * (c + c.T)
+    return out
+
+
+def _normal_equations(
+    prob, groups, x, sigma, robust, *, jacobian=True, white=False, score_lags=None
+):
     """J^T W J, -J^T W r, the cost; with ``white``, also the white-noise
-    information of the unfiltered samples."""
+    information of the unfiltered samples; with ``score_lags`` (test ->
+    lags), also the long-run covariance of the scores J^T W r (the
+    sandwich's meat: what the residuals' own time correlation, as it falls
+    on each unknown, makes of the gradient)."""
     size = prob.layout.size
     h = np.zeros((size, size))
     h_white = np.zeros((size, size)) if white else None
+    meat = np.zeros((size, size)) if score_lags is not None else None
     gvec = np.zeros(size)
     cost = 0.0
     for g in groups:
@@ -812,6 +917,9 @@ def _normal_equations(prob, groups, x, sigma, robust, *, jacobian=True, white=Fa
         idx = np.ix_(cols, cols)
         h[idx] += np.einsum("rka,rk,rkb->ab", jac, w, jac)
         gvec[cols] -= np.einsum("rka,rk->a", jac, w * res)
+        if score_lags is not None:
+            scores = np.einsum("rka,rk->ra", jac, w * res)
+            meat[idx] += _score_covariance(scores, score_lags[g.test])
         if white:
             if isinstance(g, _Static):
                 h_white[idx] += np.einsum("rka,rk,rkb->ab", raw, 1.0 / g.var, raw)
@@ -825,6 +933,10 @@ def _normal_equations(prob, groups, x, sigma, robust, *, jacobian=True, white=Fa
         gvec[c] -= r / std
         if white:
             h_white[c, c] += 1.0 / std**2
+        if score_lags is not None:
+            meat[c, c] += 1.0 / std**2
+    if score_lags is not None:
+        return h, gvec, cost, h_white, meat
     return h, gvec, cost, h_white
 
 
@@ -853,6 +965,7 @@ _SOURCES = {
     "triad gain": ["L"],
     "triad bias": ["b"],
     "triad second order": ["K2"],
+    "triad temperature": ["bT", "sT"],
     "percussion offset d": ["d"],
     "lag": ["tau"],
     "gravity direction": ["f0"],
@@ -925,6 +1038,9 @@ def _result(prob, x, cov, crlb, groups, inflation):
         correlation_inflation=inflation,
         covariance=cov,
         names=lay.names(),
+        thermal_bias=np.array(prob.thermal_terms(x)[0], dtype=float),
+        thermal_scale=np.array(prob.thermal_terms(x)[1], dtype=float),
+        reference_temperature=prob.reference_temperature,
         **out,
     )
 

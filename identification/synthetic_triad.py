@@ -8,8 +8,10 @@ alpha, the specific force at x (m, in S) is, in S,
 
     f(x) = Rot(z, -theta) f0 + (alpha [z]x + omega^2 (z z^T - I)) (x - p),
 
-and accelerometer k, at x_k = d e_k, reads y_k = b_k + u_k + K2_k u_k^2 +
-noise, u_k = L_k . f(x_k). Nothing here uses the estimator's chain model.
+and accelerometer k, at x_k = d e_k, reads y_k = b_k + cb_k dT + u_k +
+K2_k u_k^2 + noise, u_k = (1 + cs_k dT) L_k . f(x_k), with dT the triad's
+temperature (logged in the records) less ``reference_temperature``. Nothing
+here uses the estimator's chain model.
 """
 
 from __future__ import annotations
@@ -35,13 +37,19 @@ def _motion(t, kind, protocol):
     return cosine_move(t, p.rest_s, p.f0_hz, 0.0, np.deg2rad(p.theta_s_deg))
 
 
-def distorted_campaign(lines, *, f0, d, triad, noise_std, seed, lag_s=0.0, protocol=None):
+def distorted_campaign(
+    lines, *, f0, d, triad, noise_std, seed, lag_s=0.0, protocol=None, temperature=None
+):
     """(robot, sensor, tests, truth) of a campaign read by a distorted triad.
 
-    Units: m, rad, m/s^2; ``triad`` holds ``gain`` (3, 3) dimensionless,
-    ``second_order`` (3,) s^2/m and ``bias`` (3,) m/s^2; ``noise_std``
+    Units: m, rad, m/s^2, degC; ``triad`` holds ``gain`` (3, 3)
+    dimensionless, ``second_order`` (3,) s^2/m and ``bias`` (3,) m/s^2, and
+    optionally ``thermal_bias`` (3,) m/s^2/degC, ``thermal_scale`` (3,)
+    1/degC and ``reference_temperature`` degC (default 25); ``noise_std``
     m/s^2 per sample; the triad's samples describe the motion ``lag_s``
-    (s) before their stamps.
+    (s) before their stamps. ``temperature``, if given, is called as
+    ``temperature(test_index, t)`` (t in s, the test's own clock) for the
+    triad's temperature, degC, which the records then log.
     """
     gain, second_order, bias = (
         np.asarray(triad[k], float) for k in ("gain", "second_order", "bias")
@@ -52,9 +60,14 @@ def distorted_campaign(lines, *, f0, d, triad, noise_std, seed, lag_s=0.0, proto
     robot, sensor, tests, truth = synthetic_campaign(
         lines, f0=f0, percussion_offset_m=d, protocol=protocol
     )
+    thermal_bias = np.asarray(triad.get("thermal_bias", np.zeros(3)), float)
+    thermal_scale = np.asarray(triad.get("thermal_scale", np.zeros(3)), float)
+    t_ref = float(triad.get("reference_temperature", 25.0))
     rng = np.random.default_rng(seed)
     out = []
-    for rec in tests:
+    for index, rec in enumerate(tests):
+        temp = None if temperature is None else np.asarray(temperature(index, rec.t_accel), float)
+        dt = np.zeros(rec.t_accel.size) if temp is None else temp - t_ref
         z, pt = lines[rec.joint - 1]
         z = np.asarray(z, float) / np.linalg.norm(z)
         th, om, al = _motion(rec.t_accel - lag_s, rec.kind, protocol)
@@ -63,8 +76,8 @@ def distorted_campaign(lines, *, f0, d, triad, noise_std, seed, lag_s=0.0, proto
         y = np.empty_like(rest)
         for k in range(3):
             f_k = rest + np.einsum("nij,j->ni", a_mat, d * np.eye(3)[k] - pt)
-            u = f_k @ gain[k]
-            y[:, k] = bias[k] + u + second_order[k] * u * u
+            u = (f_k @ gain[k]) * (1.0 + thermal_scale[k] * dt)
+            y[:, k] = bias[k] + thermal_bias[k] * dt + u + second_order[k] * u * u
         y += noise_std * rng.standard_normal(y.shape)
-        out.append(dataclasses.replace(rec, accel=y))
+        out.append(dataclasses.replace(rec, accel=y, temperature=temp))
     return robot, sensor, out, truth

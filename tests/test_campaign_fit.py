@@ -176,3 +176,102 @@ def test_full_second_order_option_keeps_lines_within_uncertainty(distorted_fit):
         assert angle_between(e.direction, tj.axis_direction) < 4 * e.direction_std_rad
         assert np.linalg.norm(e.point - tj.axis_point) < 4 * e.point_std_m
     assert e.campaign_fit.second_order.shape == (3, 6)
+
+
+# Thermal terms near the QA700's bounds (Canepa et al., Table 1: 700 um/s^2/degC,
+# 200 ppm/degC), and a temperature that climbs 1.5 degC over each test from
+# an offset of its own (assumption: a triad warming up, far more than a
+# laboratory's drift, so that leaving it out shows).
+THERMAL_TRIAD = dict(
+    TRIAD,
+    thermal_bias=np.array([6e-4, -5e-4, 4e-4]),
+    thermal_scale=np.array([1.5e-4, -1e-4, 2e-4]),
+    reference_temperature=25.0,
+)
+
+
+def _warming(index, t):
+    return 25.0 + 0.3 * index + 1.5 * t / max(float(t[-1]), 1.0)
+
+
+@pytest.fixture(scope="module")
+def thermal_campaign():
+    robot, sensor, tests, truth = distorted_campaign(
+        LINES,
+        f0=F0,
+        d=0.0185,
+        triad=THERMAL_TRIAD,
+        noise_std=NOISE,
+        seed=3,
+        lag_s=0.0005,
+        protocol=PROTOCOL,
+        temperature=_warming,
+    )
+    return Campaign(path="synthetic", robot=robot, sensor=sensor, tests=tests, truth=truth, raw={})
+
+
+def _worst_ratio(cam, estimates):
+    out = 0.0
+    for e in estimates:
+        tj = cam.truth.joint(e.joint)
+        out = max(out, angle_between(e.direction, tj.axis_direction) / e.direction_std_rad)
+        out = max(out, np.linalg.norm(e.point - tj.axis_point) / e.point_std_m)
+    return out
+
+
+def _errors(cam, estimates):
+    """RMS over the joints of the axis error (rad) plus the point error (m)."""
+    e = [
+        angle_between(e.direction, cam.truth.joint(e.joint).axis_direction)
+        + np.linalg.norm(e.point - cam.truth.joint(e.joint).axis_point)
+        for e in estimates
+    ]
+    return float(np.sqrt(np.mean(np.square(e))))
+
+
+def test_bias_and_scale_follow_the_logged_temperature(thermal_campaign):
+    cam = thermal_campaign
+    estimates = identify_campaign(cam, "campaign")
+    assert _worst_ratio(cam, estimates) < 4.0
+    fit = estimates[0].campaign_fit
+    std = np.sqrt(np.diag(fit.covariance))
+    for key, got in (("bT", fit.thermal_bias), ("sT", fit.thermal_scale)):
+        cols = [fit.names.index(f"{key}[{k}]") for k in range(3)]
+        expected = THERMAL_TRIAD["thermal_bias" if key == "bT" else "thermal_scale"]
+        assert np.all(np.abs(got - expected) < 4 * std[cols]), (key, got, expected, std[cols])
+    # b refers to the mean logged temperature: the truth's bias moved there.
+    shift = fit.reference_temperature - THERMAL_TRIAD["reference_temperature"]
+    np.testing.assert_allclose(
+        fit.bias, TRIAD["bias"] + THERMAL_TRIAD["thermal_bias"] * shift, atol=2e-3
+    )
+    # Without the thermal terms the drift is left in the residuals: the lines
+    # come out worse (their std grows with those residuals).
+    off = IdentifyOptions(campaign=CampaignFitOptions(thermal=False))
+    plain = identify_campaign(cam, "campaign", off)
+    assert _errors(cam, estimates) < 0.5 * _errors(cam, plain)
+
+
+def test_no_logged_temperature_no_thermal_unknowns(distorted_fit):
+    _, estimates = distorted_fit
+    fit = estimates[0].campaign_fit
+    assert not any(n.startswith(("bT", "sT")) for n in fit.names)
+    np.testing.assert_array_equal(fit.thermal_bias, np.zeros(3))
+
+
+def test_score_covariance_of_correlated_rows_matches_its_theory():
+    # Two score columns: AR(1) with phi = 0.5 and white. Long-run / plain
+    # variance of an AR(1) is (1 + phi) / (1 - phi) = 3; Bartlett weights up
+    # to L lags take 2 phi / (1 - phi)^2 / (L + 1) off it (0.078 at L = 50).
+    from identification.campaign_fit import _score_covariance
+
+    rng = np.random.default_rng(5)
+    n, phi, lags = 200_000, 0.5, 50
+    e = rng.standard_normal((n, 2))
+    s = e.copy()
+    for t in range(1, n):
+        s[t, 0] = phi * s[t - 1, 0] + e[t, 0]
+    var = np.array([1.0 / (1.0 - phi**2), 1.0])
+    got = _score_covariance(s, lags) / n
+    expected = var * np.array([(1 + phi) / (1 - phi) - 2 * phi / (1 - phi) ** 2 / (lags + 1), 1.0])
+    np.testing.assert_allclose(np.diag(got), expected, rtol=0.05)
+    assert abs(got[0, 1]) < 0.05 * np.sqrt(got[0, 0] * got[1, 1])
