@@ -261,3 +261,28 @@ def test_a_study_begun_before_the_keys_existed_resumes_at_their_defaults(tmp_pat
     )
     with pytest.raises(StudyFolderError, match=r"handle_length_m was None, now .0\.9"):
         prepare_study_folder(str(folder), longer)
+
+
+def test_a_campaign_from_another_q_ref_starts_there_with_the_same_bytes_whatever_the_jobs(
+    tmp_path,
+):
+    """Joint 7 from a q_ref given in degrees on a 0.4 m handle: campaign.yaml
+    and the encoders start at its counts, and one or two processes write the
+    same bytes."""
+    q_deg = [-40.0, -45.5, 80.0, 10.0, 20.0, 30.0, -20.0]
+    scenario = dataclasses.replace(load_scenario("quick"), handle_length_m=0.4, q_ref_deg=q_deg)
+    expected = [round(q / 360.0 * COUNTS_PER_REVOLUTION) for q in q_deg]
+    folders = []
+    for jobs in (1, 2):
+        folder = tmp_path / f"jobs{jobs}"
+        run_campaign(scenario, str(folder), joints=[7], jobs=jobs, progress=False)
+        folders.append(folder)
+    header = yaml.safe_load((folders[0] / "campaign.yaml").read_text())
+    assert header["robot"]["reference_counts"] == expected
+    assert header["simulation"]["handle_length_m"] == 0.4
+    first = (folders[0] / "joint7_static.joints.csv").read_text().splitlines()[1]
+    assert [int(c) for c in first.split(",")[1:]] == expected
+    names = sorted(p.name for p in folders[0].iterdir())
+    assert names == sorted(p.name for p in folders[1].iterdir())
+    for name in names:
+        assert (folders[0] / name).read_bytes() == (folders[1] / name).read_bytes(), name

@@ -13,8 +13,8 @@
 # analog filter's step is the plant step, so every design point runs the
 # plant at 0.5 ms (an ASSUMPTION: half the default step, so both rates are
 # exact). 0.5 ms is also what the 0.9 m handle needs: at 1 ms the explicit
-# servo-plant coupling of the wrist joints is unstable with it (README,
-# "Studies").
+# servo-plant coupling goes unstable where two joint axes nearly line up
+# (README, "Studies").
 #
 # Cost: 8 design points x 3 trials. A quick-hard trial costs about 25 s of
 # one core at 1 ms and twice that at 0.5 ms, so the study is about 20 core
