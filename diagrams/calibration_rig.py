@@ -5,8 +5,19 @@ loggers at the rates the campaign files hold.
     TrajectorySource (q_d, qdot_d) ----> HydraulicServo --torque--> MultibodyPlant
     TrajectorySource (feed-forward) ---^      ^ state                 |   |
                                               +-----------------------+   |
-    plant body kinematics --> TriaxialAccelerometer --> ADSampler --> log (500 Hz)
-    plant state --> JointSensorQuantizer --> log (1 kHz)
+    in-loop:   plant body kinematics --> TriaxialAccelerometer --> ADSampler --> log (500 Hz)
+               plant state --> JointSensorQuantizer --> log (1 kHz)
+    after-run: plant state --> log (every plant step), then the same triad,
+               A/D and encoder models on the whole record (`sensors_after_run`)
+
+The sensors do not act on the arm, so the default ``after-run`` chain
+(`SENSOR_CHAINS`) simulates only the arm and its servo in the Diagram and
+applies the sensor models afterwards; where the command and feed-forward
+hold still and the arm has settled to far below any sensor's resolution
+(`SETTLED_MOTION_RAD`), it skips the rest of the hold and fills in the
+settled angles. Without noise both chains give the same A/D codes and counts
+(tests/test_rig_sensor_chains.py); the ``in-loop`` chain is the reference
+and shows the sensors in a Drake Diagram.
 
 The servo's feed-forward is the inverse dynamics of the true arm along the
 commanded motion plus the valve opening the commanded rate needs, tabulated
@@ -39,7 +50,13 @@ from pydrake.systems.primitives import LogVectorOutput, Multiplexer, TrajectoryS
 from pydrake.trajectories import PiecewisePolynomial
 
 from diagrams.motion_plans import JointMotion, arm_trajectory
-from systems.ad_sampler import ADSampler, ADSamplerParams
+from systems.ad_sampler import (
+    ADSampler,
+    ADSamplerParams,
+    filtered_record,
+    quantize,
+    sample_ratio,
+)
 from systems.arm_plant import build_arm_plant
 from systems.hydraulic_servo import HydraulicServo
 from systems.joint_sensor_quantizer import (
@@ -47,7 +64,14 @@ from systems.joint_sensor_quantizer import (
     JointSensorQuantizer,
     angles_to_counts,
 )
-from systems.triaxial_accelerometer import add_triaxial_accelerometer
+from systems.percussion_point_kinematics import specific_forces_from_poses
+from systems.triaxial_accelerometer import (
+    add_triaxial_accelerometer,
+    sensor_readings,
+    temperature_record,
+    vibration_record,
+    white_noise_std,
+)
 
 
 @dataclass
@@ -59,6 +83,8 @@ class RigLogs:
     counts (M, n) int64. When logged (for tests, never written to
     campaigns): q_true (M, n) rad, the plant's joint angles at t_joints;
     analog (K, 3) m/s^2 at t_analog (K,) s, the triad before the A/D.
+    skipped_steps: plant steps of settled holds not simulated but filled in
+    (``RigOptions.skip_settled_holds``).
     """
 
     t_accel: np.ndarray
@@ -69,6 +95,7 @@ class RigLogs:
     q_true: np.ndarray = None
     t_analog: np.ndarray = None
     analog: np.ndarray = None
+    skipped_steps: int = 0
 
 
 def feedforward_torque(
@@ -143,6 +170,15 @@ class CalibrationRig:
     feedforward: PiecewisePolynomial
     duration_s: float
     time_step: float
+    sensor_chain: str = "in-loop"
+    command: PiecewisePolynomial = None
+    true_model: object = None
+    triad_params: object = None
+    ad_params: ADSamplerParams = None
+    joint_sensor_params: JointSensorParams = None
+    log_analog: bool = False
+    log_state: bool = False
+    skip_settled_holds: bool = True
 
 
 @dataclass(frozen=True)
@@ -163,8 +199,19 @@ class RigOptions:
     meshcat : Meshcat or None
         Optional Meshcat to watch the arm.
     triad_kinematics : str
-        How the triad's ideal specific force is computed, one of
-        ``systems.triaxial_accelerometer.KINEMATICS``.
+        How the triad's ideal specific force is computed in the
+        ``in-loop`` chain, one of ``systems.triaxial_accelerometer.KINEMATICS``
+        (the ``after-run`` chain always takes second differences).
+    sensor_chain : str
+        One of ``SENSOR_CHAINS``: ``after-run`` (default) logs the arm's
+        joint angles at every plant step and applies the triad, A/D and
+        encoder models to the whole record after the run; ``in-loop`` wires
+        the `TriaxialAccelerometer`, `ADSampler` and `JointSensorQuantizer`
+        systems into the Diagram and evaluates them at every step.
+    skip_settled_holds : bool
+        With the ``after-run`` chain, skip the steps of a hold once the arm
+        has settled (`SETTLED_MOTION_RAD`), their angles filled in from the
+        settled state.
     """
 
     coupling_feedforward_fraction: float = 1.0
@@ -172,6 +219,20 @@ class RigOptions:
     log_state: bool = False
     meshcat: object = None
     triad_kinematics: str = "second-difference"
+    sensor_chain: str = "after-run"
+    skip_settled_holds: bool = True
+
+
+#: How the sensors are simulated (`RigOptions.sensor_chain`). The sensors do
+#: not act on the arm, so their models may run on the recorded motion after
+#: the arm's simulation: the same models (the functions the Drake systems are
+#: built from or checked against), with numpy's vectorised arithmetic instead
+#: of a dozen Drake systems evaluated at every 1 ms plant step, which cost
+#: about as much as the arm and its servo together. The white noise is then
+#: drawn by numpy from the test's seed rather than by Drake RandomSources, so
+#: the two chains give statistically equal, not identical, readings; without
+#: noise they agree to rounding (tests/test_rig.py).
+SENSOR_CHAINS = ("after-run", "in-loop")
 
 
 def make_calibration_rig(
@@ -212,29 +273,39 @@ def make_calibration_rig(
         discrete_contact_approximation="kTamsi",
     )
     plant = arm.plant
+    command = arm_trajectory(q_start, joint_index, motion)
     servo, ff_trajectory = _add_commanded_servo(
         builder,
         plant,
         servo_params,
-        trajectory=arm_trajectory(q_start, joint_index, motion),
+        trajectory=command,
         joint_index=joint_index,
         time_step=time_step,
         coupling_fraction=options.coupling_feedforward_fraction,
     )
-    triad = add_triaxial_accelerometer(
-        builder,
-        plant,
-        arm.triad_body,
-        RigidTransform(),
-        params=triad_params,
-        time_step=time_step,
-        name="triad",
-        kinematics=options.triad_kinematics,
-    )
-    ad, sensors = _add_sensor_chain(
-        builder, plant, triad, ad_params, joint_sensor_params, time_step
-    )
-    logs = _add_loggers(builder, plant, triad, ad, sensors, time_step, options)
+    if options.sensor_chain not in SENSOR_CHAINS:
+        raise ValueError(
+            f"sensor_chain {options.sensor_chain!r} is not one of {', '.join(SENSOR_CHAINS)}"
+        )
+    _check_sensor_params(plant, ad_params, joint_sensor_params, time_step)
+    if options.sensor_chain == "in-loop":
+        triad = add_triaxial_accelerometer(
+            builder,
+            plant,
+            arm.triad_body,
+            RigidTransform(),
+            params=triad_params,
+            time_step=time_step,
+            name="triad",
+            kinematics=options.triad_kinematics,
+        )
+        ad, sensors = _add_sensor_chain(builder, plant, triad, ad_params, joint_sensor_params)
+        logs = _add_loggers(builder, plant, triad, ad, sensors, time_step, options)
+    else:
+        # The arm's joint angles at every plant step: all the sensors need.
+        triad = ad = sensors = None
+        state_log = LogVectorOutput(plant.get_state_output_port(), builder, time_step)
+        logs = (None, None, state_log, None)
     if options.meshcat is not None:
         from pydrake.geometry import MeshcatVisualizer
 
@@ -251,6 +322,15 @@ def make_calibration_rig(
         ff_trajectory,
         motion.duration_s,
         time_step,
+        sensor_chain=options.sensor_chain,
+        command=command,
+        true_model=true_model,
+        triad_params=triad_params,
+        ad_params=ad_params,
+        joint_sensor_params=joint_sensor_params,
+        log_analog=options.log_analog,
+        log_state=options.log_state,
+        skip_settled_holds=options.skip_settled_holds,
     )
 
 
@@ -280,9 +360,9 @@ def _add_commanded_servo(
     return servo, ff_trajectory
 
 
-def _add_sensor_chain(builder, plant, triad, ad_params, joint_sensor_params, time_step):
-    """Adds the triad's A/D and the joint sensors, after checking their
-    parameters against the plant; returns both systems."""
+def _check_sensor_params(plant, ad_params, joint_sensor_params, time_step):
+    """Refuses an A/D whose filter step is not the plant step, or joint
+    sensors for another number of joints."""
     n = plant.num_positions()
     if abs(ad_params.filter_period - time_step) > 1e-12 * time_step:
         raise ValueError(
@@ -291,6 +371,17 @@ def _add_sensor_chain(builder, plant, triad, ad_params, joint_sensor_params, tim
         )
     if len(joint_sensor_params.counts_per_revolution) != n:
         raise ValueError(f"joint_sensor_params has no {n} joints")
+    for name, period in (
+        ("ad_params.sample_period", ad_params.sample_period),
+        ("joint_sensor_params.sample_period", joint_sensor_params.sample_period),
+    ):
+        ratio = period / time_step
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise ValueError(f"{name} {period} s is not a whole number of plant steps")
+
+
+def _add_sensor_chain(builder, plant, triad, ad_params, joint_sensor_params):
+    """Adds the triad's A/D and the joint sensors; returns both systems."""
     ad = builder.AddNamedSystem("ad", ADSampler(params=ad_params))
     analog = builder.AddNamedSystem("analog_mux", Multiplexer([3, 1]))
     builder.Connect(triad.specific_force_output, analog.get_input_port(0))
@@ -341,6 +432,18 @@ def simulate_rig(rig: CalibrationRig, *, q_start, seed: int) -> RigLogs:
     plant = rig.arm.plant
     plant.SetPositions(plant.GetMyMutableContextFromRoot(context), q_start)
     rig.servo.set_holding_torque(context, rig.feedforward.value(0.0).ravel())
+    if rig.sensor_chain == "after-run":
+        simulator.Initialize()
+        skipped = 0
+        if rig.skip_settled_holds:
+            skipped = _advance_skipping_settled_holds(simulator, rig)
+        else:
+            simulator.AdvanceTo(rig.duration_s)
+        state = rig.state_log.FindLog(context)
+        steps, q = _every_step(state.sample_times(), state.data()[: plant.num_positions()].T, rig)
+        logs = sensors_after_run(rig, q, steps * rig.time_step, seed=seed)
+        logs.skipped_steps = skipped
+        return logs
     counts0 = angles_to_counts(
         q_start,
         rig.joint_sensors.params.counts_per_revolution,
@@ -386,3 +489,183 @@ def simulate_rig(rig: CalibrationRig, *, q_start, seed: int) -> RigLogs:
         t_analog=None if analog is None else analog.sample_times()[1:] - triad_latency,
         analog=None if analog is None else analog.data()[:, 1:].T.copy(),
     )
+
+
+def sensors_after_run(rig: CalibrationRig, q, t, *, seed: int) -> RigLogs:
+    """The logs of the ``after-run`` sensor chain (`SENSOR_CHAINS`) from the
+    arm's recorded joint angles ``q`` (N+1, n, rad) at the plant steps ``t``
+    (N+1, s; t_k = k time_step, t_0 = 0 the start at rest).
+
+    The stamps and arithmetic are those of the ``in-loop`` chain (module
+    docstring, tests/test_rig.py): a triad reading stamped t_m describes the
+    arm at t_m, the second difference of the percussion points' positions
+    at t_(m-1), t_m, t_(m+1) (`specific_forces_from_poses`), the arm at rest
+    before t_0; it is filtered at every plant step and sampled every
+    ``sample_period``, the first sample stamped -time_step; encoder counts
+    are the floor of the angles at their stamps. The white noise and the
+    temperature's Gauss-Markov term are drawn by numpy from ``seed``.
+    """
+    h = rig.time_step
+    model = rig.true_model
+    triad, ad, sensor = rig.triad_params, rig.ad_params, rig.joint_sensor_params
+    q = np.asarray(q, dtype=float)
+    steps = np.rint(np.asarray(t, dtype=float) / h).astype(np.int64)
+    if steps[0] != 0 or np.any(np.diff(steps) != 1):
+        raise ValueError("the state record must hold every plant step from t = 0")
+    n_steps = steps[-1]
+    # Poses at steps -2, -1 (at rest) and 0..N; readings for steps -1..N-1.
+    q_ext = np.concatenate([q[:1], q[:1], q])
+    # Forward kinematics once per run of equal angles (settled holds).
+    new = np.concatenate([[True], np.any(q_ext[1:] != q_ext[:-1], axis=1)])
+    T_WS = (model.base_matrix @ model.forward_kinematics(q_ext[new]))[np.cumsum(new) - 1]
+    gravity = rig.arm.plant.gravity_field().gravity_vector()
+    ideal9 = specific_forces_from_poses(T_WS, triad.percussion_offset, gravity, h)
+    described = np.arange(-1, n_steps)  # the step each reading describes
+    seen = described + 1  # the plant step at which the chain sees it
+    noise_seed, temperature_seed = np.random.SeedSequence(int(seed)).spawn(2)
+    temperature = temperature_record(triad, seen, h, np.random.default_rng(temperature_seed))
+    sigma = white_noise_std(triad, h)
+    noise = (
+        np.random.default_rng(noise_seed).standard_normal((seen.size, 3)) * sigma
+        if np.any(sigma > 0)
+        else None
+    )
+    vibration = (
+        vibration_record(triad, seen * h)
+        if np.any(np.asarray(triad.vibration_amplitude) != 0)
+        else None
+    )
+    analog = sensor_readings(triad, ideal9, temperature, noise, vibration)
+    # The filter starts settled on the ideal reading at rest and the
+    # starting temperature, as `simulate_rig` sets the in-loop A/D.
+    ideal_at_rest = ideal9[0, [0, 4, 8]]
+    channels = np.column_stack([analog, temperature])
+    filtered = filtered_record(ad, channels, np.concatenate([ideal_at_rest, temperature[:1]]))
+    r = sample_ratio(ad)
+    picks = np.arange(0, n_steps - r + 1, r)  # rows of the samples (described step -1 + k r)
+    _, sampled = quantize(ad, filtered[picks])
+    jr = int(round(sensor.sample_period / h))
+    joint_rows = np.arange(jr, n_steps + 1, jr)
+    counts = angles_to_counts(
+        q[joint_rows], sensor.counts_per_revolution, np.asarray(sensor.zero_angle)
+    )
+    return RigLogs(
+        t_accel=described[picks] * h,
+        accel=sampled[:, :3].copy(),
+        temperature=sampled[:, 3].copy(),
+        t_joints=steps[joint_rows] * h,
+        counts=counts.astype(np.int64),
+        q_true=q[joint_rows].copy() if rig.log_state else None,
+        # The in-loop analog log starts with the reading of step 0.
+        t_analog=described[1:] * h if rig.log_analog else None,
+        analog=analog[1:] if rig.log_analog else None,
+    )
+
+
+#: A held arm counts as settled when, over `SETTLE_CHECK_STEPS` plant steps,
+#: no joint angle changed by more than this and no joint's rate times that
+#: interval exceeds it (rad). An ASSUMPTION chosen far below anything a
+#: sensor resolves: 1e-13 rad is 6e-9 counts at 400,000 counts/rev and moves
+#: the triad's gravity reading by 1e-12 m/s^2 against an A/D step of about
+#: 1.5e-3 m/s^2; a settled servo converges at rounding level from there.
+SETTLED_MOTION_RAD = 1e-13
+#: Plant steps between two checks of a held arm for settling.
+SETTLE_CHECK_STEPS = 50
+
+
+#: Relative change of the feed-forward torque below which a hold's torque
+#: counts as constant: an ASSUMPTION, at the level of rounding (the torques
+#: of a still command differ only through its rounding-level rates).
+STILL_TORQUE_RTOL = 1e-12
+
+
+def still_intervals(command: PiecewisePolynomial, feedforward: PiecewisePolynomial, time_step):
+    """The intervals (list of (first, last) plant step) over which the
+    commanded motion (cubic Hermite, rad) moves by at most
+    `SETTLED_MOTION_RAD` and the feed-forward torque (first-order hold, N m)
+    is constant to `STILL_TORQUE_RTOL`: merged segments of ``command`` whose
+    rate, bounded from its values at both ends and the middle (a quadratic:
+    at most 1.25 times their largest), moves it by at most the tolerance,
+    cut to the ``feedforward`` knots inside them that agree."""
+    breaks = np.array(command.get_segment_times())
+    rate = command.derivative(1)
+    still = []
+    for a, b in zip(breaks[:-1], breaks[1:]):
+        peak = max(np.max(np.abs(rate.value(t))) for t in (a, 0.5 * (a + b), b))
+        if 1.25 * peak * (b - a) <= SETTLED_MOTION_RAD:
+            if still and still[-1][1] == a:
+                still[-1] = (still[-1][0], b)
+            else:
+                still.append((a, b))
+    ff_breaks = np.array(feedforward.get_segment_times())
+    out = []
+    for a, b in still:
+        inside = ff_breaks[(ff_breaks >= a) & (ff_breaks <= b)]
+        values = np.array([feedforward.value(t).ravel() for t in inside])
+        if len(values) < 2:
+            continue
+        scale = np.max(np.abs(values))
+        if np.max(np.ptp(values, axis=0)) <= STILL_TORQUE_RTOL * scale:
+            lo = int(np.ceil(inside[0] / time_step - 1e-9))
+            hi = int(np.floor(inside[-1] / time_step + 1e-9))
+            if hi > lo:
+                out.append((lo, hi))
+    return out
+
+
+def _advance_skipping_settled_holds(simulator, rig: CalibrationRig) -> int:
+    """Advance ``simulator`` to the end of the rig's motion; in every
+    interval where the command and the feed-forward hold still, once the
+    arm has settled (`SETTLED_MOTION_RAD`), jump to a few checks before the
+    interval's end with the state as it is. The record then has a gap that
+    `_every_step` fills with the settled angles: what the skipped steps
+    would have logged, to within the settling tolerance. Returns the
+    number of steps skipped."""
+    context = simulator.get_mutable_context()
+    plant = rig.arm.plant
+    plant_context = plant.GetMyContextFromRoot(context)
+    h = rig.time_step
+    m = SETTLE_CHECK_STEPS
+    end_step = int(round(rig.duration_s / h))
+    step = skipped = 0
+    for lo, hi in still_intervals(rig.command, rig.feedforward, h):
+        hi = min(hi, end_step)
+        if hi - max(lo, step) < 4 * m:
+            continue
+        step = max(lo, step)
+        simulator.AdvanceTo(step * h)
+        q_prev = plant.GetPositions(plant_context).copy()
+        while step + 2 * m <= hi:
+            step += m
+            simulator.AdvanceTo(step * h)
+            q = plant.GetPositions(plant_context)
+            v = plant.GetVelocities(plant_context)
+            if (
+                np.max(np.abs(q - q_prev)) <= SETTLED_MOTION_RAD
+                and np.max(np.abs(v)) * m * h <= SETTLED_MOTION_RAD
+            ):
+                jump = hi - m
+                if jump > step:
+                    context.SetTime(jump * h)
+                    simulator.Initialize()
+                    skipped += jump - step
+                    step = jump
+                break
+            q_prev = q.copy()
+    simulator.AdvanceTo(rig.duration_s)
+    return skipped
+
+
+def _every_step(times, q, rig: CalibrationRig):
+    """(steps (N+1,), q (N+1, n) rad) at every plant step 0..N from a state
+    record with the gaps `_advance_skipping_settled_holds` leaves (each
+    filled with the angles logged before it) and the duplicate entries a
+    re-initialised simulator logs (the last one kept)."""
+    logged = np.rint(np.asarray(times) / rig.time_step).astype(np.int64)
+    last = np.flatnonzero(np.append(np.diff(logged) != 0, True))
+    logged, q = logged[last], np.asarray(q)[last]
+    if logged[0] != 0 or np.any(np.diff(logged) <= 0):
+        raise RuntimeError("the rig's state record does not start at t = 0 in step order")
+    steps = np.arange(logged[-1] + 1)
+    rows = np.searchsorted(logged, steps, side="right") - 1
+    return steps, q[rows]

@@ -45,7 +45,9 @@ from systems.triaxial_accelerometer_params import (
     with_paper_vibration,
 )
 
-#: The triad's kinematics per kind of test (systems.triaxial_accelerometer):
+#: The triad's kinematics per kind of test for the ``in-loop`` sensor chain
+#: (diagrams.calibration_rig.SENSOR_CHAINS; the default ``after-run`` chain
+#: always takes second differences) (systems.triaxial_accelerometer):
 #: dynamic tests need every term of a reading at one instant (method 1's
 #: double integration turns a half-step timing error of the centripetal term
 #: into millimetres of drift); static tests are read only in still windows,
@@ -232,6 +234,8 @@ def _run_test(args):
             coupling_feedforward_fraction=scenario.coupling_feedforward_fraction,
             meshcat=meshcat,
             triad_kinematics=TRIAD_KINEMATICS[spec.kind],
+            # A viewer shows every step; a campaign skips settled holds.
+            skip_settled_holds=meshcat is None,
         ),
     )
     t0, c0 = time.perf_counter(), time.process_time()

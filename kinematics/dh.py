@@ -126,11 +126,34 @@ class DHModel:
 
     def forward_kinematics(self, q) -> np.ndarray:
         """Sensor pose T_0S(q) (..., 4, 4) for joint angles q (rad) (..., n)."""
-        A = self.link_transforms(q)
-        T = A[..., 0, :, :]
-        for i in range(1, self.n):
-            T = T @ A[..., i, :, :]
-        return T @ self.tool_matrix
+        q = np.asarray(q, dtype=float)
+        if q.shape[-1] != self.n:
+            raise ValueError(f"q has {q.shape[-1]} joints, model {self.name!r} has {self.n}")
+        # T = prod_i Rot_z(q_i + offset_i) X_i, then the tool, one joint at a
+        # time on rotations and translations (no (..., n, 4, 4) stack: long
+        # records of poses stay cheap).
+        R = np.broadcast_to(np.eye(3), q.shape[:-1] + (3, 3))
+        p = np.zeros(q.shape[:-1] + (3,))
+        for i, joint in enumerate(self.joints):
+            theta = q[..., i] + joint.theta_offset
+            c, s = np.cos(theta)[..., None], np.sin(theta)[..., None]
+            Rz = np.stack(
+                [
+                    c * R[..., :, 0] + s * R[..., :, 1],
+                    c * R[..., :, 1] - s * R[..., :, 0],
+                    R[..., :, 2],
+                ],
+                axis=-1,
+            )  # R Rot_z(theta)
+            X = dh_link_offset(joint.d, joint.a, joint.alpha)
+            p = p + Rz @ X[:3, 3]
+            R = Rz @ X[:3, :3]
+        tool = self.tool_matrix
+        T = np.zeros(q.shape[:-1] + (4, 4))
+        T[..., :3, :3] = R @ tool[:3, :3]
+        T[..., :3, 3] = p + R @ tool[:3, 3]
+        T[..., 3, 3] = 1.0
+        return T
 
     def replace_joint(self, index: int, **changes) -> DHModel:
         """A copy with joint ``index`` (0-based) changed."""

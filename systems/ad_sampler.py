@@ -12,6 +12,9 @@ value per plant step.  It is therefore a discrete filter at that step,
 bilinear transform with pre-warping at the corner, so that the discrete
 filter's gain is exactly 1 at DC and -3 dB at the configured corner.
 
+`filtered_record` and `quantize` are the same filter and converter for a
+whole record of inputs at once, after a simulation.
+
 Implementation note (speed): the filter is a Drake ``LinearSystem`` (C++)
 updated every plant step; the converter is a ``SymbolicVectorSystem`` (C++,
 ``floor``/``min``/``max``) updated at the sampling rate; both cost a fraction
@@ -30,6 +33,7 @@ from pydrake.systems.primitives import (
     SymbolicVectorSystem,
     ZeroOrderHold,
 )
+from scipy.signal import lfilter
 
 
 @dc.dataclass
@@ -115,6 +119,49 @@ def lowpass_discrete(cutoff_hz, period):
     k = K / (1 + K)
     # Realisation: y = k u + x, x+ = p x + k(1 + p) u  (direct form).
     return p, k * (1 + p), np.ones_like(p), k
+
+
+def filtered_record(params: ADSamplerParams, analog, steady) -> np.ndarray:
+    """The analog filter's output (N, m, channel units) for a whole record of
+    inputs at once: ``analog`` (N, m) at N consecutive filter steps, the
+    filter started as if ``steady`` (m) had been applied forever. Row n is
+    the ``filtered`` output of `ADSampler` while its input is row n, with
+    the same arithmetic (x+ = a x + b u, y = c x + d u)."""
+    u = np.asarray(analog, dtype=float)
+    a, b, c, d = lowpass_discrete(
+        np.array([ch.cutoff_hz for ch in params.channels]), params.filter_period
+    )
+    x0 = b * np.asarray(steady, dtype=float) / (1 - a)
+    y = np.empty_like(u)
+    for i in range(u.shape[1]):
+        # Direct form II transposed of b z^-1 / (1 - a z^-1): state x_n, x_0 given.
+        x, _ = lfilter([0.0, b[i]], [1.0, -a[i]], u[:, i], zi=[x0[i]])
+        y[:, i] = c[i] * x + d[i] * u[:, i]
+    return y
+
+
+def sample_ratio(params: ADSamplerParams) -> int:
+    """Filter steps per converter sample (sample_period / filter_period)."""
+    ratio = params.sample_period / params.filter_period
+    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+        raise ValueError("sample_period must be an integer multiple of filter_period")
+    return int(round(ratio))
+
+
+def quantize(params: ADSamplerParams, held):
+    """(codes, values) of held samples (N, m) in channel units, the
+    converter's arithmetic: code = min(max(floor(0.5 + (v - min) / lsb), 0),
+    2^bits - 1), value = min + code lsb (channel units), lsb = (max - min) /
+    2^bits."""
+    lo = np.array([c.range_min for c in params.channels], dtype=float)
+    hi = np.array([c.range_max for c in params.channels], dtype=float)
+    bits = np.array([c.bits for c in params.channels], dtype=float)
+    lsb = (hi - lo) / 2.0**bits
+    scale = 1.0 / lsb
+    codes = np.minimum(
+        np.maximum(np.floor((np.asarray(held) - lo) * scale + 0.5), 0.0), 2.0**bits - 1
+    )
+    return codes, codes * lsb + lo
 
 
 class ADSampler(Diagram):
@@ -221,11 +268,7 @@ class ADSampler(Diagram):
         ``codes`` and ``sampled`` outputs for those inputs, bit for bit (the
         converter's own arithmetic: min(max(floor(0.5 + (v - min) / lsb), 0),
         2^bits - 1), then min + code * lsb)."""
-        lo = self._lo
-        scale = 1.0 / self._lsb
-        top = 2.0 ** np.array([c.bits for c in self._params.channels], dtype=float) - 1
-        codes = np.minimum(np.maximum(np.floor((np.asarray(held) - lo) * scale + 0.5), 0.0), top)
-        return codes, codes * self._lsb + lo
+        return quantize(self._params, held)
 
     def set_steady_input(self, context, values) -> None:
         """Starts filter and converter as if ``values`` (m, channel units) had

@@ -138,3 +138,41 @@ class PercussionPointSpecificForce(LeafSystem):
         history[9:18] = history[0:9]
         history[0:9] = points.ravel()
         history[18:27] = R.ravel()
+
+
+def specific_forces_from_poses(T_WS, percussion_offset: float, gravity_vector, time_step: float):
+    """The readings of `PercussionPointSpecificForce`, from a whole record of
+    poses at once.
+
+    Parameters
+    ----------
+    T_WS : array (N, 4, 4)
+        Pose of the sensor frame S in the world W (m) at N consecutive plant
+        steps t_0 .. t_(N-1), ``time_step`` (s) apart.
+    percussion_offset : float
+        d, m.
+    gravity_vector : (3,)
+        g_W, m/s^2.
+    time_step : float
+        h, s.
+
+    Returns
+    -------
+    array (N - 2, 9)
+        Row m: [f(p_x); f(p_y); f(p_z)] (m/s^2, each in S) for the instant
+        t_(m+1), the central second difference of the points' positions
+        rotated by R_WS(t_(m+1))^T, as the LeafSystem's update computes it.
+    """
+    T = np.asarray(T_WS, dtype=float)
+    if T.ndim != 3 or T.shape[1:] != (4, 4) or T.shape[0] < 3:
+        raise ValueError("T_WS must be an (N, 4, 4) record of at least 3 poses")
+    g = np.asarray(gravity_vector, dtype=float).reshape(3)
+    h2 = float(time_step) ** 2
+    R = T[:, :3, :3]
+    R1 = R[1:-1]
+    out = np.empty((T.shape[0] - 2, 9))
+    for k in range(3):
+        p = T[:, :3, 3] + float(percussion_offset) * R[:, :, k]  # p_k = o + d R e_k
+        accel = (p[2:] - 2.0 * p[1:-1] + p[:-2]) / h2
+        out[:, 3 * k : 3 * k + 3] = np.einsum("tji,tj->ti", R1, accel - g)
+    return out

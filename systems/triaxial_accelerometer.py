@@ -19,7 +19,12 @@ runner uses the second only in dynamic tests.  The error model (`apply_sensor_er
 `systems.triaxial_accelerometer_params`) acts on those ideal readings, before
 the conditioning filter of the A/D (`systems.ad_sampler`), as on the rig.
 
-Implementation note (speed): the chain is evaluated once per 1 ms plant
+The same models apply to a whole recorded motion at once, after a
+simulation (`sensor_readings`, `temperature_record`, `vibration_record`,
+`white_noise_std`; `diagrams.calibration_rig.sensors_after_run`), with the
+noise drawn by numpy instead of the ``RandomSource`` systems below.
+
+Implementation note (speed): the Diagram is evaluated once per 1 ms plant
 step.  The error model's linear parts (misalignment, noise, vibration,
 clipping) are Drake C++ primitives; its scale, bias and second-order terms
 are one small ``SymbolicVectorSystem`` built by calling
@@ -55,6 +60,7 @@ from pydrake.systems.primitives import (
     ZeroOrderHold,
 )
 from pydrake.systems.sensors import Accelerometer
+from scipy.signal import lfilter
 
 from systems.percussion_point_kinematics import PercussionPointSpecificForce
 from systems.triaxial_accelerometer_params import TriadParams
@@ -221,6 +227,86 @@ def apply_sensor_errors(
     return np.array(out)
 
 
+def sensor_readings(params: TriadParams, specific_forces, temperature, noise=None, vibration=None):
+    """`apply_sensor_errors` for a whole record of numeric readings at once.
+
+    Parameters
+    ----------
+    params : TriadParams
+    specific_forces : array (N, 9)
+        Row t: [f(p_x); f(p_y); f(p_z)] (m/s^2, each in S).
+    temperature : array (N,)
+        Triad temperature (degC).
+    noise, vibration : array (N, 3) or None
+        Additive terms of each reading (m/s^2).
+
+    Returns
+    -------
+    array (N, 3)
+        The clipped readings y_k (m/s^2), row t equal to `apply_sensor_errors`
+        of row t (to rounding).
+    """
+    params.check()
+    f = np.asarray(specific_forces, dtype=float)
+    if f.ndim != 2 or f.shape[1] != 9:
+        raise ValueError("specific_forces must be (N, 9)")
+    sensed = (f @ misalignment_matrix(params).T).T
+    cross = (f @ cross_axis_matrix().T).T
+    t = np.asarray(temperature, dtype=float)
+    y = np.column_stack(
+        [np.broadcast_to(v, t.shape) for v in scale_bias_nonlinearity(params, sensed, t, cross)]
+    )
+    if noise is not None:
+        y = y + noise
+    if vibration is not None:
+        y = y + vibration
+    r = params.output_range
+    return np.clip(y, -r, r)
+
+
+def white_noise_std(params: TriadParams, time_step: float) -> np.ndarray:
+    """Per-sample std (3, m/s^2) of the readings' white noise at the plant
+    step ``time_step`` (s): noise density (m/s^2/sqrt(Hz)) times
+    sqrt(1 / (2 time_step)), the noise of a bandwidth of half the step's
+    rate."""
+    return np.asarray(params.noise_density, dtype=float) * math.sqrt(0.5 / time_step)
+
+
+def vibration_record(params: TriadParams, times) -> np.ndarray:
+    """The vibration term (N, 3, m/s^2 in S) at ``times`` (N, s): the three
+    sines of ``params`` along the tangential basis (`vibration_basis`)."""
+    t = np.asarray(times, dtype=float)[:, None]
+    amp = np.asarray(params.vibration_amplitude, dtype=float)
+    w = 2 * math.pi * np.asarray(params.vibration_frequency_hz, dtype=float)
+    sines = amp * np.sin(w * t + np.asarray(params.vibration_phase, dtype=float))
+    return sines @ vibration_basis(params.vibration_tangential_direction).T
+
+
+def temperature_record(params: TriadParams, steps, time_step: float, rng) -> np.ndarray:
+    """The triad's temperature (degC) seen at plant steps ``steps`` (N,
+    integers, t = step time_step s): the model of `TriaxialAccelerometer`
+    (a drift plus a first-order Gauss-Markov term, updated every
+    ``temperature_update_period``), its normal draws from ``rng`` (a numpy
+    Generator). A step sees the updates made strictly before it, as a
+    discrete Drake system's output does."""
+    h_t = params.temperature_update_period
+    ratio = h_t / time_step
+    if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
+        raise ValueError("temperature_update_period must be a whole number of plant steps")
+    ratio = int(round(ratio))
+    steps = np.asarray(steps, dtype=np.int64)
+    updates = -(-steps // ratio)  # ceil: updates at 0, h_t, ... strictly before each step
+    n = int(updates.max()) + 1 if steps.size else 1
+    phi = math.exp(-h_t / params.temperature_correlation_time)
+    sig = params.temperature_fluctuation_std * math.sqrt(1 - phi * phi)
+    w = rng.standard_normal(n)
+    gm = np.zeros(n)
+    if sig > 0:
+        gm[1:] = lfilter([sig], [1.0, -phi], w[:-1])
+    ramp = np.arange(n) * (params.temperature_drift_rate * h_t)
+    return params.initial_temperature + ramp[updates] + gm[updates]
+
+
 def percussion_poses(X_BS: RigidTransform, d: float) -> list[RigidTransform]:
     """X_BSk of the three percussion points: S translated by d e_k (m)."""
     return [X_BS.multiply(RigidTransform(d * _AXES[k])) for k in range(3)]
@@ -355,7 +441,7 @@ def _add_noise_and_vibration(builder, params, time_step):
     # A term that is off adds no systems (each one costs a little at
     # every step, even when it outputs zeros).
     terms = []
-    sig_n = np.asarray(params.noise_density, dtype=float) * math.sqrt(0.5 / time_step)
+    sig_n = white_noise_std(params, time_step)
     if np.any(sig_n > 0):
         noise_src = builder.AddNamedSystem(
             "accel_noise", RandomSource(RandomDistribution.kGaussian, 3, time_step)
