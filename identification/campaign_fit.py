@@ -49,7 +49,8 @@ at those instants, and both go through a zero-phase low-pass at
 ``lowpass_hz``. The filter removes what the model does not hold and the
 estimate does not need: vibration and the arm's ringing above a few Hz, the
 encoder smoothing's noise; rows near a place where the encoder smoothing
-misses the motion (eq. 11's jump of acceleration) are left out. Each group
+misses the motion of any joint (eq. 11's jump of acceleration, a held
+joint's ringing) are left out. Each group
 of rows (a static test's windows, a dynamic test) is weighted by its own
 noise level, estimated from its residuals (variance components), and the
 covariance accounts for the residuals' time correlation as it falls on each
@@ -116,9 +117,11 @@ class CampaignFitOptions:
         Robust loss on the weighted residuals (iteratively reweighted).
     loss_scale : float
         Residual, in noise standard deviations, where the robust loss turns.
-    second_order : {"full", "axial", "none"}
-        The triad's second-order terms estimated (s^2/m): every product
-        u_i u_j in every reading (18), the along-axis u_k^2 only (3), none.
+    second_order : {"pendulous", "full", "axial", "none"}
+        The triad's second-order terms estimated (s^2/m): a pendulous
+        accelerometer's along-axis u_k^2 and cross-axis u_k u_j, j != k (9,
+        the default); every product u_i u_j in every reading (18); the
+        along-axis u_k^2 only (3); none.
     gain : bool
         Estimate the symmetric part of the triad's gain matrix.
     lag : bool
@@ -160,7 +163,7 @@ class CampaignFitOptions:
 
     loss: str = "linear"
     loss_scale: float = 3.0
-    second_order: str = "axial"
+    second_order: str = "pendulous"
     gain: bool = True
     lag: bool = True
     percussion: bool = True
@@ -304,6 +307,12 @@ def _basis(v):
 
 _SYM = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)]
 
+#: Monomials (indices into _SYM) of reading k in the ``pendulous`` model:
+#: u_k^2, and u_k times each cross-axis component.
+_PENDULOUS = [[0, 3, 4], [1, 3, 5], [2, 4, 5]]
+
+_SECOND_ORDER_TERMS = {"full": 18, "pendulous": 9, "axial": 3}
+
 
 def _monomials(u):
     """u_x^2, u_y^2, u_z^2, u_x u_y, u_x u_z, u_y u_z of u (N, 3): (N, 6)."""
@@ -388,7 +397,7 @@ class _Problem:
         if opt.gain:
             lay.add("L", 6)
         if opt.second_order != "none":
-            lay.add("K2", 18 if opt.second_order == "full" else 3)
+            lay.add("K2", _SECOND_ORDER_TERMS[opt.second_order])
         logged = [g.temp[np.isfinite(g.temp)] for g in statics + dynamics]
         logged = np.concatenate(logged) if logged else np.zeros(0)
         self.thermal = bool(opt.thermal and logged.size)
@@ -443,6 +452,10 @@ class _Problem:
         q = np.zeros((3, 6))
         if self.options.second_order == "full":
             q[:] = self.get(x, "K2").reshape(3, 6)
+        elif self.options.second_order == "pendulous":
+            v = self.get(x, "K2").reshape(3, 3)
+            for k in range(3):
+                q[k, _PENDULOUS[k]] = v[k]
         elif self.options.second_order == "axial":
             q[[0, 1, 2], [0, 1, 2]] = self.get(x, "K2")
         return q
@@ -543,6 +556,10 @@ class _Problem:
             for k in range(3):
                 jac[:, k, c + 6 * k : c + 6 * k + 6] = mono
             c += 18
+        elif self.options.second_order == "pendulous":
+            for k in range(3):
+                jac[:, k, c + 3 * k : c + 3 * k + 3] = mono[:, _PENDULOUS[k]]
+            c += 9
         elif self.options.second_order == "axial":
             for k in range(3):
                 jac[:, k, c + k] = mono[:, k]
@@ -681,11 +698,15 @@ def _prepare_dynamic(rec, ref, cpr, options):
     else:
         temp = np.interp(t, ta, rec.temperature)
     sos = butter(LOWPASS_ORDER, options.lowpass_hz, fs=rate, output="sos")
-    # Instants where the encoder smoothing misses the motion (and the
+    # Instants where the encoder smoothing misses the motion of any joint
+    # (a held joint's ringing as much as the tested joint's start; and the
     # record's first and last half windows) are zeroed before the low-pass;
     # rows within one low-pass period of them are not compared (the
     # residual's own fast content, vibration and ringing, steps there).
-    keep = np.interp(t, m.t, m.rough.astype(float)) == 0.0
+    keep = np.ones(t.size, dtype=bool)
+    for other in motions:
+        if other is not None:
+            keep &= np.interp(t, other.t, other.rough.astype(float)) == 0.0
     reach = max(1, int(round(rate / options.lowpass_hz)))
     rows = ~(maximum_filter1d((~keep).astype(np.uint8), 2 * reach + 1) > 0)
     if rows.sum() < 10:
@@ -754,6 +775,11 @@ def fit_campaign(campaign, start, options=None):
     options = options or CampaignFitOptions()
     if options.loss not in ("linear", "huber", "soft_l1"):
         raise ValueError(f"unknown loss {options.loss!r}; expected linear, huber or soft_l1")
+    if options.second_order not in (*_SECOND_ORDER_TERMS, "none"):
+        raise ValueError(
+            f"unknown second_order {options.second_order!r}; expected pendulous, full, axial "
+            "or none"
+        )
     if options.bias_change not in ("dynamic", "per-test", "none"):
         raise ValueError(
             f"unknown bias_change {options.bias_change!r}; expected dynamic, per-test or none"

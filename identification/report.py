@@ -112,6 +112,10 @@ def campaign_fit_section(fit) -> list:
         f"- triad lag behind the encoders = {1e3 * fit.lag_s:.4f} +- {1e3 * fit.lag_std_s:.4f} ms",
         f"- triad bias = {np.array2string(1e3 * fit.bias, precision=3)} mm/s^2, second order "
         f"K2 = {np.array2string(fit.second_order, precision=3)} s^2/m",
+        f"- triad thermal coefficients about {fit.reference_temperature:.3f} degC: bias "
+        f"{np.array2string(1e3 * fit.thermal_bias, precision=3)} mm/s^2/degC, scale factor "
+        f"{np.array2string(1e6 * fit.thermal_scale, precision=1)} ppm/degC (zero: no "
+        "temperature logged)",
         f"- {fit.iterations} Gauss-Newton steps",
         "",
         "Triad gain L (symmetric part; S is the orthonormal frame nearest the triad's axes):",

@@ -9,7 +9,9 @@ alpha, the specific force at x (m, in S) is, in S,
     f(x) = Rot(z, -theta) f0 + (alpha [z]x + omega^2 (z z^T - I)) (x - p),
 
 and accelerometer k, at x_k = d e_k, reads y_k = b_k + cb_k dT + u_k +
-K2_k u_k^2 + noise, u_k = (1 + cs_k dT) L_k . f(x_k), with dT the triad's
+K2_k u_k^2 + sum_j Kc_kj u_k c_kj + noise, u_k = (1 + cs_k dT) L_k . f(x_k),
+c_kj = e_(k+j) . f(x_k) (j = 1, 2, cyclic: a pendulous accelerometer's
+cross-axis terms), with dT the triad's
 temperature (logged in the records) less ``reference_temperature``. Nothing
 here uses the estimator's chain model.
 """
@@ -45,7 +47,8 @@ def distorted_campaign(
     Units: m, rad, m/s^2, degC; ``triad`` holds ``gain`` (3, 3)
     dimensionless, ``second_order`` (3,) s^2/m and ``bias`` (3,) m/s^2, and
     optionally ``thermal_bias`` (3,) m/s^2/degC, ``thermal_scale`` (3,)
-    1/degC and ``reference_temperature`` degC (default 25); ``noise_std``
+    1/degC, ``reference_temperature`` degC (default 25) and ``cross_axis``
+    (3, 2) s^2/m (Kc_k1, Kc_k2 of each reading); ``noise_std``
     m/s^2 per sample; the triad's samples describe the motion ``lag_s``
     (s) before their stamps. ``temperature``, if given, is called as
     ``temperature(test_index, t)`` (t in s, the test's own clock) for the
@@ -63,6 +66,7 @@ def distorted_campaign(
     thermal_bias = np.asarray(triad.get("thermal_bias", np.zeros(3)), float)
     thermal_scale = np.asarray(triad.get("thermal_scale", np.zeros(3)), float)
     t_ref = float(triad.get("reference_temperature", 25.0))
+    cross = np.asarray(triad.get("cross_axis", np.zeros((3, 2))), float)
     rng = np.random.default_rng(seed)
     out = []
     for index, rec in enumerate(tests):
@@ -78,6 +82,8 @@ def distorted_campaign(
             f_k = rest + np.einsum("nij,j->ni", a_mat, d * np.eye(3)[k] - pt)
             u = (f_k @ gain[k]) * (1.0 + thermal_scale[k] * dt)
             y[:, k] = bias[k] + thermal_bias[k] * dt + u + second_order[k] * u * u
+            for j in range(2):
+                y[:, k] += cross[k, j] * u * f_k[:, (k + 1 + j) % 3]
         y += noise_std * rng.standard_normal(y.shape)
         out.append(dataclasses.replace(rec, accel=y, temperature=temp))
     return robot, sensor, out, truth
