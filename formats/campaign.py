@@ -55,6 +55,8 @@ CAMPAIGN_FILE = "campaign.yaml"
 ACCEL_COLUMNS = ("t", "ax", "ay", "az")
 #: ... and the triad's temperature (deg C), optional.
 ACCEL_OPTIONAL_COLUMNS = ("temperature",)
+#: The specific force's columns, in the order of ``TestRecord.accel``.
+AXES = ("ax", "ay", "az")
 #: Tests read at once by :func:`read_campaign` (at most the cores), each file
 #: parsed by pyarrow in one thread: on few cores one thread a test costs less
 #: CPU than pyarrow's own threads inside each file.
@@ -236,7 +238,12 @@ def _joint_names(robot):
 def _read_accel(folder, name, threads=True):
     """The Table of ``<name>.accel.csv`` (or ``.parquet``)."""
     return read_table(
-        folder, f"{name}.accel", ACCEL_COLUMNS, ACCEL_OPTIONAL_COLUMNS, threads=threads
+        folder,
+        f"{name}.accel",
+        ACCEL_COLUMNS,
+        ACCEL_OPTIONAL_COLUMNS,
+        vector_columns=AXES,
+        threads=threads,
     )
 
 
@@ -275,7 +282,7 @@ def _check_test(acc, jt, entry, robot, sensor, opt):
     checks.check_times(acc)
     checks.check_times(jt)
     limit, what = checks.finite_limit(None if sensor is None else sensor.range_m_s2)
-    checks.check_values(acc, ["ax", "ay", "az"], limit, what)
+    checks.check_values(acc, AXES, limit, what)
     if "temperature" in acc.columns:
         checks.check_values(
             acc,
@@ -294,7 +301,7 @@ def _check_test(acc, jt, entry, robot, sensor, opt):
         min_test_joint_motion_counts=opt["min_test_joint_motion_counts"],
     )
     t_accel, t_joints = acc.columns["t"], jt.columns["t"]
-    accel = np.column_stack([acc.columns["ax"], acc.columns["ay"], acc.columns["az"]])
+    accel = acc.vector_matrix(AXES)  # the table's own (N, 3) matrix: no copy
     c = counts[:, joint - 1]
     if sensor is not None and opt["check_gravity"]:
         rest = checks.rest_samples(t_accel, t_joints, c)
@@ -309,7 +316,7 @@ def _check_test(acc, jt, entry, robot, sensor, opt):
         int(robot.reference_counts[joint - 1]),
         int(robot.counts_per_revolution[joint - 1]),
     )
-    notes += checks.saturation_notes(acc, ["ax", "ay", "az"], opt["saturation_run_length"])
+    notes += checks.saturation_notes(acc, AXES, opt["saturation_run_length"])
     if kind == "static":
         checks.check_static_change(acc, accel, joint, opt["min_static_change_m_s2"])
     record = TestRecord(

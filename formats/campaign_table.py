@@ -50,6 +50,9 @@ class Table:
     integers : (list of str, ndarray of shape (rows, k), int64)
         The integer columns' names in file order and the matrix (column-major)
         whose columns the integer entries of ``columns`` are views of.
+    vectors : (list of str, ndarray of shape (rows, k), float64)
+        The vector columns' names in the order asked for and the matrix
+        (row-major) whose columns those entries of ``columns`` are views of.
     parquet : bool
         Whether the file is Parquet (messages name rows, not lines).
 
@@ -62,6 +65,7 @@ class Table:
     header: list
     columns: dict
     integers: tuple = ((), None)
+    vectors: tuple = ((), None)
     parquet: bool = False
     _summaries: dict = field(default_factory=dict, repr=False, compare=False)
 
@@ -88,6 +92,14 @@ class Table:
         if list(names) == list(have) and matrix is not None:
             return matrix
         return np.column_stack([self.columns[n] for n in names]).astype(np.int64)
+
+    def vector_matrix(self, names):
+        """The float columns ``names`` as one (rows, k) float64 row-major
+        array; no copy when they are the vector columns asked for, in order."""
+        have, matrix = self.vectors
+        if list(names) == list(have) and matrix is not None:
+            return matrix
+        return np.column_stack([self.columns[n] for n in names]).astype(np.float64)
 
     @property
     def rows(self) -> int:
@@ -176,20 +188,39 @@ def _to_numpy(chunked, out=None):
     return out
 
 
-def _integer_matrix(rows, count):
-    """An empty (rows, count) int64 array in column-major order, so that each
-    column is contiguous and filled without a second copy."""
-    return np.empty((count, rows), dtype=np.int64).T
+@dataclass(frozen=True)
+class _Layout:
+    """Which columns of a file are integers (int64) and which go into the
+    vector matrix (float64, e.g. the three axes of the triad)."""
+
+    integer_columns: frozenset
+    vector_columns: tuple
+
+    def destinations(self, header, rows):
+        """(dict of name -> empty array to fill, integers, vectors) for a
+        Table: the integer columns are the contiguous columns of one
+        column-major int64 matrix, the vector columns (when all are in the
+        file) the columns of one row-major float64 matrix, so that each is
+        filled from the parser without a second copy; other columns get
+        their own array when converted (no entry)."""
+        ints = [h for h in header if h in self.integer_columns]
+        imatrix = np.empty((len(ints), rows), dtype=np.int64).T
+        vecs = list(self.vector_columns) if set(self.vector_columns) <= set(header) else []
+        vecs = [h for h in vecs if h not in self.integer_columns]
+        vmatrix = np.empty((rows, len(vecs)), dtype=np.float64) if vecs else None
+        dest = {h: imatrix[:, k] for k, h in enumerate(ints)}
+        dest.update({h: vmatrix[:, k] for k, h in enumerate(vecs)})
+        return dest, (ints, imatrix), (vecs, vmatrix)
 
 
-def _arrow_columns(path, header, integer_columns, threads):
-    """(columns, integer matrix) parsed by pyarrow.csv, or None if it refuses
-    the file. The integer columns are views of the matrix's columns. Each
+def _arrow_columns(path, header, layout, threads):
+    """(columns, integers, vectors) parsed by pyarrow.csv (see
+    :meth:`_Layout.destinations`), or None if it refuses the file. Each
     column's pyarrow buffers are released as soon as its numpy copy exists."""
     import pyarrow as pa
     import pyarrow.csv as pcsv
 
-    types = {h: pa.int64() if h in integer_columns else pa.float64() for h in header}
+    types = {h: pa.int64() if h in layout.integer_columns else pa.float64() for h in header}
     try:
         table = pcsv.read_csv(
             path,
@@ -204,20 +235,14 @@ def _arrow_columns(path, header, integer_columns, threads):
         )
     except (pa.ArrowInvalid, pa.ArrowNotImplementedError):
         return None
-    ints = [h for h in header if h in integer_columns]
-    matrix = _integer_matrix(table.num_rows, len(ints))
+    dest, integers, vectors = layout.destinations(header, table.num_rows)
     chunked = dict(zip(header, table.columns))
     del table  # the columns alone now hold the buffers
-    out = {}
-    for h in header:
-        if h in integer_columns:
-            out[h] = _to_numpy(chunked.pop(h), matrix[:, ints.index(h)])
-        else:
-            out[h] = _to_numpy(chunked.pop(h))
-    return out, matrix
+    out = {h: _to_numpy(chunked.pop(h), dest.get(h)) for h in header}
+    return out, integers, vectors
 
 
-def _scan_columns(path, fname, header, integer_columns):
+def _scan_columns(path, fname, header, layout):
     """Exact line-by-line parse; raises at the first bad line and column."""
     with open(path, "rb") as f:
         data = f.read()
@@ -257,11 +282,10 @@ def _scan_columns(path, fname, header, integer_columns):
                 )
             values[k, j] = float(s)
     out = {}
-    ints = [h for h in header if h in integer_columns]
-    matrix = _integer_matrix(values.shape[0], len(ints))
+    dest, integers, vectors = layout.destinations(header, values.shape[0])
     for j, h in enumerate(header):
-        col = values[:, j].copy()
-        if h in integer_columns:
+        col = values[:, j]
+        if h in layout.integer_columns:
             finite = np.isfinite(col)
             frac = ~finite | (col != np.round(col)) | (np.abs(col) >= 2.0**63)
             if frac.any():
@@ -270,13 +294,17 @@ def _scan_columns(path, fname, header, integer_columns):
                     f"{fname}: line {row + 2}, column {j + 1} ('{h}'): "
                     f"expected an integer count, found {plain(col[row])}"
                 )
-            matrix[:, ints.index(h)] = col
-            col = matrix[:, ints.index(h)]
-        out[h] = col
-    return out, matrix
+        if h in dest:
+            dest[h][:] = col
+            out[h] = dest[h]
+        else:
+            out[h] = col.copy()
+    return out, integers, vectors
 
 
-def read_csv_table(path, required, optional=(), integer_columns=(), *, threads=True):
+def read_csv_table(
+    path, required, optional=(), integer_columns=(), *, vector_columns=(), threads=True
+):
     """Read a campaign CSV file.
 
     Parameters
@@ -289,6 +317,9 @@ def read_csv_table(path, required, optional=(), integer_columns=(), *, threads=T
         Column names that may be present.
     integer_columns : sequence of str
         Columns that must hold integers (returned as int64).
+    vector_columns : sequence of str
+        float64 columns also returned as one (rows, k) matrix, in this order
+        (:meth:`Table.vector_matrix`), when all of them are in the file.
     threads : bool
         Let pyarrow parse the file in several threads (False when the caller
         reads several files at once in its own threads).
@@ -312,17 +343,17 @@ def read_csv_table(path, required, optional=(), integer_columns=(), *, threads=T
     _check_header(header, fname, required, optional)
     if os.path.getsize(path) <= header_bytes:
         raise CampaignFormatError(f"{fname}: no data rows after the header")
-    parsed = _arrow_columns(path, header, set(integer_columns), threads)
+    layout = _Layout(frozenset(integer_columns), tuple(vector_columns))
+    parsed = _arrow_columns(path, header, layout, threads)
     if parsed is None:
-        parsed = _scan_columns(path, fname, header, set(integer_columns))
-    columns, matrix = parsed
+        parsed = _scan_columns(path, fname, header, layout)
+    columns, integers, vectors = parsed
     if len(columns[header[0]]) == 0:
         raise CampaignFormatError(f"{fname}: no data rows after the header")
-    ints = [h for h in header if h in integer_columns]
-    return Table(fname=fname, header=header, columns=columns, integers=(ints, matrix))
+    return Table(fname=fname, header=header, columns=columns, integers=integers, vectors=vectors)
 
 
-def read_parquet_table(path, required, optional=(), integer_columns=()):
+def read_parquet_table(path, required, optional=(), integer_columns=(), *, vector_columns=()):
     """Read a campaign Parquet file with the columns of its CSV counterpart.
 
     Parameters and result as :func:`read_csv_table`; numeric column types
@@ -350,8 +381,8 @@ def read_parquet_table(path, required, optional=(), integer_columns=()):
     if table.num_rows == 0:
         raise CampaignFormatError(f"{fname}: no data rows")
     columns = {}
-    ints = [h for h in header if h in integer_columns]
-    matrix = _integer_matrix(table.num_rows, len(ints))
+    layout = _Layout(frozenset(integer_columns), tuple(vector_columns))
+    dest, integers, vectors = layout.destinations(header, table.num_rows)
     for j, h in enumerate(header):
         col = table.column(h)
         if not (pa.types.is_integer(col.type) or pa.types.is_floating(col.type)):
@@ -374,17 +405,28 @@ def read_parquet_table(path, required, optional=(), integer_columns=()):
                         f"{fname}: row {row + 1}, column {j + 1} ('{h}'): "
                         f"expected an integer count, found {plain(values[row])}"
                     )
-            matrix[:, ints.index(h)] = values
-            values = matrix[:, ints.index(h)]
+        if h in dest:
+            dest[h][:] = values
+            values = dest[h]
         else:
             values = np.ascontiguousarray(values, dtype=np.float64)
         columns[h] = values
-    return Table(fname=fname, header=header, columns=columns, integers=(ints, matrix), parquet=True)
+    return Table(
+        fname=fname,
+        header=header,
+        columns=columns,
+        integers=integers,
+        vectors=vectors,
+        parquet=True,
+    )
 
 
-def read_table(folder, stem, required, optional=(), integer_columns=(), *, threads=True):
+def read_table(
+    folder, stem, required, optional=(), integer_columns=(), *, vector_columns=(), threads=True
+):
     """Read ``<stem>.csv`` or ``<stem>.parquet`` from ``folder`` (one of the
-    two must exist, not both); ``threads`` as :func:`read_csv_table`."""
+    two must exist, not both); ``vector_columns`` and ``threads`` as
+    :func:`read_csv_table` (Parquet files are read in pyarrow's threads)."""
     csv = os.path.join(folder, f"{stem}.csv")
     parquet = os.path.join(folder, f"{stem}.parquet")
     if os.path.exists(parquet):
@@ -392,5 +434,9 @@ def read_table(folder, stem, required, optional=(), integer_columns=(), *, threa
             raise CampaignFormatError(
                 f"{stem}.csv and {stem}.parquet: both exist in {folder}; keep one"
             )
-        return read_parquet_table(parquet, required, optional, integer_columns)
-    return read_csv_table(csv, required, optional, integer_columns, threads=threads)
+        return read_parquet_table(
+            parquet, required, optional, integer_columns, vector_columns=vector_columns
+        )
+    return read_csv_table(
+        csv, required, optional, integer_columns, vector_columns=vector_columns, threads=threads
+    )
