@@ -238,6 +238,22 @@ def test_unusual_but_valid_text_is_read_exactly(folder):
     assert got.dtype == np.int64
 
 
+@pytest.mark.parametrize("end", ["", "\n\n"], ids=["pyarrow", "line-scan"])
+def test_triad_columns_in_any_order_give_the_same_accel(folder, end):
+    f = os.path.join(folder, "joint1_static.accel.csv")
+    want = read_campaign(folder).test(1, "static")
+    header, rows = _rows(f)
+    names = header.split(",")
+    order = [names.index(n) for n in ("az", "t", "ax", "ay")]
+    _write_rows(f, ",".join(names[k] for k in order), [[r[k] for k in order] for r in rows])
+    with open(f, "a") as fh:
+        fh.write(end)  # blank lines at the end: pyarrow refuses them, the line scan reads them
+    got = read_campaign(folder).test(1, "static")
+    np.testing.assert_array_equal(got.accel, want.accel)
+    np.testing.assert_array_equal(got.t_accel, want.t_accel)
+    assert got.accel.flags.c_contiguous and got.accel.shape == (len(rows), 3)
+
+
 def test_a_blank_line_inside_the_data_is_refused(folder):
     f = os.path.join(folder, "joint1_dynamic.joints.csv")
     header, rows = _rows(f)
