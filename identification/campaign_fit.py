@@ -11,10 +11,12 @@ the model through their own lines). Accelerometer k reads
     u_k = (1 + cs_k dT) L_k . f(x_k; lines, f0, d, tau),
 
 with f(x_k) the specific force (m/s^2, in S) at its centre of percussion
-x_k = d e_k, at the encoder instant ``t - tau`` (tau: the triad's lag behind
-the encoders), L = I + sym(dL) the triad's gain (its symmetric part, the
-part the data can see: a rotation of the triad's axes is a rotation of S
-itself, and S is, by convention, the orthonormal frame nearest the triad's
+x_k = d (e_k + w x e_k), at the encoder instant ``t - tau`` (tau: the triad's
+lag behind the encoders; w: the centres' rotation against S, which follows
+the sensing axes while the centres stay on the case's), L = I + sym(dL)
+the triad's gain (its symmetric part, the part the data can see: a
+rotation of the triad's axes is a rotation of S itself, and S is, by
+convention, the orthonormal frame nearest the triad's
 axes), b its bias, Q its second-order coefficients (the along-axis K2_k = Q_kkk
 and the cross-axis products of a pendulous accelerometer), cb and cs the
 bias's and the scale factor's thermal coefficients (dT: the triad's logged
@@ -28,7 +30,7 @@ prior on d.
 
 Unknowns: every tested joint's line (unit direction, and the point when the
 joint has a dynamic test), f0's direction, b, dL, Q, cb and cs (when the
-accelerometer files log the temperature), d, tau and the bias changes.
+accelerometer files log the temperature), d, w, tau and the bias changes.
 Lines are kept on their manifold by a local chart about the per-joint
 estimates that start the fit (direction z = unit(z0 + B dz), point
 p = p0 + C dp, with B, C bases of the plane perpendicular to z0), so
@@ -73,7 +75,7 @@ import numpy as np
 from scipy.ndimage import maximum_filter1d
 from scipy.signal import butter, sosfiltfilt
 
-from identification.chain_model import triad_specific_force
+from identification.chain_model import chain_poses, point_accelerations
 from identification.joint_motion import smooth_joint_angle
 from identification.signal import white_noise_std
 from identification.still_windows import still_windows_of_test
@@ -104,7 +106,7 @@ MODELLED_HELD_JOINT_MOTION_RAD = np.deg2rad(2.0)
 
 #: Finite-difference steps of the kinematic unknowns (rad, m, m/s^2 on f0's
 #: chart, m, s).
-_STEP = {"dz": 1e-6, "dp": 1e-6, "dq": 1e-7, "f0": 1e-5, "d": 1e-6, "tau": 1e-5}
+_STEP = {"dz": 1e-6, "dp": 1e-6, "dq": 1e-7, "f0": 1e-5, "d": 1e-6, "tau": 1e-5, "w": 1e-5}
 
 
 @dataclass(frozen=True)
@@ -133,6 +135,12 @@ class CampaignFitOptions:
         deviation from identity, dimensionless.
     second_order_prior_std : float
         Prior standard deviation of each second-order coefficient, s^2/m.
+    percussion_rotation : bool
+        Estimate the rotation w (rad) of the three centres of percussion
+        about the triad's origin against S (they lie on the case's axes, S
+        on the sensing axes'; seen by the dynamic tests).
+    percussion_rotation_prior_std : float
+        Prior standard deviation of each component of w, rad.
     thermal : bool
         Estimate a bias and a scale factor linear in the triad's logged
         temperature (when the accelerometer files have it).
@@ -175,6 +183,11 @@ class CampaignFitOptions:
     # not (a few joints, short arcs) from trading the gain for the axes.
     gain_prior_std: float = 1e-3
     second_order_prior_std: float = 1e-5
+    percussion_rotation: bool = True
+    # Assumption: the centres of percussion sit on the triad case's axes,
+    # which S (the orthonormal frame nearest the sensing axes) may miss by
+    # one sensor's misalignment, < 2 mrad (Canepa et al., Table 1).
+    percussion_rotation_prior_std: float = 2e-3
     thermal: bool = True
     # Canepa et al., Table 1 (QA700): bias thermal coefficient 700 um/s^2/degC
     # max, scale factor thermal coefficient 200 ppm/degC max; the priors are
@@ -267,6 +280,8 @@ class CampaignFit:
         change with the triad's temperature (zero when not estimated).
     reference_temperature : float
         Temperature b and L refer to, degC: the mean of the logged one.
+    percussion_rotation : ndarray (3,)
+        w, rad: the centres of percussion sit at d (e_k + w x e_k) in S.
     """
 
     joints: list
@@ -294,6 +309,24 @@ class CampaignFit:
     thermal_bias: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
     thermal_scale: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
     reference_temperature: float = 0.0
+    percussion_rotation: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
+
+
+def _specific_force(directions, points, f0, sensing_points, dq, qd=None, qdd=None):
+    """Specific force (N, 3, 3), m/s^2 in S, at each accelerometer's centre of
+    percussion (row k of ``sensing_points``, m in S; not needed at rest),
+    the joints at ``dq`` (N, n) rad from q_ref with rates ``qd`` (rad/s)
+    and accelerations ``qdd`` (rad/s^2); as
+    :func:`identification.chain_model.triad_specific_force`, with the three
+    points given."""
+    rot, org, w, c = chain_poses(directions, points, dq)
+    gravity_s = np.einsum("nji,j->ni", rot, np.asarray(f0, dtype=float))  # R^T f0
+    out = np.repeat(gravity_s[:, None, :], 3, axis=1)
+    if qd is None:
+        return out
+    x = org[:, None, :] + np.einsum("nij,kj->nki", rot, sensing_points)
+    acc = point_accelerations(w, c, np.asarray(qd, float), np.asarray(qdd, float), x)
+    return out + np.einsum("nji,nkj->nki", rot, acc)
 
 
 def _basis(v):
@@ -407,6 +440,8 @@ class _Problem:
             lay.add("sT", 3)
         if opt.percussion:
             lay.add("d", 1)
+        if opt.percussion_rotation:
+            lay.add("w", 3)
         if opt.lag:
             lay.add("tau", 1)
         if opt.bias_change != "none":
@@ -515,10 +550,17 @@ class _Problem:
         offsets = self.reference_offsets(x)
         if isinstance(g, _Static):
             dq = self.modelled(g.dq) + offsets
-            return triad_specific_force(dirs, pts, self.f0(x), self.d(x), dq)
+            return _specific_force(dirs, pts, self.f0(x), None, dq)
         dq, qd, qdd = motion if motion is not None else self.motion(g, self.tau(x))
         dq, qd, qdd = self.modelled(dq) + offsets, self.modelled(qd), self.modelled(qdd)
-        return triad_specific_force(dirs, pts, self.f0(x), self.d(x), dq, qd, qdd)
+        return _specific_force(dirs, pts, self.f0(x), self.sensing_points(x), dq, qd, qdd)
+
+    def sensing_points(self, x):
+        """(3, 3) m in S: row k, accelerometer k's centre of percussion,
+        d (e_k + w x e_k) (w: the rotation of the centres about the triad's
+        origin against S, zero when not estimated)."""
+        w = self.get(x, "w") if self.options.percussion_rotation else np.zeros(3)
+        return self.d(x) * (np.eye(3) + np.cross(w, np.eye(3)))
 
     def readings(self, x, forces, g):
         """Model readings (N, 3) of group ``g``, and u = (1 + sT dT) L f (N, 3)."""
@@ -588,6 +630,7 @@ class _Problem:
             return [f"dz{g.joint}", "f0"] + offsets
         names = [f"dz{g.joint}", f"dp{g.joint}", "f0"] + offsets
         names += ["d"] if self.options.percussion else []
+        names += ["w"] if self.options.percussion_rotation else []
         names += ["tau"] if self.options.lag else []
         return names
 
@@ -635,6 +678,8 @@ class _Problem:
             out += [(c, 0.0, opt.gain_prior_std) for c in lay.columns(["L"])]
         if opt.second_order != "none":
             out += [(c, 0.0, opt.second_order_prior_std) for c in lay.columns(["K2"])]
+        if opt.percussion_rotation:
+            out += [(c, 0.0, opt.percussion_rotation_prior_std) for c in lay.columns(["w"])]
         if self.thermal:
             out += [(c, 0.0, opt.thermal_bias_prior_std) for c in lay.columns(["bT"])]
             out += [(c, 0.0, opt.thermal_scale_prior_std) for c in lay.columns(["sT"])]
@@ -993,6 +1038,7 @@ _SOURCES = {
     "triad second order": ["K2"],
     "triad temperature": ["bT", "sT"],
     "percussion offset d": ["d"],
+    "centres of percussion's rotation w": ["w"],
     "lag": ["tau"],
     "gravity direction": ["f0"],
 }
@@ -1067,6 +1113,9 @@ def _result(prob, x, cov, crlb, groups, inflation):
         thermal_bias=np.array(prob.thermal_terms(x)[0], dtype=float),
         thermal_scale=np.array(prob.thermal_terms(x)[1], dtype=float),
         reference_temperature=prob.reference_temperature,
+        percussion_rotation=(
+            np.array(prob.get(x, "w"), dtype=float) if "w" in lay.slices else np.zeros(3)
+        ),
         **out,
     )
 

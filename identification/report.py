@@ -109,6 +109,8 @@ def campaign_fit_section(fit) -> list:
         "",
         f"- percussion offset d = {1e3 * fit.percussion_offset_m:.4f} +- "
         f"{1e3 * fit.percussion_offset_std_m:.4f} mm",
+        f"- centres of percussion turned against S by w = "
+        f"{np.array2string(1e3 * fit.percussion_rotation, precision=3)} mrad",
         f"- triad lag behind the encoders = {1e3 * fit.lag_s:.4f} +- {1e3 * fit.lag_std_s:.4f} ms",
         f"- triad bias = {np.array2string(1e3 * fit.bias, precision=3)} mm/s^2, second order "
         f"K2 = {np.array2string(fit.second_order, precision=3)} s^2/m",

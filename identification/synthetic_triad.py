@@ -8,7 +8,8 @@ alpha, the specific force at x (m, in S) is, in S,
 
     f(x) = Rot(z, -theta) f0 + (alpha [z]x + omega^2 (z z^T - I)) (x - p),
 
-and accelerometer k, at x_k = d e_k, reads y_k = b_k + cb_k dT + u_k +
+and accelerometer k, at x_k = d (e_k + w x e_k) (w: its centres of
+percussion turned about the triad's origin, zero unless given), reads y_k = b_k + cb_k dT + u_k +
 K2_k u_k^2 + sum_j Kc_kj u_k c_kj + noise, u_k = (1 + cs_k dT) L_k . f(x_k),
 c_kj = e_(k+j) . f(x_k) (j = 1, 2, cyclic: a pendulous accelerometer's
 cross-axis terms), with dT the triad's
@@ -48,7 +49,8 @@ def distorted_campaign(
     dimensionless, ``second_order`` (3,) s^2/m and ``bias`` (3,) m/s^2, and
     optionally ``thermal_bias`` (3,) m/s^2/degC, ``thermal_scale`` (3,)
     1/degC, ``reference_temperature`` degC (default 25) and ``cross_axis``
-    (3, 2) s^2/m (Kc_k1, Kc_k2 of each reading); ``noise_std``
+    (3, 2) s^2/m (Kc_k1, Kc_k2 of each reading) and ``percussion_rotation``
+    w (3,) rad; ``noise_std``
     m/s^2 per sample; the triad's samples describe the motion ``lag_s``
     (s) before their stamps. ``temperature``, if given, is called as
     ``temperature(test_index, t)`` (t in s, the test's own clock) for the
@@ -67,6 +69,8 @@ def distorted_campaign(
     thermal_scale = np.asarray(triad.get("thermal_scale", np.zeros(3)), float)
     t_ref = float(triad.get("reference_temperature", 25.0))
     cross = np.asarray(triad.get("cross_axis", np.zeros((3, 2))), float)
+    w = np.asarray(triad.get("percussion_rotation", np.zeros(3)), float)
+    sensing = d * (np.eye(3) + np.cross(w, np.eye(3)))
     rng = np.random.default_rng(seed)
     out = []
     for index, rec in enumerate(tests):
@@ -79,7 +83,7 @@ def distorted_campaign(
         a_mat = al[:, None, None] * skew(z) + (om**2)[:, None, None] * (np.outer(z, z) - np.eye(3))
         y = np.empty_like(rest)
         for k in range(3):
-            f_k = rest + np.einsum("nij,j->ni", a_mat, d * np.eye(3)[k] - pt)
+            f_k = rest + np.einsum("nij,j->ni", a_mat, sensing[k] - pt)
             u = (f_k @ gain[k]) * (1.0 + thermal_scale[k] * dt)
             y[:, k] = bias[k] + thermal_bias[k] * dt + u + second_order[k] * u * u
             for j in range(2):

@@ -333,3 +333,36 @@ def test_rows_where_a_held_joints_ringing_escapes_the_smoothing_are_left_out(dis
     # Elsewhere the same instants are kept.
     far = np.abs(plain.t - t_mid) > 0.3
     np.testing.assert_array_equal(plain.keep[far], rung.keep[far])
+
+
+# The centres of percussion turned by about one sensor's misalignment against
+# S (Canepa et al., Table 1: < 2 mrad), as when S follows non-orthonormal
+# sensing axes and the centres stay on the case's axes.
+ROTATION = np.array([1.0e-3, -1.5e-3, 2.0e-3])
+
+
+def test_rotation_of_the_centres_of_percussion_recovered():
+    robot, sensor, tests, truth = distorted_campaign(
+        LINES,
+        f0=F0,
+        d=0.0185,
+        triad=dict(TRIAD, percussion_rotation=ROTATION),
+        noise_std=NOISE,
+        seed=6,
+        lag_s=0.0005,
+        protocol=dataclasses.replace(PROTOCOL, f0_hz=0.5),  # the paper's eq. 11 rate
+    )
+    cam = Campaign(path="synthetic", robot=robot, sensor=sensor, tests=tests, truth=truth, raw={})
+    estimates = identify_campaign(cam, "campaign")
+    assert _worst_ratio(cam, estimates) < 4.0
+    fit = estimates[0].campaign_fit
+    std = np.sqrt(np.diag(fit.covariance)[[fit.names.index(f"w[{k}]") for k in range(3)]])
+    assert np.all(np.abs(fit.percussion_rotation - ROTATION) < 4 * std), (
+        fit.percussion_rotation,
+        std,
+    )
+    # The dynamic tests see it: well inside its prior.
+    assert np.all(std < 0.5 * CampaignFitOptions().percussion_rotation_prior_std)
+    off = IdentifyOptions(campaign=CampaignFitOptions(percussion_rotation=False))
+    plain = identify_campaign(cam, "campaign", off)
+    assert _errors(cam, estimates) < 0.6 * _errors(cam, plain)
