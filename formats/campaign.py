@@ -670,6 +670,25 @@ def _column_format(decimals) -> str:
     return "%.17g" if decimals is None else f"%.{int(decimals)}f"
 
 
+#: Most decimals a time column gets to write its stamps exactly.
+MAX_TIME_DECIMALS = 9
+
+
+def _time_format(t, decimals) -> str:
+    """printf format of a time column: ``decimals`` (None: 17 significant
+    digits), or more when that many would move a stamp, e.g. 4 for the
+    0.5 ms stamps of a simulation at a 0.5 ms plant step (3 would round
+    them to a non-uniform millisecond grid), at most ``MAX_TIME_DECIMALS``;
+    a stamp within 1 ns of the written value counts as exact."""
+    if decimals is None:
+        return _column_format(None)
+    t = np.asarray(t, dtype=float)
+    d = int(decimals)
+    while d < MAX_TIME_DECIMALS and t.size and np.max(np.abs(np.round(t, d) - t)) > 1e-9:
+        d += 1
+    return _column_format(d)
+
+
 def accel_csv_text(t, accel, temperature=None, *, precision=SIMULATOR_PRECISION) -> str:
     """CSV text of a triad log.
 
@@ -682,11 +701,12 @@ def accel_csv_text(t, accel, temperature=None, *, precision=SIMULATOR_PRECISION)
     temperature : array_like, shape (N,), optional
         Triad temperature (deg C); adds the ``temperature`` column.
     precision : CsvPrecision
-        Decimals per column.
+        Decimals per column; the time column gets more when its stamps need
+        them to be written exactly (up to ``MAX_TIME_DECIMALS``).
     """
     t = np.asarray(t, dtype=float)
     accel = np.asarray(accel, dtype=float)
-    ft = _column_format(precision.time_decimals)
+    ft = _time_format(t, precision.time_decimals)
     fa = _column_format(precision.accel_decimals)
     if temperature is None:
         header, fmt = "t,ax,ay,az\n", f"{ft},{fa},{fa},{fa}\n"
@@ -708,14 +728,15 @@ def joints_csv_text(t, counts, *, precision=SIMULATOR_PRECISION) -> str:
     counts : array_like of int, shape (M, n)
         Encoder readings (counts) of all joints.
     precision : CsvPrecision
-        Its ``time_decimals`` are used.
+        Its ``time_decimals`` are used (more where needed, see
+        ``accel_csv_text``).
     """
     counts = np.asarray(counts)
     if not np.issubdtype(counts.dtype, np.integer):
         raise TypeError("joint counts must be integers")
     n = counts.shape[1]
     header = "t," + ",".join(f"q{i}" for i in range(1, n + 1)) + "\n"
-    fmt = _column_format(precision.time_decimals) + ",%d" * n + "\n"
+    fmt = _time_format(t, precision.time_decimals) + ",%d" * n + "\n"
     return header + "".join(
         [fmt % (a, *r) for a, r in zip(np.asarray(t, float).tolist(), counts.tolist())]
     )

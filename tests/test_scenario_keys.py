@@ -15,7 +15,7 @@ from diagrams.campaign_runner import (
     scenario_true_model,
 )
 from diagrams.scenario import Scenario, ScenarioError, check_scenario, load_scenario
-from formats.campaign import EXACT_PRECISION, write_campaign
+from formats.campaign import EXACT_PRECISION, accel_csv_text, joints_csv_text, write_campaign
 from identification.calibrate import calibrate
 from identification.synthetic import SyntheticProtocol, synthetic_campaign
 from kinematics.sarcos import (
@@ -286,3 +286,20 @@ def test_a_campaign_from_another_q_ref_starts_there_with_the_same_bytes_whatever
     assert names == sorted(p.name for p in folders[1].iterdir())
     for name in names:
         assert (folders[0] / name).read_bytes() == (folders[1] / name).read_bytes(), name
+
+
+def test_half_millisecond_stamps_are_written_exactly_and_millisecond_ones_as_before():
+    """A 0.5 ms plant step stamps samples on a 0.5 ms grid: the simulator's
+    precision keeps them (3 decimals would round 0.0015 to 0.002 and make
+    the 2 ms A/D steps 1.5 and 2.5 ms); 1 ms stamps keep 3 decimals."""
+    t_half = -0.0005 + 0.002 * np.arange(6)
+    text = accel_csv_text(t_half, np.zeros((6, 3)))
+    written = [float(line.split(",")[0]) for line in text.splitlines()[1:]]
+    np.testing.assert_allclose(np.diff(written), 0.002, rtol=0, atol=1e-12)
+    assert text.splitlines()[1].startswith("-0.0005,")
+    t_ms = 0.001 * np.arange(1, 4)
+    assert joints_csv_text(t_ms, np.zeros((3, 2), dtype=int)).splitlines()[1:] == [
+        "0.001,0,0",
+        "0.002,0,0",
+        "0.003,0,0",
+    ]
