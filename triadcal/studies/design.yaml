@@ -16,16 +16,17 @@
 # servo-plant coupling goes unstable where two joint axes nearly line up
 # (README, "Studies").
 #
-# Cost: 8 design points x 3 trials. A quick-hard trial costs about 25 s of
-# one core at 1 ms and twice that at 0.5 ms, so the study is about 20 core
-# minutes, some 10-15 min on 2 workers. The full-protocol version (the
-# paper's 1 degree steps over 150 degrees, 3 s settle, 3 dynamic cycles:
-# about 4,100 simulated s a trial, some 40 times the cost) is the same study
-# on the default scenario, e.g.
+# Cost: 8 design points x 4 trials. A quick-hard trial costs about 25 s of
+# one core at 1 ms, about twice that at 0.5 ms with its identification by
+# both methods, so the study is some 25-30 core minutes, about 15 min on 2
+# workers; 4 trials a point are what that budget allows. The full-protocol
+# version (the paper's 1 degree steps over 150 degrees, 3 s settle, 3
+# dynamic cycles: about 4,100 simulated s a trial, some 40 times the cost)
+# is the same study on the default scenario, e.g.
 #   triadcal study --study design --scenario default --trials 10 ...
 # (--scenario and --trials override this file's).
 scenario: quick-hard
-trials: 3
+trials: 4
 methods: [campaign, direct]
 seed: 0
 set:
