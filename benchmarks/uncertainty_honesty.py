@@ -114,7 +114,8 @@ def _rms(values):
 
 
 def from_study(folder):
-    """RMS error / std per method over a study's trials and joints."""
+    """RMS error / std per method over a study's trials and joints, per joint
+    too, and the RMS errors themselves (axis mrad, point mm, end point mm)."""
     import pyarrow.parquet as pq
 
     table = pq.read_table(os.path.join(folder, "results.parquet")).to_pydict()
@@ -122,16 +123,31 @@ def from_study(folder):
     joints = sorted(int(c.rsplit("_j", 1)[1]) for c in table if c.startswith("axis_error_mrad_j"))
     for method in sorted(set(methods)):
         rows = methods == method
-        ra, rp = [], []
+        ra, rp, ea, ep, per_joint = [], [], [], [], []
         for j in joints:
             col = {k: np.asarray(table[f"{k}_j{j}"], dtype=float)[rows] for k in _STUDY_COLUMNS}
-            ra += list(col["axis_error_mrad"] / col["axis_std_mrad"])
-            rp += list(col["point_error_mm"] / col["point_std_mm"])
+            a = col["axis_error_mrad"] / col["axis_std_mrad"]
+            p = col["point_error_mm"] / col["point_std_mm"]
+            per_joint.append((j, _rms(a[np.isfinite(a)]), _rms(p[np.isfinite(p)])))
+            ra += list(a)
+            rp += list(p)
+            ea += list(col["axis_error_mrad"])
+            ep += list(col["point_error_mm"])
         ra = [v for v in ra if np.isfinite(v)]
         rp = [v for v in rp if np.isfinite(v)]
+        ea = [v for v in ea if np.isfinite(v)]
+        ep = [v for v in ep if np.isfinite(v)]
+        end = np.asarray(table["endpoint_rms_mm"], dtype=float)[rows]
+        end = end[np.isfinite(end)]
         print(
             f"{method:>20}: {int(rows.sum())} trials, {len(ra)} joints, RMS error/std "
-            f"axes {_rms(ra):.3f}, points {_rms(rp):.3f}"
+            f"axes {_rms(ra):.3f}, points {_rms(rp):.3f}; RMS error axes {_rms(ea):.4f} mrad, "
+            f"points {_rms(ep):.4f} mm; end point RMS {np.mean(end):.4f} mm (mean over "
+            f"{end.size} trials)"
+        )
+        print(
+            "    per joint error/std (axis, point): "
+            + ", ".join(f"{j}: {a:.2f} {p:.2f}" for j, a, p in per_joint)
         )
 
 
