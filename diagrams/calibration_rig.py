@@ -231,7 +231,7 @@ class RigOptions:
 #: about as much as the arm and its servo together. The white noise is then
 #: drawn by numpy from the test's seed rather than by Drake RandomSources, so
 #: the two chains give statistically equal, not identical, readings; without
-#: noise they agree to rounding (tests/test_rig.py).
+#: noise they give the same A/D codes and counts (tests/test_rig_sensor_chains.py).
 SENSOR_CHAINS = ("after-run", "in-loop")
 
 
@@ -565,10 +565,11 @@ def sensors_after_run(rig: CalibrationRig, q, t, *, seed: int) -> RigLogs:
 #: A held arm counts as settled when, over `SETTLE_CHECK_STEPS` plant steps,
 #: no joint angle changed by more than this and no joint's rate times that
 #: interval exceeds it (rad). An ASSUMPTION chosen far below anything a
-#: sensor resolves: 1e-13 rad is 6e-9 counts at 400,000 counts/rev and moves
-#: the triad's gravity reading by 1e-12 m/s^2 against an A/D step of about
-#: 1.5e-3 m/s^2; a settled servo converges at rounding level from there.
-SETTLED_MOTION_RAD = 1e-13
+#: sensor resolves: 1e-12 rad is 6e-8 counts at 400,000 counts/rev and moves
+#: the triad's gravity reading by 1e-11 m/s^2 against an A/D step of about
+#: 1.5e-3 m/s^2. The skipped steps' angles are the settled ones; a full
+#: simulation of the same holds moves on from there by a few 1e-13 rad.
+SETTLED_MOTION_RAD = 1e-12
 #: Plant steps between two checks of a held arm for settling.
 SETTLE_CHECK_STEPS = 50
 
