@@ -16,11 +16,11 @@
 # servo-plant coupling goes unstable where two joint axes nearly line up
 # (README, "Studies").
 #
-# Cost: 8 design points x 4 trials. A quick-hard trial costs about 25 s of
-# one core at 1 ms, about twice that at 0.5 ms with its identification by
-# both methods, so the study is some 25-30 core minutes, about 15 min on 2
-# workers; 4 trials a point are what that budget allows. The full-protocol
-# version (the paper's 1 degree steps over 150 degrees, 3 s settle, 3
+# Cost: 8 design points x 4 trials. A quick-hard trial, simulated at 0.5 ms
+# and identified by both methods, costs well under a minute of one core, so
+# the 32 trials take some 10-20 min on 2 workers (README, "Studies", has the
+# measured time): 4 trials a point keep the study well under 30 min on a
+# shared 2-core machine. The full-protocol version (the paper's 1 degree steps over 150 degrees, 3 s settle, 3
 # dynamic cycles: about 4,100 simulated s a trial, some 40 times the cost)
 # is the same study on the default scenario, e.g.
 #   triadcal study --study design --scenario default --trials 10 ...
