@@ -5,6 +5,7 @@ along the simulated joint trajectory."""
 import dataclasses
 
 import numpy as np
+from rig_setup import scenario_test_rig
 from scipy.signal import lfilter, lfilter_zi
 
 from diagrams.calibration_rig import RigOptions, make_calibration_rig, simulate_rig
@@ -26,26 +27,8 @@ from systems.triaxial_accelerometer_params import ideal
 
 
 def _simulate(joint, kind, triad_params, scenario=None):
-    scenario = scenario or load_scenario("quick")
-    model = scenario_true_model(scenario)
-    q_start = start_configuration(model, scenario_reference_counts(scenario, model))
-    specs = plan_tests(scenario, model, q_start, [joint])
-    spec = next(s for s in specs if s.kind == kind)
-    servo = servo_params_for_campaign(model, q_start, specs, scenario.plant_time_step_s)
-    rig = make_calibration_rig(
-        true_model=model,
-        servo_params=servo,
-        triad_params=triad_params,
-        ad_params=scenario.ad,
-        joint_sensor_params=scenario.joint_sensors,
-        q_start=q_start,
-        joint_index=joint - 1,
-        motion=spec.motion,
-        time_step=scenario.plant_time_step_s,
-        options=RigOptions(
-            log_analog=True, log_state=True, triad_kinematics=TRIAD_KINEMATICS[kind]
-        ),
-    )
+    options = RigOptions(log_analog=True, log_state=True, triad_kinematics=TRIAD_KINEMATICS[kind])
+    rig, model, q_start, spec, _ = scenario_test_rig(joint, kind, triad_params, options, scenario)
     return model, q_start, spec, simulate_rig(rig, q_start=q_start, seed=3)
 
 

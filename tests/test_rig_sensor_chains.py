@@ -8,45 +8,20 @@ import math
 import numpy as np
 import pytest
 from pydrake.trajectories import PiecewisePolynomial
+from rig_setup import scenario_test_rig
 
 from diagrams.calibration_rig import (
     SETTLED_MOTION_RAD,
     RigOptions,
-    make_calibration_rig,
     simulate_rig,
     still_intervals,
 )
-from diagrams.campaign_runner import (
-    plan_tests,
-    scenario_reference_counts,
-    scenario_true_model,
-    servo_params_for_campaign,
-    start_configuration,
-)
-from diagrams.scenario import load_scenario
 from systems.triaxial_accelerometer import temperature_record
 from systems.triaxial_accelerometer_params import qa700, with_paper_vibration
 
 
-def _rig(joint, kind, triad, options, scenario_name="quick"):
-    scenario = load_scenario(scenario_name)
-    model = scenario_true_model(scenario)
-    q_start = start_configuration(model, scenario_reference_counts(scenario, model))
-    specs = plan_tests(scenario, model, q_start, [joint])
-    spec = next(s for s in specs if s.kind == kind)
-    servo = servo_params_for_campaign(model, q_start, specs, scenario.plant_time_step_s)
-    rig = make_calibration_rig(
-        true_model=model,
-        servo_params=servo,
-        triad_params=triad,
-        ad_params=scenario.ad,
-        joint_sensor_params=scenario.joint_sensors,
-        q_start=q_start,
-        joint_index=joint - 1,
-        motion=spec.motion,
-        time_step=scenario.plant_time_step_s,
-        options=options,
-    )
+def _rig(joint, kind, triad, options):
+    rig, _, q_start, _, scenario = scenario_test_rig(joint, kind, triad, options)
     return rig, q_start, scenario
 
 
