@@ -58,6 +58,7 @@ from systems.ad_sampler import (
     sample_ratio,
 )
 from systems.arm_plant import build_arm_plant
+from systems.discrete_time import steps_per_period
 from systems.hydraulic_servo import HydraulicServo
 from systems.joint_sensor_quantizer import (
     JointSensorParams,
@@ -153,34 +154,6 @@ def feedforward_torque(
     return PiecewisePolynomial.FirstOrderHold(times, torques)
 
 
-@dataclass
-class CalibrationRig:
-    """The built rig: ``diagram`` and the handles a caller needs."""
-
-    diagram: object
-    arm: object
-    servo: HydraulicServo
-    triad: object
-    ad: ADSampler
-    joint_sensors: JointSensorQuantizer
-    accel_log: object
-    joints_log: object
-    state_log: object
-    analog_log: object
-    feedforward: PiecewisePolynomial
-    duration_s: float
-    time_step: float
-    sensor_chain: str = "in-loop"
-    command: PiecewisePolynomial = None
-    true_model: object = None
-    triad_params: object = None
-    ad_params: ADSamplerParams = None
-    joint_sensor_params: JointSensorParams = None
-    log_analog: bool = False
-    log_state: bool = False
-    skip_settled_holds: bool = True
-
-
 @dataclass(frozen=True)
 class RigOptions:
     """Options of `make_calibration_rig`.
@@ -221,6 +194,31 @@ class RigOptions:
     triad_kinematics: str = "second-difference"
     sensor_chain: str = "after-run"
     skip_settled_holds: bool = True
+
+
+@dataclass
+class CalibrationRig:
+    """The built rig: ``diagram`` and the handles a caller needs."""
+
+    diagram: object
+    arm: object
+    servo: HydraulicServo
+    triad: object
+    ad: ADSampler
+    joint_sensors: JointSensorQuantizer
+    accel_log: object
+    joints_log: object
+    state_log: object
+    analog_log: object
+    feedforward: PiecewisePolynomial
+    duration_s: float
+    time_step: float
+    options: RigOptions = RigOptions()
+    command: PiecewisePolynomial = None
+    true_model: object = None
+    triad_params: object = None
+    ad_params: ADSamplerParams = None
+    joint_sensor_params: JointSensorParams = None
 
 
 #: How the sensors are simulated (`RigOptions.sensor_chain`). The sensors do
@@ -322,15 +320,12 @@ def make_calibration_rig(
         ff_trajectory,
         motion.duration_s,
         time_step,
-        sensor_chain=options.sensor_chain,
+        options=options,
         command=command,
         true_model=true_model,
         triad_params=triad_params,
         ad_params=ad_params,
         joint_sensor_params=joint_sensor_params,
-        log_analog=options.log_analog,
-        log_state=options.log_state,
-        skip_settled_holds=options.skip_settled_holds,
     )
 
 
@@ -371,13 +366,10 @@ def _check_sensor_params(plant, ad_params, joint_sensor_params, time_step):
         )
     if len(joint_sensor_params.counts_per_revolution) != n:
         raise ValueError(f"joint_sensor_params has no {n} joints")
-    for name, period in (
-        ("ad_params.sample_period", ad_params.sample_period),
-        ("joint_sensor_params.sample_period", joint_sensor_params.sample_period),
-    ):
-        ratio = period / time_step
-        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-            raise ValueError(f"{name} {period} s is not a whole number of plant steps")
+    steps_per_period(ad_params.sample_period, time_step, "ad_params.sample_period")
+    steps_per_period(
+        joint_sensor_params.sample_period, time_step, "joint_sensor_params.sample_period"
+    )
 
 
 def _add_sensor_chain(builder, plant, triad, ad_params, joint_sensor_params):
@@ -432,10 +424,10 @@ def simulate_rig(rig: CalibrationRig, *, q_start, seed: int) -> RigLogs:
     plant = rig.arm.plant
     plant.SetPositions(plant.GetMyMutableContextFromRoot(context), q_start)
     rig.servo.set_holding_torque(context, rig.feedforward.value(0.0).ravel())
-    if rig.sensor_chain == "after-run":
+    if rig.options.sensor_chain == "after-run":
         simulator.Initialize()
         skipped = 0
-        if rig.skip_settled_holds:
+        if rig.options.skip_settled_holds:
             skipped = _advance_skipping_settled_holds(simulator, rig)
         else:
             simulator.AdvanceTo(rig.duration_s)
@@ -544,7 +536,7 @@ def sensors_after_run(rig: CalibrationRig, q, t, *, seed: int) -> RigLogs:
     r = sample_ratio(ad)
     picks = np.arange(0, n_steps - r + 1, r)  # rows of the samples (described step -1 + k r)
     _, sampled = quantize(ad, filtered[picks])
-    jr = int(round(sensor.sample_period / h))
+    jr = steps_per_period(sensor.sample_period, h, "joint_sensor_params.sample_period")
     joint_rows = np.arange(jr, n_steps + 1, jr)
     counts = angles_to_counts(
         q[joint_rows], sensor.counts_per_revolution, np.asarray(sensor.zero_angle)
@@ -555,10 +547,10 @@ def sensors_after_run(rig: CalibrationRig, q, t, *, seed: int) -> RigLogs:
         temperature=sampled[:, 3].copy(),
         t_joints=steps[joint_rows] * h,
         counts=counts.astype(np.int64),
-        q_true=q[joint_rows].copy() if rig.log_state else None,
+        q_true=q[joint_rows].copy() if rig.options.log_state else None,
         # The in-loop analog log starts with the reading of step 0.
-        t_analog=described[1:] * h if rig.log_analog else None,
-        analog=analog[1:] if rig.log_analog else None,
+        t_analog=described[1:] * h if rig.options.log_analog else None,
+        analog=analog[1:] if rig.options.log_analog else None,
     )
 
 

@@ -35,6 +35,8 @@ from pydrake.systems.primitives import (
 )
 from scipy.signal import lfilter
 
+from systems.discrete_time import steps_per_period
+
 
 @dc.dataclass
 class ADChannelParams:
@@ -142,10 +144,7 @@ def filtered_record(params: ADSamplerParams, analog, steady) -> np.ndarray:
 
 def sample_ratio(params: ADSamplerParams) -> int:
     """Filter steps per converter sample (sample_period / filter_period)."""
-    ratio = params.sample_period / params.filter_period
-    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-        raise ValueError("sample_period must be an integer multiple of filter_period")
-    return int(round(ratio))
+    return steps_per_period(params.sample_period, params.filter_period, "sample_period")
 
 
 def quantize(params: ADSamplerParams, held):
@@ -199,9 +198,7 @@ class ADSampler(Diagram):
         m = len(ch)
         if m == 0:
             raise ValueError("ADSamplerParams needs at least one channel")
-        ratio = params.sample_period / params.filter_period
-        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-            raise ValueError("sample_period must be an integer multiple of filter_period")
+        sample_ratio(params)
         self._params = params
         fc = np.array([c.cutoff_hz for c in ch])
         lo = np.array([c.range_min for c in ch], dtype=float)

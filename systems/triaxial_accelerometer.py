@@ -62,6 +62,7 @@ from pydrake.systems.primitives import (
 from pydrake.systems.sensors import Accelerometer
 from scipy.signal import lfilter
 
+from systems.discrete_time import steps_per_period
 from systems.percussion_point_kinematics import PercussionPointSpecificForce
 from systems.triaxial_accelerometer_params import TriadParams
 
@@ -290,10 +291,7 @@ def temperature_record(params: TriadParams, steps, time_step: float, rng) -> np.
     Generator). A step sees the updates made strictly before it, as a
     discrete Drake system's output does."""
     h_t = params.temperature_update_period
-    ratio = h_t / time_step
-    if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
-        raise ValueError("temperature_update_period must be a whole number of plant steps")
-    ratio = int(round(ratio))
+    ratio = steps_per_period(h_t, time_step, "temperature_update_period")
     steps = np.asarray(steps, dtype=np.int64)
     updates = -(-steps // ratio)  # ceil: updates at 0, h_t, ... strictly before each step
     n = int(updates.max()) + 1 if steps.size else 1
