@@ -124,6 +124,28 @@ def start_configuration(model, counts) -> np.ndarray:
     return 2.0 * np.pi * (np.asarray(counts, dtype=float) + 0.5) / model.counts_per_revolution
 
 
+#: Word that, with the run's seed, seeds where within their reference counts
+#: the joints are held (Scenario.held_within_count).
+HOLD_SEED_WORD = 0x686F6C64  # "hold"
+
+#: Largest distance of a held joint from its count's middle, counts: just
+#: inside half a count, so the encoder reads the reference count exactly.
+HOLD_HALF_WIDTH_COUNTS = 0.499
+
+
+def held_configuration(scenario: Scenario, model, counts) -> np.ndarray:
+    """Joint angles (rad) at which the simulated arm holds q_ref: the middle
+    of count ``counts`` (:func:`start_configuration`) plus, with the
+    scenario's ``held_within_count`` "uniform", an offset drawn uniformly
+    within the count from the run's seed (the same for every test)."""
+    q = start_configuration(model, counts)
+    if scenario.held_within_count == "middle":
+        return q
+    rng = np.random.default_rng(np.random.SeedSequence([int(scenario.seed), HOLD_SEED_WORD]))
+    offset = rng.uniform(-HOLD_HALF_WIDTH_COUNTS, HOLD_HALF_WIDTH_COUNTS, q.size)
+    return q + 2.0 * np.pi * offset / np.asarray(model.counts_per_revolution, dtype=float)
+
+
 def noise_seed(seed: int, joint: int, kind: str) -> int:
     """Noise seed (uint32) of one test, from the run's seed and the test only."""
     return int(
@@ -212,7 +234,7 @@ def _run_test(args):
     scenario, name, joints, servo_params, folder = args[:5]
     meshcat = args[5] if len(args) > 5 else None
     model = scenario_true_model(scenario)
-    q_start = start_configuration(model, scenario_reference_counts(scenario, model))
+    q_start = held_configuration(scenario, model, scenario_reference_counts(scenario, model))
     spec = next(s for s in plan_tests(scenario, model, q_start, joints) if s.name == name)
     triad = scenario.triad_params()
     preset = scenario.triad
@@ -319,7 +341,7 @@ def run_campaign(
     check_output_folder(out_dir, force)
     model = scenario_true_model(scenario)
     ref = scenario_reference_counts(scenario, model)
-    q_start = start_configuration(model, ref)
+    q_start = held_configuration(scenario, model, ref)
     specs = plan_tests(scenario, model, q_start, joints)
     servo_params = servo_params_for_campaign(model, q_start, specs, scenario.plant_time_step_s)
     triad = scenario.triad_params()
@@ -350,7 +372,12 @@ def run_campaign(
                     bar.step(name)
         write_truth(
             os.path.join(tmp, TRUTH_FILE),
-            campaign_truth(model, q_start, triad.percussion_offset, sensor_frame_rotation(triad)),
+            campaign_truth(
+                model,
+                start_configuration(model, ref),
+                triad.percussion_offset,
+                sensor_frame_rotation(triad),
+            ),
         )
         # campaign.yaml last: a folder without it is no campaign.
         write_campaign_yaml(

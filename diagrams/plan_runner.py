@@ -29,6 +29,7 @@ from diagrams.campaign_runner import (
     _Progress,
     _tangential_direction,
     campaign_truth,
+    held_configuration,
     noise_seed,
     scenario_true_model,
     servo_params_for_campaign,
@@ -166,7 +167,7 @@ def _planned_tests(scenario, model, plan_dir, joints):
             "(leave it empty to rehearse a plan)"
         )
     ref = np.asarray(robot.reference_counts, dtype=np.int64)
-    q_start = start_configuration(model, ref)
+    q_start = held_configuration(scenario, model, ref)
     q_ref = 2 * np.pi * ref / model.counts_per_revolution
     tests = [e for e in header.tests if not joints or e.joint in joints]
     if not tests:
@@ -175,8 +176,8 @@ def _planned_tests(scenario, model, plan_dir, joints):
     for e in tests:
         path = command_path(plan_dir, e.name)
         t, q = read_command(path, model.n)
-        # The command is relative to q_ref; the simulated arm starts at the
-        # middle of q_ref's count.
+        # The command is relative to q_ref; the simulated arm starts where
+        # it is held within q_ref's count (held_configuration).
         q = q - q_ref + q_start
         commands[e.name] = (t, q)
         motion = motion_from_command(t, q, e.joint - 1, q_start, os.path.basename(path))
@@ -253,7 +254,10 @@ def run_plan(
         results = _run_all(work, jobs, progress)
         triad = scenario.triad_params()
         truth = campaign_truth(
-            model, q_start, triad.percussion_offset, sensor_frame_rotation(triad)
+            model,
+            start_configuration(model, np.asarray(header.robot.reference_counts)),
+            triad.percussion_offset,
+            sensor_frame_rotation(triad),
         )
         write_truth(os.path.join(tmp, TRUTH_FILE), truth)
         # campaign.yaml last (a folder without it is no campaign): the plan's,

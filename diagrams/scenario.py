@@ -38,6 +38,10 @@ from systems.triaxial_accelerometer_params import PRESETS, TriadParams, TriadPre
 SCENARIO_FOLDER = os.path.join(os.path.dirname(__file__), "scenarios")
 
 
+#: Values of Scenario.held_within_count.
+HELD_WITHIN_COUNT = ("uniform", "middle")
+
+
 class ScenarioError(ValueError):
     """A scenario name or file is unknown or malformed."""
 
@@ -102,6 +106,14 @@ class Scenario:
     # coupling model 6 % off, the worst held joint of the default campaign
     # (joint 6 while joint 2 turns) then deflecting by about 20 counts.
     coupling_feedforward_fraction: float = 0.94
+    # Where within its reference count the servo holds each joint at q_ref:
+    # "uniform", anywhere in it (drawn once per run from ``seed``, the same
+    # for every test: a servo regulating on encoder counts stops wherever
+    # the count is reached), or "middle", at the middle of the count (the
+    # rig before this key). truth.yaml's S0 is always at the middles
+    # (docs/conventions.md), so with "uniform" the lines' frame is known
+    # only to within a count, as it is on a real arm.
+    held_within_count: str = "uniform"
     # MultibodyPlant and servo step (s). ASSUMPTION: 1 ms, the rate of the
     # joint sensors.
     plant_time_step_s: float = 0.001
@@ -183,6 +195,11 @@ def check_scenario(scenario: Scenario, source: str = "scenario") -> None:
         raise ScenarioError(
             f"{source}: coupling_feedforward_fraction must lie in [0, 1], got "
             f"{scenario.coupling_feedforward_fraction!r}"
+        )
+    if scenario.held_within_count not in HELD_WITHIN_COUNT:
+        raise ScenarioError(
+            f"{source}: held_within_count must be one of {', '.join(HELD_WITHIN_COUNT)}, got "
+            f"{scenario.held_within_count!r}"
         )
     for key, value in positive.items():
         if not value > 0:

@@ -52,15 +52,19 @@ at those instants, and both go through a zero-phase low-pass at
 estimate does not need: vibration and the arm's ringing above a few Hz, the
 encoder smoothing's noise; rows near a place where the encoder smoothing
 misses the motion of any joint (eq. 11's jump of acceleration, a held
-joint's ringing) are left out. Each group
-of rows (a static test's windows, a dynamic test) is weighted by its own
-noise level, estimated from its residuals (variance components), and the
-covariance accounts for the residuals' time correlation as it falls on each
-unknown: the sandwich H^-1 M H^-1, H the information J^T W J, M the
-long-run covariance of the scores J^T W r (Newey-West, lags up to
-``correlation_window_s`` in a dynamic test, 4 (W/100)^(2/9) windows in a
-static test of W windows), priors counted in both. The Cramer-Rao bound uses the white noise of the
-raw samples alone (median absolute second difference).
+joint's ringing) are left out. Each group of rows (a static test's
+windows, a dynamic test) is weighted by its own noise level, estimated from
+its residuals (variance components), and the covariance accounts for the
+noise's time correlation as it falls on each unknown: the sandwich
+H^-1 M H^-1, H the information J^T W J, M = J^T W T W J with T each group's
+stationary noise covariance (its cross-covariances between axes up to lags
+of ``correlation_window_s`` in a dynamic test, 4 (W/100)^(2/9) windows in a
+static test of W windows, flat-top tapered), priors counted in both. T is
+measured from the residuals and corrected for what the fit takes from them
+(:func:`long_run_meats`): unknowns that only one group's rows see (a
+dynamic test's point) would otherwise keep a third to half of their
+variance out of sight on a short test. The Cramer-Rao bound uses the white
+noise of the raw samples alone (median absolute second difference).
 
 Units: m, rad, s, m/s^2; lines in S0. Formats: docs/formats/campaign.md.
 """
@@ -72,8 +76,9 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.fft import next_fast_len
 from scipy.ndimage import maximum_filter1d
-from scipy.signal import butter, sosfiltfilt
+from scipy.signal import butter, fftconvolve, sosfiltfilt
 
 from identification.chain_model import chain_poses, point_accelerations
 from identification.joint_motion import smooth_joint_angle
@@ -93,9 +98,9 @@ LOWPASS_HZ = 4.0
 LOWPASS_ORDER = 4
 
 
-#: Longest lag of the residuals' long-run variance, s (assumption: longer
-#: than the encoder smoothing window, the low-pass's memory and the arm's
-#: ringing, short against a test).
+#: Longest lag of a dynamic test's noise correlation, s (assumption: twice
+#: the encoder smoothing window, the low-pass's memory and the arm's
+#: ringing, which the flat-top taper keeps in full up to half of it).
 CORRELATION_WINDOW_S = 1.0
 
 #: Held joints with a line of their own are modelled, not refused, while
@@ -158,7 +163,8 @@ class CampaignFitOptions:
     lowpass_hz : float
         Low-pass of data and model of dynamic tests, Hz.
     correlation_window_s : float
-        Longest lag of the time-correlation inflation, s.
+        Longest lag of a dynamic test's noise correlation in the
+        covariance, s.
     max_iterations : int
         Gauss-Newton iterations per weighting round.
     weighting_rounds : int
@@ -266,8 +272,9 @@ class CampaignFit:
     residual_rms : dict str -> ndarray (3,)
         Per test, RMS residual per axis, m/s^2 (dynamic: of the filtered rows).
     correlation_inflation : dict str -> ndarray (3,)
-        Per test and axis, long-run / plain variance of the residuals (a
-        diagnostic: dynamic tests only, 1 for static tests).
+        Per test and axis, long-run / plain variance of its noise (a
+        diagnostic: 1 for white noise, rows per independent one for
+        correlated noise).
     covariance : ndarray
         Covariance of the whole unknown vector (chart coordinates): the
         sandwich of the information and the scores' long-run covariance.
@@ -683,10 +690,11 @@ class _Problem:
         if self.thermal:
             out += [(c, 0.0, opt.thermal_bias_prior_std) for c in lay.columns(["bT"])]
             out += [(c, 0.0, opt.thermal_scale_prior_std) for c in lay.columns(["sT"])]
-        # A reading stands for any angle within one count of it: half a
-        # count (the offset of a floored reading) as the prior's std.
+        # S0 has every joint at the middle of its reference count
+        # (docs/conventions.md); the arm was held anywhere within that
+        # count: uniform over one count, h / sqrt(12) about its middle.
         for j in self.joints:
-            out.append((lay.slices[f"dq{j}"].start, 0.0, 0.5 * self.resolution[j - 1]))
+            out.append((lay.slices[f"dq{j}"].start, 0.0, self.resolution[j - 1] / np.sqrt(12.0)))
         return out
 
 
@@ -771,22 +779,6 @@ def _prepare_dynamic(rec, ref, cpr, options):
     )
 
 
-def _long_run_ratio(res, max_lag):
-    """Long-run / plain variance of residual rows, per axis: the Newey-West
-    (Bartlett-weighted) sum of their autocovariances up to ``max_lag`` rows,
-    over their variance. 1 for white residuals; the number of rows per
-    independent one for low-passed white noise; more where the residual
-    holds slow errors (the encoder's quantisation through the smoothing)."""
-    r = res - res.mean(axis=0)
-    n = r.shape[0]
-    lag = int(min(max_lag, n // 4))
-    v = np.mean(r * r, axis=0)
-    total = v.copy()
-    for k in range(1, lag + 1):
-        total += 2.0 * (1.0 - k / (lag + 1.0)) * np.sum(r[k:] * r[:-k], axis=0) / n
-    return np.maximum(total, 0.0) / np.maximum(v, 1e-300)
-
-
 def _robust_weights(wr, options):
     """IRLS weights of weighted residuals ``wr`` for the robust loss."""
     c = options.loss_scale
@@ -869,20 +861,11 @@ def fit_campaign(campaign, start, options=None):
             w = robust[g.test]
             scale = np.sqrt(np.sum(w * wr * wr, axis=0) / np.maximum(np.sum(w, axis=0), 1.0))
             sigma[g.test] = sigma[g.test] * np.maximum(scale, 1e-3)
-    inflation = {}
-    for g in groups:
-        if isinstance(g, _Dynamic):
-            wr = prob.evaluate(x, g, jacobian=False)[0] / sigma[g.test]
-            lags = max(1, int(round(options.correlation_window_s * options.model_rate_hz)))
-            inflation[g.test] = np.maximum(_long_run_ratio(wr, lags), 1e-3)
-        else:
-            inflation[g.test] = np.ones(3)
     prob.with_offsets = True
-    lags = {g.test: _score_lags(g, options) for g in groups}
-    h, _, _, h_white, meat = _normal_equations(
-        prob, groups, x, sigma, robust, white=True, score_lags=lags
-    )
+    linear = {g.test: prob.evaluate(x, g) for g in groups}
+    h, _, _, h_white = _normal_equations(prob, groups, x, sigma, robust, white=True, linear=linear)
     h_inv = _inverse(h)
+    meat, inflation = _long_run_information(prob, groups, linear, sigma, robust, h_inv, options)
     cov = h_inv @ meat @ h_inv
     result = _result(prob, x, 0.5 * (cov + cov.T), _inverse(h_white), groups, inflation)
     result.iterations = iterations
@@ -946,41 +929,217 @@ def _inverse(h):
         return np.linalg.pinv(h)
 
 
-def _score_lags(g, options):
-    """Rows of a group whose scores are taken as correlated: a dynamic test's
-    within ``correlation_window_s``; a static test's windows by Newey and
-    West's rule, 4 (W / 100)^(2/9) (slow drifts and model errors smooth in
-    the angle correlate neighbouring windows)."""
+def _correlation_lags(g, options):
+    """Lags (rows) over which a group's residuals are taken as correlated: a
+    dynamic test's within ``correlation_window_s``; a static test's windows
+    by Newey and West's rule, 4 (W / 100)^(2/9) (slow drifts and model
+    errors smooth in the angle correlate neighbouring windows)."""
     if isinstance(g, _Dynamic):
         return max(1, int(round(options.correlation_window_s * options.model_rate_hz)))
     return int(np.floor(4.0 * (g.y.shape[0] / 100.0) ** (2.0 / 9.0)))
 
 
-def _score_covariance(scores, lags):
-    """Newey-West (Bartlett-weighted) long-run covariance of score rows (R, c)."""
-    out = scores.T @ scores
-    for k in range(1, min(lags, scores.shape[0] - 1) + 1):
-        c = scores[k:].T @ scores[:-k]
-        out += (1.0 - k / (lags + 1.0)) * (c + c.T)
+def _row_positions(g):
+    """Each residual row's place on the group's time grid (rows left out of
+    a dynamic test leave gaps; a static test's windows follow each other)."""
+    if isinstance(g, _Dynamic):
+        return np.flatnonzero(g.rows)
+    return np.arange(g.y.shape[0])
+
+
+#: Rounds of the residual-correlation correction of :func:`long_run_meats`
+#: (assumption: each takes the remaining bias down by the share of the
+#: residuals' variance the fit takes, a few per cent to a few tens).
+CORRELATION_ROUNDS = 4
+
+
+@dataclass
+class ResidualBlock:
+    """One group of residual rows for :func:`long_run_meats`.
+
+    cols: the unknowns (indices) its rows depend on; b (R, 3, c): its
+    Jacobian rows, each divided by its row's noise standard deviation; e
+    (R, 3): its standardised residuals (residual / noise standard deviation);
+    positions (R,) int: each row's place on an evenly spaced grid
+    (increasing; gaps allowed); lags: the longest lag, in grid steps, of the
+    residuals' correlation."""
+
+    cols: list
+    b: np.ndarray
+    e: np.ndarray
+    positions: np.ndarray
+    lags: int
+
+
+def flat_top_taper(lags):
+    """Weights w(l), l = 0 .. lags, of the long-run covariance: 1 up to half
+    the lags, then down to 0 at ``lags + 1`` in a straight line (the
+    trapezoidal flat-top of Politis and Romano: it takes nothing off a
+    correlation shorter than half the window, unlike Bartlett's; the meat
+    it gives is made positive semi-definite afterwards)."""
+    lag = np.arange(lags + 1, dtype=float)
+    half = 0.5 * (lags + 1)
+    return np.clip((lags + 1 - lag) / half, 0.0, 1.0)
+
+
+def _on_grid(rows, positions):
+    size = int(positions[-1]) + 1
+    out = np.zeros((size,) + rows.shape[1:])
+    out[positions] = rows
     return out
 
 
-def _normal_equations(
-    prob, groups, x, sigma, robust, *, jacobian=True, white=False, score_lags=None
-):
+def _lag_products(x, z, lags):
+    """out[l, k, j] = sum_t sum_a x[t, k, a] z[t + l, j, a], l = 0 .. lags,
+    for grids x, z (size, 3, c) (by FFT, zero-padded: no wrap-around)."""
+    nfft = next_fast_len(x.shape[0] + lags + 1)
+    fx = np.fft.rfft(x, nfft, axis=0)
+    fz = np.fft.rfft(z, nfft, axis=0)
+    return np.fft.irfft(np.einsum("fka,fja->fkj", fx.conj(), fz), nfft, axis=0)[: lags + 1]
+
+
+def _correlated(grid_b, tau):
+    """T b on the grid (size, 3, c): T the stationary covariance whose
+    cross-covariances at lags 0 .. L are tau (L + 1, 3, 3), tau[l, k, j] =
+    cov(e[t, k], e[t + l, j]), zero beyond."""
+    out = np.zeros_like(grid_b)
+    for k in range(3):
+        for j in range(3):
+            # kernel[i] = cov(e[t, k], e[t + l, j]) at l = i - lags
+            kernel = np.concatenate([tau[:0:-1, j, k], tau[:, k, j]])
+            out[:, k, :] += fftconvolve(grid_b[:, j, :], kernel[::-1, None], mode="same", axes=0)
+    return out
+
+
+def long_run_meats(blocks, h_inv, prior_information):
+    """The sandwich's meat from every block's residual correlation, corrected
+    for what the fit takes from the residuals.
+
+    Parameters
+    ----------
+    blocks : list of ResidualBlock
+    h_inv : ndarray (c, c)
+        Inverse of the information J^T W J + priors of all unknowns.
+    prior_information : ndarray (c,)
+        The priors' information 1 / std^2 on the diagonal (0: none).
+
+    Returns
+    -------
+    meat : ndarray (c, c)
+        sum over blocks of b^T T b, T the block's stationary noise covariance
+        with cross-covariances tau_kj(l) up to its lags, Bartlett-weighted
+        w(l) = 1 - l / (lags + 1) (a positive semi-definite estimate), plus
+        the priors' information.
+    long_run_ratio : list of ndarray (3,)
+        Per block and axis, sum_l w(l) tau_kk(l) / tau_kk(0): 1 for white
+        noise, rows per independent one for correlated noise.
+
+    The residuals' own cross-covariances rho_kj(l) = sum_t e[t, k] e[t + l,
+    j] / R understate the noise's: the fit takes from them what its unknowns
+    can explain, most of all for unknowns that only one block's rows see (a
+    dynamic test's point and bias change, a static test's direction), whose
+    scores sum to zero at the solution (which is also why a Newey-West sum
+    over the scores would miss most of their variance). Their expectation is
+    linear in the noise's covariance T: with u = b H^-1 and C the
+    covariance of the unknowns, E[r r^T] = T - T b u^T - u b^T T + b C b^T.
+    tau is the covariance for which that expectation gives the measured
+    rho (a fixed point, ``CORRELATION_ROUNDS`` rounds, C updated with the
+    meats), and the meat is computed with tau.
+    """
+    prepared = []
+    for blk in blocks:
+        n = blk.positions.size
+        lags = int(min(blk.lags, blk.positions[-1]))
+        grid_b = _on_grid(blk.b, blk.positions)
+        present = _on_grid(np.ones((n, 1, 1)), blk.positions)
+        grid_e = _on_grid(blk.e, blk.positions)[:, :, None]
+        pairs = _lag_products(present, present, lags)[:, 0, 0]  # rows t with t + l present
+        pairs = np.maximum(pairs, 1.0)[:, None, None]
+        rho = _lag_products(grid_e, grid_e, lags) / n
+        u = np.einsum("tka,ab->tkb", grid_b, h_inv[np.ix_(blk.cols, blk.cols)])
+        prepared.append(dict(blk=blk, grid_b=grid_b, present=present, pairs=pairs, rho=rho, u=u))
+        prepared[-1]["tau"] = rho * n / pairs
+
+    def meat_of(tau_of):
+        meat = np.diag(np.asarray(prior_information, dtype=float))
+        ys = []
+        for item in prepared:
+            y = _correlated(item["grid_b"], tau_of(item)) * item["present"]
+            m = np.einsum("tka,tkb->ab", item["grid_b"], y)
+            meat[np.ix_(item["blk"].cols, item["blk"].cols)] += 0.5 * (m + m.T)
+            ys.append(y)
+        return meat, ys
+
+    for _round in range(CORRELATION_ROUNDS):
+        # The working noise covariance (tau up to the lags, untapered) and
+        # the unknowns' covariance it gives ...
+        meat, ys = meat_of(lambda item: item["tau"])
+        cov = h_inv @ meat @ h_inv
+        for item, y in zip(prepared, ys):
+            blk, grid_b, tau = item["blk"], item["grid_b"], item["tau"]
+            lags = tau.shape[0] - 1
+            bc = np.einsum("tka,ab->tkb", grid_b, cov[np.ix_(blk.cols, blk.cols)])
+            # ... what the fit takes from the residuals' lag products ...
+            taken = (
+                _lag_products(item["u"], y, lags)
+                + _lag_products(y, item["u"], lags)
+                - _lag_products(bc, grid_b, lags)
+            )
+            n = blk.positions.size
+            expected = (tau * item["pairs"] - taken) / n
+            # ... and tau moved until what it would leave is what was measured.
+            item["tau"] = tau + (item["rho"] - expected) * n / item["pairs"]
+    for item in prepared:
+        item["taper"] = flat_top_taper(item["tau"].shape[0] - 1)[:, None, None]
+    meat, _ = meat_of(lambda item: item["taper"] * item["tau"])
+    ratios = []
+    for item in prepared:
+        tapered = item["taper"] * item["tau"]
+        diag = tapered[0, [0, 1, 2], [0, 1, 2]]
+        lr = diag + 2.0 * np.sum(tapered[1:, [0, 1, 2], [0, 1, 2]], axis=0)
+        ratios.append(np.maximum(lr / np.maximum(diag, 1e-300), 1e-3))
+    # A tau off positive-definiteness by its estimate's noise: no negative variance.
+    vals, vecs = np.linalg.eigh(0.5 * (meat + meat.T))
+    return (vecs * np.maximum(vals, 0.0)) @ vecs.T, ratios
+
+
+def _long_run_information(prob, groups, linear, sigma, robust, h_inv, options):
+    """The sandwich's meat (:func:`long_run_meats`) of every group's residual
+    rows, priors counted as they are; and each group's long-run ratio per axis."""
+    blocks = []
+    for g in groups:
+        res, cols, jac, _ = linear[g.test]
+        root = np.sqrt(robust[g.test]) / sigma[g.test]
+        blocks.append(
+            ResidualBlock(
+                cols=list(cols),
+                b=jac * root[:, :, None],
+                e=res * root,
+                positions=_row_positions(g),
+                lags=_correlation_lags(g, options),
+            )
+        )
+    prior = np.zeros(prob.layout.size)
+    for c, _mean, std in prob.priors():
+        prior[c] += 1.0 / std**2
+    meat, ratios = long_run_meats(blocks, h_inv, prior)
+    return meat, {g.test: r for g, r in zip(groups, ratios)}
+
+
+def _normal_equations(prob, groups, x, sigma, robust, *, jacobian=True, white=False, linear=None):
     """J^T W J, -J^T W r, the cost; with ``white``, also the white-noise
-    information of the unfiltered samples; with ``score_lags`` (test ->
-    lags), also the long-run covariance of the scores J^T W r (the
-    sandwich's meat: what the residuals' own time correlation, as it falls
-    on each unknown, makes of the gradient)."""
+    information of the unfiltered samples. ``linear`` (test -> the output of
+    ``prob.evaluate``) reuses residuals and Jacobians already evaluated at x."""
     size = prob.layout.size
     h = np.zeros((size, size))
     h_white = np.zeros((size, size)) if white else None
-    meat = np.zeros((size, size)) if score_lags is not None else None
     gvec = np.zeros(size)
     cost = 0.0
     for g in groups:
-        res, cols, jac, raw = prob.evaluate(x, g, jacobian=jacobian)
+        if linear is not None:
+            res, cols, jac, raw = linear[g.test]
+        else:
+            res, cols, jac, raw = prob.evaluate(x, g, jacobian=jacobian)
         w = robust[g.test] / sigma[g.test] ** 2
         cost += float(np.sum(w * res * res))
         if not jacobian:
@@ -988,9 +1147,6 @@ def _normal_equations(
         idx = np.ix_(cols, cols)
         h[idx] += np.einsum("rka,rk,rkb->ab", jac, w, jac)
         gvec[cols] -= np.einsum("rka,rk->a", jac, w * res)
-        if score_lags is not None:
-            scores = np.einsum("rka,rk->ra", jac, w * res)
-            meat[idx] += _score_covariance(scores, score_lags[g.test])
         if white:
             if isinstance(g, _Static):
                 h_white[idx] += np.einsum("rka,rk,rkb->ab", raw, 1.0 / g.var, raw)
@@ -1004,10 +1160,6 @@ def _normal_equations(
         gvec[c] -= r / std
         if white:
             h_white[c, c] += 1.0 / std**2
-        if score_lags is not None:
-            meat[c, c] += 1.0 / std**2
-    if score_lags is not None:
-        return h, gvec, cost, h_white, meat
     return h, gvec, cost, h_white
 
 

@@ -103,8 +103,10 @@ def test_lines_within_reported_uncertainty(distorted_fit):
         assert ea < 4 * e.direction_std_rad, (e.joint, ea, e.direction_std_rad)
         assert ep < 4 * e.point_std_m, (e.joint, ep, e.point_std_m)
         # The data are informative: white noise of 0.5 mm/s^2 over ~1e4
-        # samples a test leaves micro-radians and micrometres.
-        assert e.direction_std_rad < 3e-5 and e.point_std_m < 3e-5
+        # samples a test leaves tens of micro-radians and micrometres (its
+        # Cramer-Rao bound is 14-22 of each; the encoders' quantisation adds
+        # to it).
+        assert e.direction_std_rad < 5e-5 and e.point_std_m < 5e-5
 
 
 def test_triad_lag_and_percussion_offset_recovered(distorted_fit):
@@ -262,23 +264,68 @@ def test_no_logged_temperature_no_thermal_unknowns(distorted_fit):
     np.testing.assert_array_equal(fit.thermal_bias, np.zeros(3))
 
 
-def test_score_covariance_of_correlated_rows_matches_its_theory():
-    # Two score columns: AR(1) with phi = 0.5 and white. Long-run / plain
-    # variance of an AR(1) is (1 + phi) / (1 - phi) = 3; Bartlett weights up
-    # to L lags take 2 phi / (1 - phi)^2 / (L + 1) off it (0.078 at L = 50).
-    from identification.campaign_fit import _score_covariance
+def test_long_run_covariance_of_correlated_rows_matches_its_theory():
+    # One unknown read by axis 0 alone, residuals AR(1) with phi = 0.5 on
+    # axis 0, white elsewhere. Long-run / plain variance of an AR(1) is
+    # (1 + phi) / (1 - phi) = 3; the flat-top taper keeps all of it (phi^25
+    # ~ 3e-8 where it starts to fall).
+    from identification.campaign_fit import ResidualBlock, long_run_meats
 
     rng = np.random.default_rng(5)
     n, phi, lags = 200_000, 0.5, 50
-    e = rng.standard_normal((n, 2))
-    s = e.copy()
+    e = rng.standard_normal((n, 3))
     for t in range(1, n):
-        s[t, 0] = phi * s[t - 1, 0] + e[t, 0]
-    var = np.array([1.0 / (1.0 - phi**2), 1.0])
-    got = _score_covariance(s, lags) / n
-    expected = var * np.array([(1 + phi) / (1 - phi) - 2 * phi / (1 - phi) ** 2 / (lags + 1), 1.0])
-    np.testing.assert_allclose(np.diag(got), expected, rtol=0.05)
-    assert abs(got[0, 1]) < 0.05 * np.sqrt(got[0, 0] * got[1, 1])
+        e[t, 0] += phi * e[t - 1, 0]
+    b = np.zeros((n, 3, 2))
+    b[:, 0, 0] = 1.0
+    b[:, 1, 1] = 1.0
+    h_inv = np.linalg.inv(np.einsum("rka,rkb->ab", b, b))
+    block = ResidualBlock([0, 1], b, e, np.arange(n), lags)
+    meat, (ratio,) = long_run_meats([block], h_inv, np.zeros(2))
+    var0 = 1.0 / (1.0 - phi**2)
+    lr = (1 + phi) / (1 - phi)
+    np.testing.assert_allclose(meat[0, 0] / n, var0 * lr, rtol=0.05)
+    np.testing.assert_allclose(meat[1, 1] / n, 1.0, rtol=0.05)
+    assert abs(meat[0, 1]) < 0.05 * np.sqrt(meat[0, 0] * meat[1, 1])
+    np.testing.assert_allclose(ratio, [lr, 1.0, 1.0], rtol=0.05)
+
+
+@pytest.mark.parametrize("rows, lags", [(60, 15), (300, 100)])
+def test_sandwich_of_a_short_correlated_record_matches_the_spread_of_estimates(rows, lags):
+    # A short record (3 axes) of AR(1) noise (phi = 0.5), fitted by least
+    # squares with an offset per axis (unknowns only these rows see, like a
+    # dynamic test's bias change: their scores sum to zero at the solution)
+    # and one slope on a smooth regressor shared by the axes. The reported
+    # covariance, H^-1 M H^-1 with M from the residuals' correlation, must
+    # match the spread of the estimates over 800 seeded records (the
+    # residuals' own correlation, uncorrected for what the fit takes from
+    # it, reports a third less at 60 rows and 15 lags).
+    from identification.campaign_fit import ResidualBlock, long_run_meats
+
+    rng = np.random.default_rng(11)
+    phi, trials = 0.5, 800
+    x = np.sin(np.linspace(0.0, np.pi, rows))
+    jac = np.zeros((rows, 3, 4))
+    for k in range(3):
+        jac[:, k, k] = 1.0
+        jac[:, k, 3] = x * (1.0 + 0.5 * k)
+    flat = jac.transpose(1, 0, 2).reshape(3 * rows, 4)
+    h_inv = np.linalg.inv(flat.T @ flat)
+    estimates, reported = [], []
+    for _ in range(trials):
+        e = rng.standard_normal((rows + 50, 3))
+        for t in range(1, e.shape[0]):
+            e[t] += phi * e[t - 1]
+        noise = e[50:]
+        theta = h_inv @ flat.T @ noise.T.reshape(-1)
+        res = noise - np.einsum("rka,a->rk", jac, theta)
+        block = ResidualBlock(list(range(4)), jac, res, np.arange(rows), lags)
+        meat, _ = long_run_meats([block], h_inv, np.zeros(4))
+        estimates.append(theta)
+        reported.append(np.diag(h_inv @ meat @ h_inv))
+    ratio = np.mean(reported, axis=0) / np.var(estimates, axis=0)
+    # 800 trials: the spread's own variance is known to ~5 %.
+    assert np.all((ratio > 0.85) & (ratio < 1.18)), ratio
 
 
 # Cross-axis coefficients of a pendulous accelerometer, about 50 ug/g^2 each
@@ -361,8 +408,8 @@ def test_rotation_of_the_centres_of_percussion_recovered():
         fit.percussion_rotation,
         std,
     )
-    # The dynamic tests see it: well inside its prior.
-    assert np.all(std < 0.5 * CampaignFitOptions().percussion_rotation_prior_std)
+    # The dynamic tests see it: less than half the prior's variance is left.
+    assert np.all(std < np.sqrt(0.5) * CampaignFitOptions().percussion_rotation_prior_std)
     off = IdentifyOptions(campaign=CampaignFitOptions(percussion_rotation=False))
     plain = identify_campaign(cam, "campaign", off)
     assert _errors(cam, estimates) < 0.6 * _errors(cam, plain)

@@ -1,6 +1,6 @@
-"""The scenario keys handle_length_m and q_ref_deg: what they change in the
-true robot, the nominal model, the plant and the campaign, and how bad
-values are refused (no long simulation)."""
+"""The scenario keys handle_length_m, q_ref_deg and held_within_count: what
+they change in the true robot, the nominal model, the plant and the
+campaign, and how bad values are refused (no long simulation)."""
 
 import dataclasses
 import json
@@ -303,3 +303,50 @@ def test_half_millisecond_stamps_are_written_exactly_and_millisecond_ones_as_bef
         "0.002,0,0",
         "0.003,0,0",
     ]
+
+
+def test_the_arm_is_held_within_its_reference_count_and_truth_is_at_the_middle():
+    from diagrams.campaign_runner import (
+        campaign_truth,
+        held_configuration,
+        scenario_reference_counts,
+        start_configuration,
+    )
+    from systems.joint_sensor_quantizer import angles_to_counts
+
+    scenario = load_scenario("quick")
+    model = scenario_true_model(scenario)
+    ref = scenario_reference_counts(scenario, model)
+    cpr = np.asarray(model.counts_per_revolution, dtype=float)
+    middle = start_configuration(model, ref)
+    offsets = []
+    for seed in range(40):
+        held = held_configuration(dataclasses.replace(scenario, seed=seed), model, ref)
+        # The encoders read the reference counts exactly.
+        counts = angles_to_counts(held, cpr)
+        np.testing.assert_array_equal(counts, ref)
+        offsets.append((held - middle) * cpr / (2 * np.pi))
+    offsets = np.array(offsets)
+    # Anywhere within the count (uniform: std 1/sqrt(12) = 0.289 count),
+    # the same for a seed, another for another seed.
+    assert np.all(np.abs(offsets) < 0.5)
+    assert 0.22 < offsets.std() < 0.36
+    np.testing.assert_array_equal(
+        held_configuration(dataclasses.replace(scenario, seed=3), model, ref),
+        held_configuration(dataclasses.replace(scenario, seed=3), model, ref),
+    )
+    middle_kept = dataclasses.replace(scenario, held_within_count="middle")
+    np.testing.assert_array_equal(held_configuration(middle_kept, model, ref), middle)
+    # truth.yaml's S0 is at the middles, wherever the arm was held.
+    from kinematics.lines import joint_lines_in_s0
+
+    truth = campaign_truth(model, middle, 0.0182)
+    lines = joint_lines_in_s0(model, middle)
+    np.testing.assert_allclose(truth.joints[0].axis_direction, lines[0].direction)
+
+
+def test_an_unknown_held_within_count_is_a_scenario_error(tmp_path):
+    path = tmp_path / "s.yaml"
+    path.write_text("held_within_count: edge\n")
+    with pytest.raises(ScenarioError, match="held_within_count must be one of uniform, middle"):
+        load_scenario(str(path))

@@ -9,6 +9,9 @@ triad:
   preset: qa700-paper
   instance_seed: 0
 coupling_feedforward_fraction: 1.0
+# The rig as the paper comparison was first run: joints held at the middle
+# of their reference counts.
+held_within_count: middle
 static:
   step_deg: 1.0
   max_span_deg: 150.0
