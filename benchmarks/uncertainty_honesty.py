@@ -3,6 +3,7 @@
 Usage::
 
     python benchmarks/uncertainty_honesty.py --synthetic 100        # closed-form trials
+    python benchmarks/uncertainty_honesty.py --synthetic 100 --parallel  # joints 2-4 parallel
     python benchmarks/uncertainty_honesty.py --study STUDY_DIR      # a triadcal study
 
 ``--synthetic N`` runs N closed-form campaigns (identification/synthetic_triad.py:
@@ -46,11 +47,15 @@ PROTOCOL = SyntheticProtocol(
 )
 
 
-def _random_lines(rng, f0, n=4):
+def _random_lines(rng, f0, n=4, parallel=False):
+    """n random lines; with ``parallel``, lines 2..4 share one direction (an
+    arm whose joints 2, 3 and 4 are parallel)."""
     lines = []
     while len(lines) < n:
         z = rng.standard_normal(3)
         z /= np.linalg.norm(z)
+        if parallel and len(lines) >= 2:
+            z = lines[1][0]
         if np.linalg.norm(np.cross(z, f0 / G)) < 0.6:  # gravity must see the axis
             continue
         p = rng.uniform(-0.6, 0.6, 3)
@@ -60,9 +65,10 @@ def _random_lines(rng, f0, n=4):
     return lines
 
 
-def synthetic_trial(seed):
+def synthetic_trial(seed, parallel=False):
     """One closed-form trial: (axis ratios, point ratios, axis crlb ratios,
-    point crlb ratios, axis errors rad, point errors m) per joint."""
+    point crlb ratios, axis errors rad, point errors m) per joint; with
+    ``parallel``, joints 2-4 parallel."""
     rng = np.random.default_rng(seed)
     f0 = rng.standard_normal(3)
     f0 = G * f0 / np.linalg.norm(f0)
@@ -74,7 +80,7 @@ def synthetic_trial(seed):
         bias=rng.uniform(-0.08, 0.08, 3),
     )
     d = 0.0182 + 0.00025 * rng.standard_normal()
-    lines = _random_lines(rng, f0)
+    lines = _random_lines(rng, f0, parallel=parallel)
     robot, sensor, tests, truth = distorted_campaign(
         lines,
         f0=f0,
@@ -159,15 +165,19 @@ def main(argv=None):
     ap.add_argument("--synthetic", type=int, metavar="N", help="run N closed-form trials")
     ap.add_argument("--study", help="a triadcal study folder (results.parquet)")
     ap.add_argument("--seed", type=int, default=0, help="first trial's seed")
+    ap.add_argument(
+        "--parallel", action="store_true", help="synthetic trials with joints 2-4 parallel"
+    )
     args = ap.parse_args(argv)
     if args.study:
         from_study(args.study)
         return
     n = args.synthetic or 100
     t0 = time.perf_counter()
-    rows = [r for k in range(n) for r in synthetic_trial(args.seed + k)]
+    rows = [r for k in range(n) for r in synthetic_trial(args.seed + k, args.parallel)]
     a = np.array(rows)
-    print(f"{n} closed-form trials, {len(rows)} joints, {time.perf_counter() - t0:.0f} s")
+    kind = " (joints 2-4 parallel)" if args.parallel else ""
+    print(f"{n} closed-form trials{kind}, {len(rows)} joints, {time.perf_counter() - t0:.0f} s")
     print(f"axes:   RMS error/std {_rms(a[:, 0]):.3f}, error/CRLB {_rms(a[:, 2]):.3f}, ", end="")
     print(f"RMS error {1e3 * _rms(a[:, 4]):.4f} mrad")
     print(f"points: RMS error/std {_rms(a[:, 1]):.3f}, error/CRLB {_rms(a[:, 3]):.3f}, ", end="")

@@ -372,12 +372,7 @@ def run_campaign(
                     bar.step(name)
         write_truth(
             os.path.join(tmp, TRUTH_FILE),
-            campaign_truth(
-                model,
-                start_configuration(model, ref),
-                triad.percussion_offset,
-                sensor_frame_rotation(triad),
-            ),
+            campaign_truth(model, q_start, triad.percussion_offset, sensor_frame_rotation(triad)),
         )
         # campaign.yaml last: a folder without it is no campaign.
         write_campaign_yaml(

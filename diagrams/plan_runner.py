@@ -33,7 +33,6 @@ from diagrams.campaign_runner import (
     noise_seed,
     scenario_true_model,
     servo_params_for_campaign,
-    start_configuration,
 )
 from diagrams.motion_plans import JointMotion
 from diagrams.scenario import Scenario, ScenarioError
@@ -254,10 +253,7 @@ def run_plan(
         results = _run_all(work, jobs, progress)
         triad = scenario.triad_params()
         truth = campaign_truth(
-            model,
-            start_configuration(model, np.asarray(header.robot.reference_counts)),
-            triad.percussion_offset,
-            sensor_frame_rotation(triad),
+            model, q_start, triad.percussion_offset, sensor_frame_rotation(triad)
         )
         write_truth(os.path.join(tmp, TRUTH_FILE), truth)
         # campaign.yaml last (a folder without it is no campaign): the plan's,

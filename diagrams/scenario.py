@@ -110,9 +110,10 @@ class Scenario:
     # "uniform", anywhere in it (drawn once per run from ``seed``, the same
     # for every test: a servo regulating on encoder counts stops wherever
     # the count is reached), or "middle", at the middle of the count (the
-    # rig before this key). truth.yaml's S0 is always at the middles
-    # (docs/conventions.md), so with "uniform" the lines' frame is known
-    # only to within a count, as it is on a real arm.
+    # rig before this key). truth.yaml's S0 is where the arm is held
+    # (docs/conventions.md), so with "uniform" a joint's readings, once it
+    # leaves its reference count, are counted from a lattice offset against
+    # it, as on a real arm.
     held_within_count: str = "uniform"
     # MultibodyPlant and servo step (s). ASSUMPTION: 1 ms, the rate of the
     # joint sensors.

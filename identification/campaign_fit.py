@@ -690,9 +690,9 @@ class _Problem:
         if self.thermal:
             out += [(c, 0.0, opt.thermal_bias_prior_std) for c in lay.columns(["bT"])]
             out += [(c, 0.0, opt.thermal_scale_prior_std) for c in lay.columns(["sT"])]
-        # S0 has every joint at the middle of its reference count
-        # (docs/conventions.md); the arm was held anywhere within that
-        # count: uniform over one count, h / sqrt(12) about its middle.
+        # A reading stands for any angle within its count, and the arm is
+        # held anywhere within its reference count (docs/conventions.md):
+        # uniform over one count, h / sqrt(12) about its middle.
         for j in self.joints:
             out.append((lay.slices[f"dq{j}"].start, 0.0, self.resolution[j - 1] / np.sqrt(12.0)))
         return out

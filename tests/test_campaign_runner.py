@@ -5,11 +5,14 @@ import csv
 import math
 import os
 
+import numpy as np
 import pytest
 import yaml
 
 from diagrams.campaign_runner import run_campaign
 from diagrams.scenario import ScenarioError, load_scenario, with_overrides
+from formats.truth import read_truth
+from kinematics.transforms import angle_between
 from triadcal.cli import main
 
 
@@ -30,7 +33,13 @@ def test_same_seed_same_bytes_whatever_jobs_and_other_seed_other_noise(tmp_path)
     assert a == b
     assert set(a) == set(c)
     assert a["joint6_static.accel.csv"] != c["joint6_static.accel.csv"]
-    assert a["truth.yaml"] == c["truth.yaml"]  # the robot is the same, only the noise differs
+    # The robot is the same; the noise differs, and where within its counts
+    # the arm is held (held_within_count), which turns the lines by
+    # microradians.
+    ta, tc = read_truth(tmp_path / "a" / "truth.yaml"), read_truth(tmp_path / "c" / "truth.yaml")
+    for ja, jc in zip(ta.joints, tc.joints):
+        assert angle_between(ja.axis_direction, jc.axis_direction) < 1e-4
+        assert np.linalg.norm(ja.axis_point - jc.axis_point) < 1e-4
     # No temporary files left beside the campaigns.
     assert sorted(os.listdir(tmp_path)) == ["a", "b", "c"]
 

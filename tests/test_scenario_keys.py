@@ -263,6 +263,23 @@ def test_a_study_begun_before_the_keys_existed_resumes_at_their_defaults(tmp_pat
         prepare_study_folder(str(folder), longer)
 
 
+def test_a_study_begun_before_held_within_count_resumes_only_with_the_old_hold(tmp_path):
+    # Its trials held the arm at the middles of the counts: resuming it with
+    # the new default would mix two rigs, so it is refused, naming the key.
+    folder = tmp_path / "s"
+    old = StudySpec(
+        scenario="quick", trials=2, methods=["direct"], set={"held_within_count": "middle"}
+    )
+    prepare_study_folder(str(folder), old)
+    stored = json.loads((folder / "study.json").read_text())
+    del stored["scenario"]["held_within_count"]
+    stored["arguments"]["set"] = {}
+    (folder / "study.json").write_text(json.dumps(stored))
+    plain = StudySpec(scenario="quick", trials=2, methods=["direct"])
+    with pytest.raises(StudyFolderError, match="held_within_count was 'middle', now 'uniform'"):
+        prepare_study_folder(str(folder), plain)
+
+
 def test_a_campaign_from_another_q_ref_starts_there_with_the_same_bytes_whatever_the_jobs(
     tmp_path,
 ):
@@ -305,7 +322,7 @@ def test_half_millisecond_stamps_are_written_exactly_and_millisecond_ones_as_bef
     ]
 
 
-def test_the_arm_is_held_within_its_reference_count_and_truth_is_at_the_middle():
+def test_the_arm_is_held_within_its_reference_count_and_truth_is_there(tmp_path):
     from diagrams.campaign_runner import (
         campaign_truth,
         held_configuration,
@@ -337,12 +354,25 @@ def test_the_arm_is_held_within_its_reference_count_and_truth_is_at_the_middle()
     )
     middle_kept = dataclasses.replace(scenario, held_within_count="middle")
     np.testing.assert_array_equal(held_configuration(middle_kept, model, ref), middle)
-    # truth.yaml's S0 is at the middles, wherever the arm was held.
-    from kinematics.lines import joint_lines_in_s0
+    # truth.yaml's S0 is the held pose.
+    from diagrams.campaign_runner import run_campaign as run
+    from formats.truth import read_truth
 
-    truth = campaign_truth(model, middle, 0.0182)
-    lines = joint_lines_in_s0(model, middle)
-    np.testing.assert_allclose(truth.joints[0].axis_direction, lines[0].direction)
+    folder = tmp_path / "c"
+    run(dataclasses.replace(scenario, seed=3), str(folder), joints=[7], jobs=1, progress=False)
+    truth = read_truth(str(folder / "truth.yaml"))
+    held = held_configuration(dataclasses.replace(scenario, seed=3), model, ref)
+    from systems.triaxial_accelerometer import sensor_frame_rotation
+
+    frame = sensor_frame_rotation(scenario.triad_params())
+    expected = campaign_truth(model, held, 0.0182, frame)
+    middle_truth = campaign_truth(model, middle, 0.0182, frame)
+    for j in (1, 6):
+        got = truth.joint(j).axis_direction
+        np.testing.assert_allclose(got, expected.joints[j - 1].axis_direction, atol=1e-12)
+    # (the middles' frame is another by the held offsets, microradians)
+    moved = truth.joint(1).axis_direction - middle_truth.joints[0].axis_direction
+    assert np.linalg.norm(moved) > 1e-7
 
 
 def test_an_unknown_held_within_count_is_a_scenario_error(tmp_path):

@@ -238,11 +238,17 @@ def prepare_study_folder(out_dir: str, spec: StudySpec) -> None:
     write_text_atomic(path, json.dumps(stored, indent=2, sort_keys=True) + "\n")
 
 
+#: Scenario fields added since studies were first stored whose default is
+#: not what a run did before the field existed: that earlier behaviour.
+SCENARIO_KEYS_BEFORE_THEY_EXISTED = {"held_within_count": "middle"}
+
+
 def _with_new_scenario_keys(stored: dict) -> dict:
     """A stored scenario with the ``Scenario`` fields added since it was
-    stored at their defaults, so a study begun before a key existed resumes
-    when that key is at its default."""
-    defaults = json.loads(scenario_json(Scenario()))
+    stored at what runs did before (their defaults, or
+    ``SCENARIO_KEYS_BEFORE_THEY_EXISTED``), so a study begun before a key
+    existed resumes when the key still gives what its trials had."""
+    defaults = {**json.loads(scenario_json(Scenario())), **SCENARIO_KEYS_BEFORE_THEY_EXISTED}
     return {**{k: v for k, v in defaults.items() if k not in stored}, **stored}
 
 
