@@ -263,7 +263,7 @@ def test_a_study_begun_before_the_keys_existed_resumes_at_their_defaults(tmp_pat
         prepare_study_folder(str(folder), longer)
 
 
-def test_a_study_begun_before_held_within_count_resumes_only_with_the_old_hold(tmp_path):
+def test_a_study_begun_before_held_within_count_is_refused_with_the_new_default(tmp_path):
     # Its trials held the arm at the middles of the counts: resuming it with
     # the new default would mix two rigs, so it is refused, naming the key.
     folder = tmp_path / "s"
