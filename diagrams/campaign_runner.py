@@ -228,21 +228,18 @@ def _tangential_direction(model, q_start, joint: int) -> list:
     return [float(x) for x in v / np.linalg.norm(v)]
 
 
-def _run_test(args):
-    """Worker: simulate test ``name`` and write its two files into ``folder``.
-    (The plan is rebuilt here: Drake trajectories do not cross processes.)"""
-    scenario, name, joints, servo_params, folder = args[:5]
-    meshcat = args[5] if len(args) > 5 else None
-    model = scenario_true_model(scenario)
-    q_start = held_configuration(scenario, model, scenario_reference_counts(scenario, model))
-    spec = next(s for s in plan_tests(scenario, model, q_start, joints) if s.name == name)
+def scenario_rig(scenario: Scenario, model, servo_params, q_start, spec, options: RigOptions):
+    """The calibration rig of one test of ``scenario`` on ``model``: its
+    triad (with the paper's vibration, Section 4, during a dynamic test's
+    motion for every preset but ideal; static tests see only the white
+    noise, ~0.5 mm/s^2 when still), A/D, joint sensors and plant step,
+    holding ``q_start`` (rad) and running ``spec`` (a ``PlannedTest``:
+    joint, kind, motion) with ``options``."""
     triad = scenario.triad_params()
     preset = scenario.triad
     if spec.kind == "dynamic" and isinstance(preset, TriadPreset) and preset.preset != "ideal":
-        # The paper's vibration (Section 4) during the motion; static tests
-        # see only the white noise (Section 4: ~0.5 mm/s^2 when still).
         triad = with_paper_vibration(triad, _tangential_direction(model, q_start, spec.joint))
-    rig = make_calibration_rig(
+    return make_calibration_rig(
         true_model=model,
         servo_params=servo_params,
         triad_params=triad,
@@ -252,7 +249,25 @@ def _run_test(args):
         joint_index=spec.joint - 1,
         motion=spec.motion,
         time_step=scenario.plant_time_step_s,
-        options=RigOptions(
+        options=options,
+    )
+
+
+def _run_test(args):
+    """Worker: simulate test ``name`` and write its two files into ``folder``.
+    (The plan is rebuilt here: Drake trajectories do not cross processes.)"""
+    scenario, name, joints, servo_params, folder = args[:5]
+    meshcat = args[5] if len(args) > 5 else None
+    model = scenario_true_model(scenario)
+    q_start = held_configuration(scenario, model, scenario_reference_counts(scenario, model))
+    spec = next(s for s in plan_tests(scenario, model, q_start, joints) if s.name == name)
+    rig = scenario_rig(
+        scenario,
+        model,
+        servo_params,
+        q_start,
+        spec,
+        RigOptions(
             coupling_feedforward_fraction=scenario.coupling_feedforward_fraction,
             meshcat=meshcat,
             triad_kinematics=TRIAD_KINEMATICS[spec.kind],

@@ -21,16 +21,16 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 import numpy as np
 from pydrake.trajectories import PiecewisePolynomial
 
-from diagrams.calibration_rig import RigOptions, make_calibration_rig, simulate_rig
+from diagrams.calibration_rig import RigOptions, simulate_rig
 from diagrams.campaign_runner import (
     TRIAD_KINEMATICS,
     CampaignSummary,
     PlannedTest,
     _Progress,
-    _tangential_direction,
     campaign_truth,
     held_configuration,
     noise_seed,
+    scenario_rig,
     scenario_true_model,
     servo_params_for_campaign,
 )
@@ -41,7 +41,6 @@ from formats.campaign import TestEntry, TestRecord, write_campaign_yaml, write_t
 from formats.plan import command_path, read_command, read_plan
 from formats.truth import TRUTH_FILE, write_truth
 from systems.triaxial_accelerometer import sensor_frame_rotation
-from systems.triaxial_accelerometer_params import TriadPreset, with_paper_vibration
 
 #: Commanded angles of a held joint may differ from q_ref by this much (rad)
 #: (the command files are rounded to 1e-9 rad).
@@ -107,26 +106,12 @@ def _run_plan_test(args):
     name, joint, kind, seed = spec_fields
     model = scenario_true_model(scenario)
     motion = motion_from_command(t, q, joint - 1, q_start, f"{name}.command.csv")
-    triad = scenario.triad_params()
-    preset = scenario.triad
-    if kind == "dynamic" and isinstance(preset, TriadPreset) and preset.preset != "ideal":
-        # As diagrams.campaign_runner: the paper's vibration during the motion.
-        triad = with_paper_vibration(triad, _tangential_direction(model, q_start, joint))
-    rig = make_calibration_rig(
-        true_model=model,
-        servo_params=servo_params,
-        triad_params=triad,
-        ad_params=scenario.ad,
-        joint_sensor_params=scenario.joint_sensors,
-        q_start=q_start,
-        joint_index=joint - 1,
-        motion=motion,
-        time_step=scenario.plant_time_step_s,
-        options=RigOptions(
-            coupling_feedforward_fraction=scenario.coupling_feedforward_fraction,
-            triad_kinematics=TRIAD_KINEMATICS[kind],
-        ),
+    spec = PlannedTest(name, joint, kind, motion, seed)
+    options = RigOptions(
+        coupling_feedforward_fraction=scenario.coupling_feedforward_fraction,
+        triad_kinematics=TRIAD_KINEMATICS[kind],
     )
+    rig = scenario_rig(scenario, model, servo_params, q_start, spec, options)
     t0 = time.perf_counter()
     logs = simulate_rig(rig, q_start=q_start, seed=seed)
     wall = time.perf_counter() - t0
