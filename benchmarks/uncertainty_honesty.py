@@ -4,10 +4,11 @@ Usage::
 
     python benchmarks/uncertainty_honesty.py --synthetic 100        # closed-form trials
     python benchmarks/uncertainty_honesty.py --synthetic 100 --parallel  # joints 2-4 parallel
+    python benchmarks/uncertainty_honesty.py --synthetic 100 --parallel --joints 6
     python benchmarks/uncertainty_honesty.py --study STUDY_DIR      # a triadcal study
 
 ``--synthetic N`` runs N closed-form campaigns (identification/synthetic_triad.py:
-rigid rotation about one line at a time, no simulator) of four random joint
+rigid rotation about one line at a time, no simulator) of four (``--joints``) random joint
 lines, each read by a triad drawn within QA700-like tolerances (Canepa et
 al., Table 1: bias 80 mm/s^2, residual scale 200 ppm, second order
 4.8e-6 s^2/m; a symmetric misalignment of up to 1 mrad, assumption), with d
@@ -65,10 +66,10 @@ def _random_lines(rng, f0, n=4, parallel=False):
     return lines
 
 
-def synthetic_trial(seed, parallel=False):
-    """One closed-form trial: (axis ratios, point ratios, axis crlb ratios,
-    point crlb ratios, axis errors rad, point errors m) per joint; with
-    ``parallel``, joints 2-4 parallel."""
+def synthetic_trial(seed, parallel=False, joints=4):
+    """One closed-form trial of ``joints`` random lines: (axis ratios, point
+    ratios, axis crlb ratios, point crlb ratios, axis errors rad, point
+    errors m) per joint; with ``parallel``, joints 2-4 parallel."""
     rng = np.random.default_rng(seed)
     f0 = rng.standard_normal(3)
     f0 = G * f0 / np.linalg.norm(f0)
@@ -80,7 +81,7 @@ def synthetic_trial(seed, parallel=False):
         bias=rng.uniform(-0.08, 0.08, 3),
     )
     d = 0.0182 + 0.00025 * rng.standard_normal()
-    lines = _random_lines(rng, f0, parallel=parallel)
+    lines = _random_lines(rng, f0, n=joints, parallel=parallel)
     robot, sensor, tests, truth = distorted_campaign(
         lines,
         f0=f0,
@@ -168,16 +169,20 @@ def main(argv=None):
     ap.add_argument(
         "--parallel", action="store_true", help="synthetic trials with joints 2-4 parallel"
     )
+    ap.add_argument("--joints", type=int, default=4, help="lines of a synthetic trial")
     args = ap.parse_args(argv)
     if args.study:
         from_study(args.study)
         return
     n = args.synthetic or 100
     t0 = time.perf_counter()
-    rows = [r for k in range(n) for r in synthetic_trial(args.seed + k, args.parallel)]
+    rows = [r for k in range(n) for r in synthetic_trial(args.seed + k, args.parallel, args.joints)]
     a = np.array(rows)
     kind = " (joints 2-4 parallel)" if args.parallel else ""
-    print(f"{n} closed-form trials{kind}, {len(rows)} joints, {time.perf_counter() - t0:.0f} s")
+    print(
+        f"{n} closed-form trials of {args.joints} joints{kind}, {len(rows)} joints, "
+        f"{time.perf_counter() - t0:.0f} s"
+    )
     print(f"axes:   RMS error/std {_rms(a[:, 0]):.3f}, error/CRLB {_rms(a[:, 2]):.3f}, ", end="")
     print(f"RMS error {1e3 * _rms(a[:, 4]):.4f} mrad")
     print(f"points: RMS error/std {_rms(a[:, 1]):.3f}, error/CRLB {_rms(a[:, 3]):.3f}, ", end="")

@@ -22,15 +22,19 @@ and the cross-axis products of a pendulous accelerometer), cb and cs the
 bias's and the scale factor's thermal coefficients (dT: the triad's logged
 temperature less its campaign mean; the paper's QA700 carries its own
 temperature sensor for this, Section 3.1), db a bias change of
-each dynamic test against the static tests (and, with
-``bias_change="per-test"``, of each static test), and f0 the specific force
-at rest at q_ref (m/s^2 in S0, of the campaign's local gravity magnitude).
+every test against the first (of the dynamic tests only when the static
+tests' are insignificant), and f0 the specific force at rest at q_ref (m/s^2 in
+S0, of the campaign's local gravity magnitude). A joint's angle is its
+reading's, plus its count offset wherever it reads away from its reference
+count (the arm is held anywhere within its reference counts:
+:meth:`_Problem.count_offsets`).
 The campaign's ``percussion_offset_m`` +- ``percussion_offset_std_m`` is a
 prior on d.
 
 Unknowns: every tested joint's line (unit direction, and the point when the
 joint has a dynamic test), f0's direction, b, dL, Q, cb and cs (when the
-accelerometer files log the temperature), d, w, tau and the bias changes.
+accelerometer files log the temperature), d, w, tau, the bias changes and
+every tested joint's count offset (prior: uniform over one count).
 Lines are kept on their manifold by a local chart about the per-joint
 estimates that start the fit (direction z = unit(z0 + B dz), point
 p = p0 + C dp, with B, C bases of the plane perpendicular to z0), so
@@ -43,6 +47,10 @@ symbolic or autodiff costs for every residual; the Jacobian here is cheap
 kinematic unknown and test, the other lines' columns left out of a test's
 rows where they enter only through held joints' deflections), and the
 chart removes the constraints.
+
+A static test's still windows are reduced to the maximum-likelihood reading
+of their quantised samples (:mod:`identification.dequantize`: a poorly
+dithered A/D leaves a periodic error in a plain mean).
 
 Dynamic tests are compared after one linear low-pass filter applied alike to
 the data and to the model (so it biases nothing): the triad's samples are
@@ -57,9 +65,9 @@ windows, a dynamic test) is weighted by its own noise level, estimated from
 its residuals (variance components), and the covariance accounts for the
 noise's time correlation as it falls on each unknown: the sandwich
 H^-1 M H^-1, H the information J^T W J, M = J^T W T W J with T each group's
-stationary noise covariance (its cross-covariances between axes up to lags
-of ``correlation_window_s`` in a dynamic test, 4 (W/100)^(2/9) windows in a
-static test of W windows, flat-top tapered), priors counted in both. T is
+stationary noise covariance (its cross-covariances between axes up to the
+lags after which the residuals' autocorrelation stays insignificant,
+Politis's rule, flat-top tapered), priors counted in both. T is
 measured from the residuals and corrected for what the fit takes from them
 (:func:`long_run_meats`): unknowns that only one group's rows see (a
 dynamic test's point) would otherwise keep a third to half of their
@@ -79,8 +87,10 @@ import numpy as np
 from scipy.fft import next_fast_len
 from scipy.ndimage import maximum_filter1d
 from scipy.signal import butter, fftconvolve, sosfiltfilt
+from scipy.stats import chi2
 
 from identification.chain_model import chain_poses, point_accelerations
+from identification.dequantize import dequantized_window_means
 from identification.joint_motion import smooth_joint_angle
 from identification.signal import white_noise_std
 from identification.still_windows import still_windows_of_test
@@ -97,11 +107,6 @@ LOWPASS_HZ = 4.0
 #: Order of that Butterworth filter (run forward and backward).
 LOWPASS_ORDER = 4
 
-
-#: Longest lag of a dynamic test's noise correlation, s (assumption: twice
-#: the encoder smoothing window, the low-pass's memory and the arm's
-#: ringing, which the flat-top taper keeps in full up to half of it).
-CORRELATION_WINDOW_S = 1.0
 
 #: Held joints with a line of their own are modelled, not refused, while
 #: they stray less than this from their reference reading, rad (assumption:
@@ -155,16 +160,20 @@ class CampaignFitOptions:
     thermal_scale_prior_std : float
         Prior standard deviation of each axis's scale-factor thermal
         coefficient, 1/degC.
-    bias_change : {"dynamic", "per-test", "none"}
-        Bias changes estimated: of each dynamic test against the static
-        tests (default), of every test but the first, or none.
+    bias_change : {"auto", "per-test", "dynamic", "none"}
+        Bias changes estimated: of every test but the first; of each
+        dynamic test against the static tests; none; or (default) every
+        test's where the data demand it: per-test, unless the static tests'
+        changes are jointly insignificant (1 % Wald test), then dynamic
+        (a triad's bias need not repeat between tests minutes apart).
     model_rate_hz : float
         Rate at which dynamic tests are modelled, Hz.
     lowpass_hz : float
         Low-pass of data and model of dynamic tests, Hz.
-    correlation_window_s : float
+    correlation_window_s : float or None
         Longest lag of a dynamic test's noise correlation in the
-        covariance, s.
+        covariance, s; None (default): chosen from the residuals
+        (:func:`flat_top_lags`), as in static tests.
     max_iterations : int
         Gauss-Newton iterations per weighting round.
     weighting_rounds : int
@@ -200,10 +209,10 @@ class CampaignFitOptions:
     # those bounds (a triad with a compensation table leaves less).
     thermal_bias_prior_std: float = 700e-6
     thermal_scale_prior_std: float = 200e-6
-    bias_change: str = "dynamic"
+    bias_change: str = "auto"
     model_rate_hz: float = MODEL_RATE_HZ
     lowpass_hz: float = LOWPASS_HZ
-    correlation_window_s: float = CORRELATION_WINDOW_S
+    correlation_window_s: float | None = None
     max_iterations: int = 12
     weighting_rounds: int = 2
     smoothing_window_s: float = 0.1
@@ -216,6 +225,7 @@ class _Static:
     dq: np.ndarray  # (W, n) joint angles from q_ref, rad
     var: np.ndarray  # (W, 3) variance of the means, (m/s^2)^2
     temp: np.ndarray  # (W,) mean triad temperature, degC (NaN: not logged)
+    off: np.ndarray  # (W, n) share of each joint's readings away from its reference count
     test: str
     joint: int
 
@@ -226,6 +236,7 @@ class _Dynamic:
     t: np.ndarray  # (M,) model instants on the triad's clock, s
     temp: np.ndarray  # (M,) triad temperature at the model instants, degC (NaN: not logged)
     keep: np.ndarray  # (M,) bool: instants used (not at rough places)
+    off: np.ndarray  # (M, n) where each joint reads away from its reference count (0 or 1)
     rows: np.ndarray  # (M,) bool: filtered rows compared (away from them)
     motions: list  # per joint: JointMotion, or None for a joint that never moved
     sos: np.ndarray  # the low-pass at the model rate
@@ -289,6 +300,13 @@ class CampaignFit:
         Temperature b and L refer to, degC: the mean of the logged one.
     percussion_rotation : ndarray (3,)
         w, rad: the centres of percussion sit at d (e_k + w x e_k) in S.
+    count_offsets, count_offset_std : dict int -> float
+        Per joint with a line, rad: the middle of its reference count less
+        the angle it was held at (:meth:`_Problem.count_offsets`), and its
+        standard deviation.
+    static_bias_change_wald : (float, int)
+        Wald statistic of the static tests' bias changes against zero and
+        its degrees of freedom ((0, 0): not estimated).
     """
 
     joints: list
@@ -317,6 +335,9 @@ class CampaignFit:
     thermal_scale: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
     reference_temperature: float = 0.0
     percussion_rotation: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
+    count_offsets: dict = dataclasses.field(default_factory=dict)
+    count_offset_std: dict = dataclasses.field(default_factory=dict)
+    static_bias_change_wald: tuple = (0.0, 0)
 
 
 def _specific_force(directions, points, f0, sensing_points, dq, qd=None, qdd=None):
@@ -423,7 +444,6 @@ class _Problem:
         self.fixed_d = float(start["d"])
         self.layout = _Layout()
         self.bias_tests = []
-        self.with_offsets = False
 
     def build(self, statics, dynamics):
         lay, opt = self.layout, self.options
@@ -542,10 +562,14 @@ class _Problem:
         out[:, cols] = dq[:, cols]
         return out
 
-    def reference_offsets(self, x):
-        """(n,) rad: each joint's true angle at its reference reading minus
-        the reading's angle (the reading is quantised; zero for joints
-        without a line)."""
+    def count_offsets(self, x):
+        """(n,) rad: each joint's count offset (zero for joints without a
+        line). S0 is where the arm is held at its reference readings, and a
+        joint is held anywhere within its reference count: while it reads
+        that count, it sits at S0's angle; once it reads another (turning in
+        its own tests, or a held joint deflected), its angle is on average
+        the reading's plus this offset, the middle of its reference count
+        less the held angle (uniform over one count)."""
         out = np.zeros(self.n)
         for j in self.joints:
             out[j - 1] = self.get(x, f"dq{j}")[0]
@@ -554,7 +578,7 @@ class _Problem:
     def forces(self, x, g, motion=None):
         """Specific force (N, 3, 3) at the three sensing points, in S."""
         dirs, pts = self.lines(x)
-        offsets = self.reference_offsets(x)
+        offsets = g.off * self.count_offsets(x)
         if isinstance(g, _Static):
             dq = self.modelled(g.dq) + offsets
             return _specific_force(dirs, pts, self.f0(x), None, dq)
@@ -628,11 +652,10 @@ class _Problem:
         # small deflection: its columns are left out there (they would move
         # the solution by that deflection times the residual, and the
         # covariance as little).
-        # Every joint's reading offset enters every test in full (the held
-        # joints sit at their reference readings). They stay at their prior
-        # mean while iterating (a common offset of the readings moves S0,
-        # not the fit) and enter the covariance with every column.
-        offsets = [f"dq{j}" for j in self.joints] if self.with_offsets else []
+        # A joint's count offset enters the rows where it reads away from
+        # its reference count: the tested joint's, and a held joint's that
+        # deflects past a count.
+        offsets = [f"dq{j}" for j in self.joints if np.any(g.off[:, j - 1] > 0)]
         if isinstance(g, _Static):
             return [f"dz{g.joint}", "f0"] + offsets
         names = [f"dz{g.joint}", f"dp{g.joint}", "f0"] + offsets
@@ -690,9 +713,9 @@ class _Problem:
         if self.thermal:
             out += [(c, 0.0, opt.thermal_bias_prior_std) for c in lay.columns(["bT"])]
             out += [(c, 0.0, opt.thermal_scale_prior_std) for c in lay.columns(["sT"])]
-        # A reading stands for any angle within its count, and the arm is
-        # held anywhere within its reference count (docs/conventions.md):
-        # uniform over one count, h / sqrt(12) about its middle.
+        # The arm is held anywhere within its reference counts
+        # (docs/conventions.md): each count offset uniform over one count,
+        # h / sqrt(12) about the count's middle (Problem.count_offsets).
         for j in self.joints:
             out.append((lay.slices[f"dq{j}"].start, 0.0, self.resolution[j - 1] / np.sqrt(12.0)))
         return out
@@ -702,19 +725,26 @@ def _prepare_static(campaign, rec, ref, cpr, windows=None):
     wins = windows if windows is not None else still_windows_of_test(campaign, rec)
     if not wins:
         return None
-    y, dq, var, temp = [], [], [], []
+    dq, temp, off, samples = [], [], [], []
     for w in wins:
         js, je = np.searchsorted(rec.t_joints, [w.t_start, w.t_end])
-        c = rec.counts[js : max(je, js + 1)].mean(axis=0)
-        y.append(w.specific_force)
+        counts = rec.counts[js : max(je, js + 1)]
+        c = counts.mean(axis=0)
         dq.append(2 * np.pi * (c - ref) / cpr)
-        var.append(w.std**2 / w.n_samples)
+        off.append(np.mean(counts != ref, axis=0))
+        i0 = np.searchsorted(rec.t_accel, w.t_start, side="left")
+        i1 = np.searchsorted(rec.t_accel, w.t_end, side="right")
+        samples.append(rec.accel[i0:i1])
         if rec.temperature is None:
             temp.append(np.nan)
         else:
             ts, te = np.searchsorted(rec.t_accel, [w.t_start, w.t_end])
             temp.append(float(rec.temperature[ts : max(te, ts + 1)].mean()))
-    return _Static(np.array(y), np.array(dq), np.array(var), np.array(temp), rec.name, rec.joint)
+    # Window means free of the A/D converter's periodic error (dequantize).
+    axes = [dequantized_window_means([s[:, k] for s in samples]) for k in range(3)]
+    y = np.stack([m for m, _ in axes], axis=1)
+    var = np.stack([v for _, v in axes], axis=1)
+    return _Static(y, np.array(dq), var, np.array(temp), np.array(off), rec.name, rec.joint)
 
 
 def _prepare_dynamic(rec, ref, cpr, options):
@@ -760,6 +790,8 @@ def _prepare_dynamic(rec, ref, cpr, options):
     for other in motions:
         if other is not None:
             keep &= np.interp(t, other.t, other.rough.astype(float)) == 0.0
+    away = (rec.counts != ref).astype(float)
+    off = np.stack([np.interp(t, rec.t_joints, away[:, i]) for i in range(away.shape[1])], axis=1)
     reach = max(1, int(round(rate / options.lowpass_hz)))
     rows = ~(maximum_filter1d((~keep).astype(np.uint8), 2 * reach + 1) > 0)
     if rows.sum() < 10:
@@ -769,6 +801,7 @@ def _prepare_dynamic(rec, ref, cpr, options):
         t=t,
         temp=temp,
         keep=keep,
+        off=np.round(off),
         rows=rows,
         motions=motions,
         sos=sos,
@@ -817,9 +850,9 @@ def fit_campaign(campaign, start, options=None):
             f"unknown second_order {options.second_order!r}; expected pendulous, full, axial "
             "or none"
         )
-    if options.bias_change not in ("dynamic", "per-test", "none"):
+    if options.bias_change not in _BIAS_CHANGES:
         raise ValueError(
-            f"unknown bias_change {options.bias_change!r}; expected dynamic, per-test or none"
+            f"unknown bias_change {options.bias_change!r}; expected {', '.join(_BIAS_CHANGES)}"
         )
     robot = campaign.robot
     cpr = np.asarray(robot.counts_per_revolution, dtype=float)
@@ -840,13 +873,42 @@ def fit_campaign(campaign, start, options=None):
         if g is not None
     ]
     dyn_joints = sorted({g.joint for g in dynamics})
-    prob = _Problem(
-        robot.joints, joints, dyn_joints, start, options, campaign.sensor.local_gravity_m_s2
-    )
-    prob.resolution = 2 * np.pi / cpr
+    gravity = campaign.sensor.local_gravity_m_s2
+    setup = (robot.joints, joints, dyn_joints, start, gravity, 2 * np.pi / cpr, statics, dynamics)
+    if options.bias_change != "auto" or len(statics) < 2:
+        auto = "dynamic" if options.bias_change == "auto" else options.bias_change
+        return _solve(*setup, dataclasses.replace(options, bias_change=auto))
+    # A bias change of each static test where the data demand it: all of
+    # them, unless together they are insignificant.
+    fit = _solve(*setup, dataclasses.replace(options, bias_change="per-test"))
+    if _static_bias_changes_significant(fit):
+        return fit
+    return _solve(*setup, dataclasses.replace(options, bias_change="dynamic"))
+
+
+#: Values of CampaignFitOptions.bias_change.
+_BIAS_CHANGES = ("auto", "per-test", "dynamic", "none")
+
+#: Significance level of the static tests' bias changes (assumption: 1 %).
+BIAS_CHANGE_SIGNIFICANCE = 0.01
+
+
+def _static_bias_changes_significant(fit):
+    """Whether the static tests' bias changes of ``fit``, jointly, differ
+    from zero at BIAS_CHANGE_SIGNIFICANCE."""
+    wald, dof = fit.static_bias_change_wald
+    return dof > 0 and wald > chi2.ppf(1.0 - BIAS_CHANGE_SIGNIFICANCE, dof)
+
+
+def _solve(n_joints, joints, dyn_joints, start, gravity, resolution, statics, dynamics, options):
+    """:func:`fit_campaign`'s problem for one choice of unknowns, solved."""
+    prob = _Problem(n_joints, joints, dyn_joints, start, options, gravity)
+    prob.resolution = resolution
     x = prob.build(statics, dynamics)
-    for g in statics:
-        g.var = g.var + _quantisation_variance(prob, x, g, 2 * np.pi / cpr)
+    statics = [
+        dataclasses.replace(g, var=g.var + _quantisation_variance(prob, x, g, resolution))
+        for g in statics
+    ]
     groups = statics + dynamics
     sigma = {g.test: _white_sigma(g) for g in groups}
     robust = {g.test: np.ones_like(sigma[g.test]) for g in groups}
@@ -861,7 +923,6 @@ def fit_campaign(campaign, start, options=None):
             w = robust[g.test]
             scale = np.sqrt(np.sum(w * wr * wr, axis=0) / np.maximum(np.sum(w, axis=0), 1.0))
             sigma[g.test] = sigma[g.test] * np.maximum(scale, 1e-3)
-    prob.with_offsets = True
     linear = {g.test: prob.evaluate(x, g) for g in groups}
     h, _, _, h_white = _normal_equations(prob, groups, x, sigma, robust, white=True, linear=linear)
     h_inv = _inverse(h)
@@ -869,21 +930,36 @@ def fit_campaign(campaign, start, options=None):
     cov = h_inv @ meat @ h_inv
     result = _result(prob, x, 0.5 * (cov + cov.T), _inverse(h_white), groups, inflation)
     result.iterations = iterations
+    result.static_bias_change_wald = _static_bias_change_wald(
+        prob, x, result.covariance, statics[1:]
+    )
     return result
+
+
+def _static_bias_change_wald(prob, x, cov, statics):
+    """(Wald statistic, degrees of freedom) of the static tests' bias changes
+    against zero, with their covariance ``cov`` (the sandwich: the noise's
+    correlation counted); (0, 0) when they are not estimated."""
+    idx = prob.layout.columns([f"db:{g.test}" for g in statics if g.test in prob.bias_tests])
+    if not idx:
+        return 0.0, 0
+    db = x[idx]
+    return float(db @ np.linalg.lstsq(cov[np.ix_(idx, idx)], db, rcond=None)[0]), len(idx)
 
 
 def _quantisation_variance(prob, x, g, resolution_rad):
     """Variance (W, 3) that the encoders' quantisation adds to still-window
-    means, (m/s^2)^2: within a window the counts do not change, so the floor
-    of each joint's angle (uniform over one count, variance h^2 / 12, h in
-    rad) does not average out; it moves the modelled gravity by
-    dy/dq_j h_j."""
+    means, (m/s^2)^2: within a window the counts do not change, so where a
+    joint sits within its count (uniform over one count about the count
+    offset, variance h^2 / 12, h in rad) does not average out; it moves the
+    modelled gravity by dy/dq_j h_j. A joint at its reference reading sits
+    at S0's angle and adds nothing."""
     base = prob.readings(x, prob.forces(x, g), g)[0]
     var = np.zeros_like(base)
     for j, h in enumerate(resolution_rad):
         moved = dataclasses.replace(g, dq=g.dq + np.eye(g.dq.shape[1])[j] * 1e-6)
         slope = (prob.readings(x, prob.forces(x, moved), moved)[0] - base) / 1e-6
-        var += slope**2 * h**2 / 12.0
+        var += slope**2 * (h**2 / 12.0) * g.off[:, j, None]
     return var
 
 
@@ -929,14 +1005,58 @@ def _inverse(h):
         return np.linalg.pinv(h)
 
 
-def _correlation_lags(g, options):
-    """Lags (rows) over which a group's residuals are taken as correlated: a
-    dynamic test's within ``correlation_window_s``; a static test's windows
-    by Newey and West's rule, 4 (W / 100)^(2/9) (slow drifts and model
-    errors smooth in the angle correlate neighbouring windows)."""
-    if isinstance(g, _Dynamic):
+def _correlation_lags(g, options, e):
+    """Lags (rows) over which a group's standardised residuals ``e`` (R, 3)
+    are taken as correlated: a dynamic test's within
+    ``correlation_window_s`` when it is given; otherwise, and in every
+    static test, twice the lag after which the residuals' autocorrelation
+    stays insignificant (:func:`flat_top_lags`), at most the whole group.
+    Slow drifts (a triad's bias and temperature over a ten-minute static
+    test, model errors that repeat with a dynamic test's motion) correlate
+    rows far apart; a fixed window would count them as independent."""
+    positions = _row_positions(g)
+    if isinstance(g, _Dynamic) and options.correlation_window_s is not None:
         return max(1, int(round(options.correlation_window_s * options.model_rate_hz)))
-    return int(np.floor(4.0 * (g.y.shape[0] / 100.0) ** (2.0 / 9.0)))
+    return flat_top_lags(e, positions, max(1, int(positions[-1])))
+
+
+#: Politis's rule (Politis 2003, "Adaptive bandwidth choice", J. Nonparametric
+#: Statistics 15, 517-533): the autocorrelation counts as insignificant below
+#: c sqrt(log10(n) / n), c = 2, over K_n = max(5, sqrt(log10 n)) lags in a row.
+POLITIS_C = 2.0
+POLITIS_MIN_RUN = 5
+
+
+def flat_top_lags(e, positions, max_lags):
+    """Lags of the flat-top taper by Politis's empirical rule: 2 m, m the
+    smallest lag after which every axis's autocorrelation of ``e`` (R, 3) on
+    its grid ``positions`` (R,) stays below c sqrt(log10(R) / R) for
+    K_R lags in a row, among the lags that pair at least half the rows
+    (twice the last of those when it never does; Newey and West's
+    4 (R/100)^(2/9) when they are too few to tell); at least 1, at most
+    ``max_lags``."""
+    n = positions.size
+    top = int(min(max_lags + POLITIS_MIN_RUN, positions[-1]))
+    if n < 4 or top < 1:
+        return 1
+    # Autocorrelation per pair of rows present, at the lags that pair at
+    # least half the rows (beyond, a few pairs would decide).
+    grid_e = _on_grid(e, positions)[:, :, None]
+    present = _on_grid(np.ones((n, 1, 1)), positions)
+    pairs = _lag_products(present, present, top)[:, 0, 0]
+    top = int(np.flatnonzero(pairs >= 0.5 * n)[-1])
+    acov = _lag_products(grid_e, grid_e, top)[:, [0, 1, 2], [0, 1, 2]] / pairs[: top + 1, None]
+    rho = acov / np.maximum(acov[0], 1e-300)
+    small = np.all(np.abs(rho) < POLITIS_C * np.sqrt(np.log10(n) / n), axis=1)
+    run = max(POLITIS_MIN_RUN, int(np.ceil(np.sqrt(np.log10(n)))))
+    if top < run + 1:
+        # Too few lags to tell: Newey and West's rule, 4 (n / 100)^(2/9).
+        return int(min(max(np.floor(4.0 * (n / 100.0) ** (2.0 / 9.0)), 1), max_lags))
+    for m in range(0, top - run + 1):
+        if np.all(small[m + 1 : m + 1 + run]):
+            return int(min(max(2 * m, 1), max_lags))
+    # Correlated as far as the rows tell: twice that far.
+    return int(min(2 * top, max_lags))
 
 
 def _row_positions(g):
@@ -1116,7 +1236,7 @@ def _long_run_information(prob, groups, linear, sigma, robust, h_inv, options):
                 b=jac * root[:, :, None],
                 e=res * root,
                 positions=_row_positions(g),
-                lags=_correlation_lags(g, options),
+                lags=_correlation_lags(g, options, res * root),
             )
         )
     prior = np.zeros(prob.layout.size)
@@ -1268,6 +1388,8 @@ def _result(prob, x, cov, crlb, groups, inflation):
         percussion_rotation=(
             np.array(prob.get(x, "w"), dtype=float) if "w" in lay.slices else np.zeros(3)
         ),
+        count_offsets={j: float(prob.get(x, f"dq{j}")[0]) for j in prob.joints},
+        count_offset_std={j: std_of(f"dq{j}") for j in prob.joints},
         **out,
     )
 

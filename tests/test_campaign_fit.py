@@ -408,8 +408,10 @@ def test_rotation_of_the_centres_of_percussion_recovered():
         fit.percussion_rotation,
         std,
     )
-    # The dynamic tests see it: less than half the prior's variance is left.
-    assert np.all(std < np.sqrt(0.5) * CampaignFitOptions().percussion_rotation_prior_std)
+    # The dynamic tests see it. The residuals of these short tests correlate
+    # over the whole record (their lags reach its length), which the
+    # covariance counts: a fifth to two thirds of the prior's variance is left.
+    assert np.all(std < 0.9 * CampaignFitOptions().percussion_rotation_prior_std)
     off = IdentifyOptions(campaign=CampaignFitOptions(percussion_rotation=False))
     plain = identify_campaign(cam, "campaign", off)
     assert _errors(cam, estimates) < 0.6 * _errors(cam, plain)
