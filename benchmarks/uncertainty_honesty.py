@@ -55,7 +55,7 @@ def _random_lines(rng, f0, n=4, parallel=False):
     while len(lines) < n:
         z = rng.standard_normal(3)
         z /= np.linalg.norm(z)
-        if parallel and len(lines) >= 2:
+        if parallel and 2 <= len(lines) <= 3:
             z = lines[1][0]
         if np.linalg.norm(np.cross(z, f0 / G)) < 0.6:  # gravity must see the axis
             continue

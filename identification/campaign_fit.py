@@ -877,13 +877,14 @@ def fit_campaign(campaign, start, options=None):
     setup = (robot.joints, joints, dyn_joints, start, gravity, 2 * np.pi / cpr, statics, dynamics)
     if options.bias_change != "auto" or len(statics) < 2:
         auto = "dynamic" if options.bias_change == "auto" else options.bias_change
-        return _solve(*setup, dataclasses.replace(options, bias_change=auto))
+        return _solve(*setup, dataclasses.replace(options, bias_change=auto))[0]
     # A bias change of each static test where the data demand it: all of
-    # them, unless together they are insignificant.
-    fit = _solve(*setup, dataclasses.replace(options, bias_change="per-test"))
+    # them, unless together they are insignificant (then solved again from
+    # where the first solution left the unknowns both have).
+    fit, values = _solve(*setup, dataclasses.replace(options, bias_change="per-test"))
     if _static_bias_changes_significant(fit):
         return fit
-    return _solve(*setup, dataclasses.replace(options, bias_change="dynamic"))
+    return _solve(*setup, dataclasses.replace(options, bias_change="dynamic"), values)[0]
 
 
 #: Values of CampaignFitOptions.bias_change.
@@ -900,20 +901,29 @@ def _static_bias_changes_significant(fit):
     return dof > 0 and wald > chi2.ppf(1.0 - BIAS_CHANGE_SIGNIFICANCE, dof)
 
 
-def _solve(n_joints, joints, dyn_joints, start, gravity, resolution, statics, dynamics, options):
-    """:func:`fit_campaign`'s problem for one choice of unknowns, solved."""
+def _solve(
+    n_joints, joints, dyn_joints, start, gravity, resolution, statics, dynamics, options, warm=None
+):
+    """:func:`fit_campaign`'s problem for one choice of unknowns, solved from
+    ``warm`` (unknown name -> values, and "sigma": each group's noise) where
+    given: (CampaignFit, that dict of the solution)."""
     prob = _Problem(n_joints, joints, dyn_joints, start, options, gravity)
     prob.resolution = resolution
     x = prob.build(statics, dynamics)
+    for name, sl in prob.layout.slices.items():
+        if warm and name in warm:
+            x[sl] = warm[name]
     statics = [
         dataclasses.replace(g, var=g.var + _quantisation_variance(prob, x, g, resolution))
         for g in statics
     ]
     groups = statics + dynamics
     sigma = {g.test: _white_sigma(g) for g in groups}
+    sigma.update(warm["sigma"] if warm else {})
     robust = {g.test: np.ones_like(sigma[g.test]) for g in groups}
     iterations = 0
-    for _round in range(options.weighting_rounds):
+    # A warm start has its noise levels already: one round.
+    for _round in range(1 if warm else options.weighting_rounds):
         x, it = _gauss_newton(prob, groups, x, sigma, robust, options.max_iterations)
         iterations += it
         for g in groups:  # variance components: each group's noise from its residuals
@@ -933,7 +943,8 @@ def _solve(n_joints, joints, dyn_joints, start, gravity, resolution, statics, dy
     result.static_bias_change_wald = _static_bias_change_wald(
         prob, x, result.covariance, statics[1:]
     )
-    return result
+    values = {name: x[sl].copy() for name, sl in prob.layout.slices.items()}
+    return result, dict(values, sigma=sigma)
 
 
 def _static_bias_change_wald(prob, x, cov, statics):
