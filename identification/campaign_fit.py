@@ -306,7 +306,8 @@ class CampaignFit:
         standard deviation.
     static_bias_change_wald : (float, int)
         Wald statistic of the static tests' bias changes against zero and
-        its degrees of freedom ((0, 0): not estimated).
+        its degrees of freedom, from the fit that estimated them (also when
+        ``bias_change="auto"`` then left them out; (0, 0): never estimated).
     """
 
     joints: list
@@ -884,7 +885,9 @@ def fit_campaign(campaign, start, options=None):
     fit, values = _solve(*setup, dataclasses.replace(options, bias_change="per-test"))
     if _static_bias_changes_significant(fit):
         return fit
-    return _solve(*setup, dataclasses.replace(options, bias_change="dynamic"), values)[0]
+    refit = _solve(*setup, dataclasses.replace(options, bias_change="dynamic"), values)[0]
+    refit.static_bias_change_wald = fit.static_bias_change_wald
+    return refit
 
 
 #: Values of CampaignFitOptions.bias_change.
