@@ -69,7 +69,8 @@ def _random_lines(rng, f0, n=4, parallel=False):
 def synthetic_trial(seed, parallel=False, joints=4):
     """One closed-form trial of ``joints`` random lines: (axis ratios, point
     ratios, axis crlb ratios, point crlb ratios, axis errors rad, point
-    errors m) per joint; with ``parallel``, joints 2-4 parallel."""
+    errors m) per joint, and the fit's warnings; with ``parallel``, joints
+    2-4 parallel."""
     rng = np.random.default_rng(seed)
     f0 = rng.standard_normal(3)
     f0 = G * f0 / np.linalg.norm(f0)
@@ -97,7 +98,8 @@ def synthetic_trial(seed, parallel=False, joints=4):
         path=f"trial {seed}", robot=robot, sensor=sensor, tests=tests, truth=truth, raw={}
     )
     out = []
-    for e in identify_campaign(cam, "campaign"):
+    estimates = identify_campaign(cam, "campaign")
+    for e in estimates:
         tj = truth.joint(e.joint)
         fit = e.campaign_fit
         ea = angle_between(e.direction, tj.axis_direction)
@@ -112,7 +114,7 @@ def synthetic_trial(seed, parallel=False, joints=4):
                 ep,
             )
         )
-    return out
+    return out, estimates[0].campaign_fit.warnings
 
 
 def _rms(values):
@@ -176,7 +178,8 @@ def main(argv=None):
         return
     n = args.synthetic or 100
     t0 = time.perf_counter()
-    rows = [r for k in range(n) for r in synthetic_trial(args.seed + k, args.parallel, args.joints)]
+    trials = [synthetic_trial(args.seed + k, args.parallel, args.joints) for k in range(n)]
+    rows = [r for trial_rows, _ in trials for r in trial_rows]
     a = np.array(rows)
     kind = " (joints 2-4 parallel)" if args.parallel else ""
     print(
@@ -187,6 +190,12 @@ def main(argv=None):
     print(f"RMS error {1e3 * _rms(a[:, 4]):.4f} mrad")
     print(f"points: RMS error/std {_rms(a[:, 1]):.3f}, error/CRLB {_rms(a[:, 3]):.3f}, ", end="")
     print(f"RMS error {1e3 * _rms(a[:, 5]):.4f} mm")
+    warned = [w for _, ws in trials for w in ws]
+    print(
+        f"trials with warnings: {sum(1 for _, ws in trials if ws)} of {n} "
+        f"(did not converge: {sum('did not converge' in w for w in warned)}, "
+        f"gain hardly told: {sum('hardly tells' in w for w in warned)})"
+    )
 
 
 if __name__ == "__main__":

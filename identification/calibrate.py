@@ -196,6 +196,8 @@ def calibrate(
         notes.append("triad gain and bias self-calibrated from the still windows (--correct-triad)")
     estimates = identify_campaign(campaign, method)
     t_identify = time.perf_counter() - t1
+    if estimates and estimates[0].campaign_fit is not None:
+        notes += estimates[0].campaign_fit.warnings
 
     dh = None
     n = campaign.robot.joints

@@ -44,9 +44,10 @@ Levenberg damping. A MathematicalProgram with unit-norm constraints (IPOPT
 or SNOPT) would solve the same problem, but it would have to build
 symbolic or autodiff costs for every residual; the Jacobian here is cheap
 (analytic in the triad's parameters, one extra model evaluation per
-kinematic unknown and test, the other lines' columns left out of a test's
-rows where they enter only through held joints' deflections), and the
-chart removes the constraints.
+kinematic unknown and test, the chain's poses and acceleration terms
+reused for f0, d and w, which do not move them, the other lines' columns
+left out of a test's rows where they enter only through held joints'
+deflections), and the chart removes the constraints.
 
 A static test's still windows are reduced to the maximum-likelihood reading
 of their quantised samples (:mod:`identification.dequantize`: a poorly
@@ -89,7 +90,8 @@ from scipy.ndimage import maximum_filter1d
 from scipy.signal import butter, fftconvolve, sosfiltfilt
 from scipy.stats import chi2
 
-from identification.chain_model import chain_poses, point_accelerations
+from identification.campaign_fit_warnings import fit_warnings
+from identification.chain_model import acceleration_terms, accelerations_at, chain_poses
 from identification.dequantize import dequantized_window_means
 from identification.joint_motion import smooth_joint_angle
 from identification.signal import white_noise_std
@@ -308,6 +310,14 @@ class CampaignFit:
         Wald statistic of the static tests' bias changes against zero and
         its degrees of freedom, from the fit that estimated them (also when
         ``bias_change="auto"`` then left them out; (0, 0): never estimated).
+    converged : bool
+        Whether the last Gauss-Newton round converged within
+        ``CampaignFitOptions.max_iterations`` steps (when not, neither the
+        lines nor their covariance are to be trusted:
+        :func:`identification.campaign_fit_warnings.fit_warnings`).
+    warnings : list of str
+        What the user must be told about this fit (set by
+        :func:`identify_with_campaign_fit`; empty when all is well).
     """
 
     joints: list
@@ -339,23 +349,35 @@ class CampaignFit:
     count_offsets: dict = dataclasses.field(default_factory=dict)
     count_offset_std: dict = dataclasses.field(default_factory=dict)
     static_bias_change_wald: tuple = (0.0, 0)
+    converged: bool = True
+    warnings: list = dataclasses.field(default_factory=list)
 
 
-def _specific_force(directions, points, f0, sensing_points, dq, qd=None, qdd=None):
-    """Specific force (N, 3, 3), m/s^2 in S, at each accelerometer's centre of
-    percussion (row k of ``sensing_points``, m in S; not needed at rest),
-    the joints at ``dq`` (N, n) rad from q_ref with rates ``qd`` (rad/s)
-    and accelerations ``qdd`` (rad/s^2); as
-    :func:`identification.chain_model.triad_specific_force`, with the three
-    points given."""
+def _chain_state(directions, points, dq, qd=None, qdd=None):
+    """What the specific force takes from the chain, for every sample: S's
+    rotation (N, 3, 3) and origin (N, 3, m) in S0, and the last link's
+    acceleration terms (:func:`identification.chain_model.acceleration_terms`;
+    None at rest). The joints at ``dq`` (N, n) rad from q_ref with rates
+    ``qd`` (rad/s) and accelerations ``qdd`` (rad/s^2)."""
     rot, org, w, c = chain_poses(directions, points, dq)
+    if qd is None:
+        return rot, org, None
+    return rot, org, acceleration_terms(w, c, np.asarray(qd, float), np.asarray(qdd, float))
+
+
+def _state_force(state, f0, sensing_points):
+    """Specific force (N, 3, 3), m/s^2 in S, at each accelerometer's centre
+    of percussion (row k of ``sensing_points``, m in S; not needed at rest)
+    with the chain in ``state`` (:func:`_chain_state`) and ``f0`` (3,) m/s^2
+    in S0; as :func:`identification.chain_model.triad_specific_force`, with
+    the three points given."""
+    rot, org, terms = state
     gravity_s = np.einsum("nji,j->ni", rot, np.asarray(f0, dtype=float))  # R^T f0
     out = np.repeat(gravity_s[:, None, :], 3, axis=1)
-    if qd is None:
+    if terms is None:
         return out
     x = org[:, None, :] + np.einsum("nij,kj->nki", rot, sensing_points)
-    acc = point_accelerations(w, c, np.asarray(qd, float), np.asarray(qdd, float), x)
-    return out + np.einsum("nji,nkj->nki", rot, acc)
+    return out + np.einsum("nji,nkj->nki", rot, accelerations_at(terms, x))
 
 
 def _basis(v):
@@ -578,14 +600,25 @@ class _Problem:
 
     def forces(self, x, g, motion=None):
         """Specific force (N, 3, 3) at the three sensing points, in S."""
+        return self.state_force(x, g, self.chain_state(x, g, motion))
+
+    def chain_state(self, x, g, motion=None):
+        """The chain's part of the specific force (:func:`_chain_state`) of
+        group ``g`` at unknowns ``x``; ``motion`` (dq, qd, qdd) of the
+        model instants reused where given."""
         dirs, pts = self.lines(x)
         offsets = g.off * self.count_offsets(x)
         if isinstance(g, _Static):
-            dq = self.modelled(g.dq) + offsets
-            return _specific_force(dirs, pts, self.f0(x), None, dq)
+            return _chain_state(dirs, pts, self.modelled(g.dq) + offsets)
         dq, qd, qdd = motion if motion is not None else self.motion(g, self.tau(x))
         dq, qd, qdd = self.modelled(dq) + offsets, self.modelled(qd), self.modelled(qdd)
-        return _specific_force(dirs, pts, self.f0(x), self.sensing_points(x), dq, qd, qdd)
+        return _chain_state(dirs, pts, dq, qd, qdd)
+
+    def state_force(self, x, g, state):
+        """Specific force (N, 3, 3) in S of group ``g`` from its chain
+        ``state`` and the unknowns the chain does not depend on (f0, d, w)."""
+        sensing = None if isinstance(g, _Static) else self.sensing_points(x)
+        return _state_force(state, self.f0(x), sensing)
 
     def sensing_points(self, x):
         """(3, 3) m in S: row k, accelerometer k's centre of percussion,
@@ -671,7 +704,8 @@ class _Problem:
         model instants (for the white-noise bound)."""
         dynamic = isinstance(g, _Dynamic)
         motion = self.motion(g, self.tau(x)) if dynamic else None
-        forces = self.forces(x, g, motion)
+        state = self.chain_state(x, g, motion)
+        forces = self.state_force(x, g, state)
         pred, u = self.readings(x, forces, g)
         res = self._rows(g, g.y - pred)
         if not jacobian:
@@ -680,12 +714,16 @@ class _Problem:
         kin_cols = self.layout.columns(self._kinematic_names(g))
         kin = np.empty((pred.shape[0], 3, len(kin_cols)))
         tau_col = self.layout.slices["tau"].start if self.options.lag else -1
+        chain_free = set(self.layout.columns(["f0", "d", "w"]))
         for m, c in enumerate(kin_cols):
             xp = x.copy()
             h = self.steps[c]
             xp[c] += h
-            mo = None if c == tau_col else motion
-            kin[:, :, m] = (self.readings(xp, self.forces(xp, g, mo), g)[0] - pred) / h
+            if c in chain_free:  # the chain's state stays: only f0 or the sensing points move
+                forces_p = self.state_force(xp, g, state)
+            else:
+                forces_p = self.forces(xp, g, None if c == tau_col else motion)
+            kin[:, :, m] = (self.readings(xp, forces_p, g)[0] - pred) / h
         raw = np.concatenate([jac, kin], axis=2)
         return res, cols + kin_cols, self._rows(g, raw), raw
 
@@ -927,7 +965,7 @@ def _solve(
     iterations = 0
     # A warm start has its noise levels already: one round.
     for _round in range(1 if warm else options.weighting_rounds):
-        x, it = _gauss_newton(prob, groups, x, sigma, robust, options.max_iterations)
+        x, it, converged = _gauss_newton(prob, groups, x, sigma, robust, options.max_iterations)
         iterations += it
         for g in groups:  # variance components: each group's noise from its residuals
             wr = prob.evaluate(x, g, jacobian=False)[0] / sigma[g.test]
@@ -943,6 +981,7 @@ def _solve(
     cov = h_inv @ meat @ h_inv
     result = _result(prob, x, 0.5 * (cov + cov.T), _inverse(h_white), groups, inflation)
     result.iterations = iterations
+    result.converged = converged
     result.static_bias_change_wald = _static_bias_change_wald(
         prob, x, result.covariance, statics[1:]
     )
@@ -993,7 +1032,8 @@ STEP_TOLERANCE = 1e-3
 
 
 def _gauss_newton(prob, groups, x, sigma, robust, max_iterations):
-    """Levenberg-damped Gauss-Newton; returns the solution and the steps taken."""
+    """Levenberg-damped Gauss-Newton: the solution, the steps taken and
+    whether it converged (within ``max_iterations``)."""
     lam = 1e-6
     for it in range(1, max_iterations + 1):
         h, gvec, cost, _ = _normal_equations(prob, groups, x, sigma, robust)
@@ -1003,13 +1043,13 @@ def _gauss_newton(prob, groups, x, sigma, robust, max_iterations):
             if cost_new <= cost or lam > 1e6:
                 break
             lam *= 10
-        if cost_new > cost:
-            return x, it
+        if cost_new > cost:  # no step lowers the cost: at its minimum
+            return x, it, True
         x = x + step
         lam = max(lam / 10, 1e-9)
         if np.max(np.abs(step) * np.sqrt(np.diag(h))) < STEP_TOLERANCE:
-            return x, it
-    return x, max_iterations
+            return x, it, True
+    return x, max_iterations, False
 
 
 def _inverse(h):
@@ -1260,6 +1300,12 @@ def _long_run_information(prob, groups, linear, sigma, robust, h_inv, options):
     return meat, {g.test: r for g, r in zip(groups, ratios)}
 
 
+def _weighted_gram(jac, w):
+    """sum over rows r and axes k of w[r, k] jac[r, k, a] jac[r, k, b]: (c, c)."""
+    flat = jac.reshape(-1, jac.shape[2])
+    return (flat * np.ravel(w)[:, None]).T @ flat
+
+
 def _normal_equations(prob, groups, x, sigma, robust, *, jacobian=True, white=False, linear=None):
     """J^T W J, -J^T W r, the cost; with ``white``, also the white-noise
     information of the unfiltered samples. ``linear`` (test -> the output of
@@ -1279,14 +1325,14 @@ def _normal_equations(prob, groups, x, sigma, robust, *, jacobian=True, white=Fa
         if not jacobian:
             continue
         idx = np.ix_(cols, cols)
-        h[idx] += np.einsum("rka,rk,rkb->ab", jac, w, jac)
-        gvec[cols] -= np.einsum("rka,rk->a", jac, w * res)
+        h[idx] += _weighted_gram(jac, w)
+        gvec[cols] -= jac.reshape(-1, len(cols)).T @ (w * res).ravel()
         if white:
             if isinstance(g, _Static):
-                h_white[idx] += np.einsum("rka,rk,rkb->ab", raw, 1.0 / g.var, raw)
+                h_white[idx] += _weighted_gram(raw, 1.0 / g.var)
             else:
                 ww = g.samples_per_row / np.maximum(g.white_std, 1e-6) ** 2
-                h_white[idx] += np.einsum("rka,k,rkb->ab", raw, ww, raw)
+                h_white[idx] += _weighted_gram(raw, np.broadcast_to(ww, raw.shape[:2]))
     for c, mean, std in prob.priors():
         r = (mean - x[c]) / std
         cost += r * r
@@ -1460,6 +1506,7 @@ def identify_with_campaign_fit(campaign, options):
     per_joint = dataclasses.replace(options, accel_delay_s=0.0)
     first = [identify_joint(campaign, j, "direct", per_joint) for j in joints]
     fit = fit_campaign(campaign, starting_values(campaign, first), options.campaign)
+    fit.warnings = fit_warnings(fit, options.campaign)
     wall = (time.perf_counter() - t0) / max(1, len(first))
     out = []
     for e in first:

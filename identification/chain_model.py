@@ -101,6 +101,14 @@ def point_accelerations(w, c, qd, qdd, x):
     -------
     ndarray, shape (N, K, 3)
     """
+    return accelerations_at(acceleration_terms(w, c, qd, qdd), x)
+
+
+def acceleration_terms(w, c, qd, qdd):
+    """The parts of the last link's acceleration field that do not depend on
+    the point: (lin, const, omega, k), each (N, 3) in S0, with
+    a(x) = lin x x + const + omega x (omega x x - k) (m/s^2, x in m);
+    arguments as :func:`point_accelerations`."""
     n = w.shape[1]
     omega = np.zeros((w.shape[0], 3))  # W_{i-1}, then W_n
     k = np.zeros_like(omega)  # k_{i-1}, then k_n
@@ -115,6 +123,13 @@ def point_accelerations(w, c, qd, qdd, x):
         const -= _cross(acc, ci) + qd[:, i, None] * _cross(wi, v_ci)
         omega = omega + qd[:, i, None] * wi
         k = k + qd[:, i, None] * _cross(wi, ci)
+    return lin, const, omega, k
+
+
+def accelerations_at(terms, x):
+    """Acceleration (N, K, 3), m/s^2 in S0, of the points ``x`` (N, K, 3), m
+    in S0, from :func:`acceleration_terms`."""
+    lin, const, omega, k = terms
     v_x = _cross(omega[:, None, :], x) - k[:, None, :]
     return _cross(lin[:, None, :], x) + const[:, None, :] + _cross(omega[:, None, :], v_x)
 

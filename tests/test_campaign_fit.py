@@ -34,9 +34,9 @@ PROTOCOL = SyntheticProtocol(
 )
 
 
-def _campaign(seed=1, lag_s=0.0005, d=0.0185, spikes=0):
+def _campaign(seed=1, lag_s=0.0005, d=0.0185, spikes=0, lines=LINES):
     robot, sensor, tests, truth = distorted_campaign(
-        LINES, f0=F0, d=d, triad=TRIAD, noise_std=NOISE, seed=seed, lag_s=lag_s, protocol=PROTOCOL
+        lines, f0=F0, d=d, triad=TRIAD, noise_std=NOISE, seed=seed, lag_s=lag_s, protocol=PROTOCOL
     )
     if spikes:
         rng = np.random.default_rng(seed + 100)
@@ -151,6 +151,34 @@ def test_spikes_widen_the_reported_uncertainty(distorted_fit):
         err = np.linalg.norm(e.point - cam.truth.joint(1).axis_point)
         assert err < 4 * e.point_std_m, (loss, err, e.point_std_m)
         assert e.point_std_m > 10 * clean[0].point_std_m
+
+
+def test_a_converged_fit_of_general_lines_warns_of_nothing(distorted_fit):
+    fit = distorted_fit[1][0].campaign_fit
+    assert fit.converged and fit.warnings == []
+
+
+def test_three_parallel_lines_do_not_tell_the_gain_and_say_so():
+    # Gravity turns about one direction only: the triad's gain cannot be
+    # told from the axes' direction (only its prior, 1e-3, bounds it), the
+    # warning says so, and the std carries that prior: the axes' errors
+    # (about 1 mrad) stay within it.
+    z = LINES[0][0]
+    cam = _campaign(lines=[(z, p) for _, p in LINES])
+    estimates = identify_campaign(cam, "campaign")
+    fit = estimates[0].campaign_fit
+    assert any("hardly tells the triad's gain" in w for w in fit.warnings), fit.warnings
+    for e in estimates:
+        err = angle_between(e.direction, cam.truth.joint(e.joint).axis_direction)
+        assert e.direction_std_rad > 0.3 * CampaignFitOptions().gain_prior_std
+        assert err < 4 * e.direction_std_rad, (e.joint, err, e.direction_std_rad)
+
+
+def test_a_fit_stopped_before_it_converged_says_so():
+    options = IdentifyOptions(campaign=CampaignFitOptions(max_iterations=1))
+    fit = identify_campaign(_campaign(), "campaign", options)[0].campaign_fit
+    assert not fit.converged
+    assert any("did not converge in 1 Gauss-Newton" in w for w in fit.warnings), fit.warnings
 
 
 def test_unknown_loss_is_refused():
