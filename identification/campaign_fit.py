@@ -92,7 +92,8 @@ from scipy.stats import chi2
 
 from identification.campaign_fit_warnings import fit_warnings
 from identification.chain_model import acceleration_terms, accelerations_at, chain_poses
-from identification.dequantize import dequantized_window_means
+from identification.dequantize import dequantized_window_means, quantisation_std
+from identification.dynamic_axis import line_from_dynamic_test
 from identification.joint_motion import smooth_joint_angle
 from identification.signal import white_noise_std
 from identification.still_windows import still_windows_of_test
@@ -844,11 +845,23 @@ def _prepare_dynamic(rec, ref, cpr, options):
         rows=rows,
         motions=motions,
         sos=sos,
-        white_std=white_noise_std(rec.accel),
+        white_std=_dynamic_white_std(rec.accel),
         samples_per_row=float(step),
         test=rec.name,
         joint=rec.joint,
     )
+
+
+def _dynamic_white_std(accel):
+    """Per axis (3,), m/s^2: the white noise of a dynamic test's readings
+    (N, 3), at least their rounding error. A quiet triad behind a coarse
+    converter sampled well above its filter's bandwidth holds one code for
+    many samples, so the second differences' MAD (signal.white_noise_std)
+    reads almost no noise; weighted by that, one axis of one test would
+    outweigh the campaign and keep doing so through the variance
+    components, which scale each test's weights by its own residuals."""
+    floor = [quantisation_std(accel[:, k]) for k in range(accel.shape[1])]
+    return np.maximum(white_noise_std(accel), floor)
 
 
 def _robust_weights(wr, options):
@@ -1454,6 +1467,13 @@ def _result(prob, x, cov, crlb, groups, inflation):
     )
 
 
+#: A per-joint static fit whose axis std exceeds this tells no axis to start
+#: from (assumption: 50 mrad, about the error of the dynamic test's own
+#: estimate, identification.dynamic_axis; a static test that sees gravity
+#: turn gives hundredths of a mrad).
+STATIC_AXIS_UNTOLD_RAD = 0.05
+
+
 def starting_values(campaign, estimates):
     """Starting values of :func:`fit_campaign` from per-joint estimates.
 
@@ -1461,7 +1481,9 @@ def starting_values(campaign, estimates):
     ----------
     campaign : Campaign
     estimates : list of JointEstimate
-        Per-joint lines (``identification.identify``), S0.
+        Per-joint lines (``identification.identify``), S0; where a static
+        fit tells no axis (std above STATIC_AXIS_UNTOLD_RAD), the joint's
+        line from its dynamic test (:mod:`identification.dynamic_axis`).
 
     Returns
     -------
@@ -1469,9 +1491,18 @@ def starting_values(campaign, estimates):
         As :func:`fit_campaign` takes it.
     """
     f0 = np.mean([e.static_model.predict(np.array([0.0]))[0] for e in estimates], axis=0)
+    directions = {e.joint: e.direction for e in estimates}
+    points = {e.joint: e.point for e in estimates}
+    for e in estimates:
+        # An axis the static test cannot tell (vertical, or nearly: gravity
+        # hardly turns about it) starts from its dynamic test instead.
+        if e.direction_std_rad > STATIC_AXIS_UNTOLD_RAD:
+            line = line_from_dynamic_test(campaign, e.joint)
+            if line is not None:
+                directions[e.joint], points[e.joint] = line
     return dict(
-        directions={e.joint: e.direction for e in estimates},
-        points={e.joint: e.point for e in estimates},
+        directions=directions,
+        points=points,
         f0=f0,
         lag=float(np.mean([e.centre.delay_s for e in estimates])),
         d=campaign.sensor.percussion_offset_m,

@@ -79,6 +79,45 @@ def reading_lsb(windows) -> float | None:
     return lsb
 
 
+def _refined_lsb(values, lsb):
+    """The code spacing ``lsb`` refined over the span of ``values``: the
+    neighbours' differences of values written with a few decimals are off
+    by their rounding (1e-6 of 1.5e-3 m/s^2, 0.07 %), which adds up to half
+    a code over a few hundred codes. Least squares of the values on their
+    code numbers, over spans growing tenfold while the spacing's error
+    keeps every code number exact."""
+    v = np.unique(values)
+    v = v - v[0]
+    span = 100.0
+    while True:
+        near = v[v <= span * lsb]
+        k = np.round(near / lsb)
+        if k.max() > 0:
+            lsb = float(k @ near / (k @ k))
+        if near.size == v.size:
+            return lsb
+        span *= 10.0
+
+
+def quantisation_std(values) -> float:
+    """Standard deviation (the values' unit) of the rounding error of
+    readings ``values`` (N,) on a lattice of code spacing lsb: lsb /
+    sqrt(12), the floor of their noise once the reading moves across codes;
+    0 when they are not on a lattice (within LATTICE_TOLERANCE of the code
+    spacing refined over their whole span, as :func:`reading_lsb` checks
+    window by window)."""
+    values = np.asarray(values, dtype=float)
+    u = np.unique(values)
+    if u.size < 2:
+        return 0.0
+    d = np.diff(u)
+    lsb = _refined_lsb(u, float(np.median(d[d < 1.5 * d.min()])))
+    k = (values - u[0]) / lsb
+    if np.max(np.abs(k - np.round(k))) > LATTICE_TOLERANCE:
+        return 0.0
+    return lsb / np.sqrt(12.0)
+
+
 def _code_table(windows, lsb):
     """(counts (W, K), code values (W, K)) of each window's codes, K the
     widest span of codes in a window."""

@@ -174,6 +174,33 @@ def test_three_parallel_lines_do_not_tell_the_gain_and_say_so():
         assert err < 4 * e.direction_std_rad, (e.joint, err, e.direction_std_rad)
 
 
+def test_a_vertical_axis_is_found_from_its_dynamic_test():
+    # Joint 1's line 0.5 mrad from gravity: its static test sees gravity
+    # turn by 5 mm/s^2 at most and tells no axis (the per-joint fit's std is
+    # above STATIC_AXIS_UNTOLD_RAD); the campaign fit starts that joint
+    # from its dynamic test and finds every line within its std.
+    from identification.campaign_fit import STATIC_AXIS_UNTOLD_RAD
+    from identification.dynamic_axis import line_from_dynamic_test
+
+    up = F0 / np.linalg.norm(F0)
+    side = np.cross(up, [1.0, 0.0, 0.0])
+    side /= np.linalg.norm(side)
+    vertical = np.cos(5e-4) * up + np.sin(5e-4) * side
+    cam = _campaign(lines=[(vertical, LINES[0][1])] + LINES[1:])
+    static = identify_campaign(cam, "direct")[0]
+    assert static.direction_std_rad > STATIC_AXIS_UNTOLD_RAD
+    z, p = line_from_dynamic_test(cam, 1)
+    # The dynamic test's own line: within tens of mrad and mm (its
+    # sensing points are d = 18.5 mm apart, the triad's gain is ignored).
+    assert angle_between(z, vertical) < 0.02
+    assert np.linalg.norm(p - cam.truth.joint(1).axis_point) < 0.03
+    for e in identify_campaign(cam, "campaign"):
+        tj = cam.truth.joint(e.joint)
+        err = angle_between(e.direction, tj.axis_direction)
+        assert err < 4 * e.direction_std_rad and err < 1e-3, (e.joint, err)
+        assert np.linalg.norm(e.point - tj.axis_point) < 4 * e.point_std_m
+
+
 def test_a_fit_stopped_before_it_converged_says_so():
     options = IdentifyOptions(campaign=CampaignFitOptions(max_iterations=1))
     fit = identify_campaign(_campaign(), "campaign", options)[0].campaign_fit

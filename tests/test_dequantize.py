@@ -3,8 +3,9 @@ against windows drawn with a known reading, noise and converter."""
 
 import numpy as np
 
-from identification.campaign_fit import flat_top_lags
-from identification.dequantize import dequantized_window_means, reading_lsb
+from identification.campaign_fit import _dynamic_white_std, flat_top_lags
+from identification.dequantize import dequantized_window_means, quantisation_std, reading_lsb
+from identification.signal import white_noise_std
 
 #: A 16-bit converter over +-50 m/s^2 (the default scenario's A/D).
 LSB = 100.0 / 2**16
@@ -26,6 +27,39 @@ def _windows(seed, sigma, n_windows=300, n_samples=500, decimals=6):
 def test_lsb_found_from_values_written_with_six_decimals():
     _, windows = _windows(1, 0.34e-3, n_windows=20)
     assert abs(reading_lsb(windows) - LSB) < 1e-3 * LSB
+
+
+def test_rounding_error_of_readings_across_thousands_of_codes():
+    # A dynamic test's readings span thousands of codes; written with six
+    # decimals, the neighbours' differences are off by 0.07 % of an lsb,
+    # half a code over 700 codes: the spacing must hold over the whole span.
+    rng = np.random.default_rng(3)
+    codes = rng.integers(0, 8000, 20000)
+    values = np.round(codes * LSB - 50.0, 6)
+    np.testing.assert_allclose(quantisation_std(values), LSB / np.sqrt(12.0), rtol=1e-5)
+    assert quantisation_std(rng.uniform(-5, 5, 2000)) == 0.0  # not on a lattice
+    assert quantisation_std(np.full(50, 1.25)) == 0.0  # one value: nothing to tell
+
+
+def test_a_quiet_axis_of_a_dynamic_test_keeps_its_rounding_noise():
+    # At 2 kHz an axis whose reading drifts slowly and whose noise is far
+    # below an lsb holds one code for many samples: the second differences'
+    # MAD reads no noise at all, the rounding error (lsb / sqrt(12)) is the floor.
+    rng = np.random.default_rng(4)
+    t = np.arange(0.0, 9.0, 0.0005)
+    analog = np.stack(
+        [
+            2.0 * np.sin(np.pi * t),  # swings across thousands of codes
+            1.0 + 0.3e-3 * rng.standard_normal(t.size),  # dithered: noise 0.2 lsb
+            9.7 + 2e-3 * np.sin(0.5 * t) + 0.02e-3 * rng.standard_normal(t.size),
+        ],
+        axis=1,
+    )
+    readings = np.round(np.floor(0.5 + (analog + 50.0) / LSB) * LSB - 50.0, 6)
+    assert white_noise_std(readings)[2] == 0.0
+    floor = _dynamic_white_std(readings)
+    np.testing.assert_allclose(floor[[0, 2]], LSB / np.sqrt(12.0), rtol=1e-4)
+    assert floor[1] >= white_noise_std(readings)[1] > 0.0
 
 
 def test_readings_off_a_lattice_are_not_taken_as_quantised():
