@@ -18,8 +18,9 @@ Trial k draws its true robot from the nominal table with seed k
 (``kinematics.sarcos.true_robot``'s DH errors), the triad instance k and the
 noise seed k; it is identified (``triadcal identify`` with the arm's nominal
 model) and compared with its truth. Prints per arm the RMS axis and point
-errors, the RMS of error / reported std, the end point's RMS over 1,000
-configurations and the warnings; trial folders stay in OUT_DIR.
+errors, the RMS of error / reported std (over all lines and per joint), the
+end point's RMS over 1,000 configurations and the warnings; trial folders
+stay in OUT_DIR.
 """
 
 from __future__ import annotations
@@ -119,7 +120,7 @@ def main(argv=None):
     args = ap.parse_args(argv)
     for name in args.arms.split(","):
         t0 = time.perf_counter()
-        ea, ep, ra, rp, end, warned = [], [], [], [], [], []
+        ea, ep, ra, rp, end, warned, per_joint = [], [], [], [], [], [], {}
         for seed in range(1, args.trials + 1):
             result = run_trial(name, seed, args.out)
             std = {e.joint: e for e in result.estimates}
@@ -129,6 +130,7 @@ def main(argv=None):
                 ep.append(err.point_error_m)
                 ra.append(err.axis_error_rad / e.direction_std_rad)
                 rp.append(err.point_error_m / e.point_std_m)
+                per_joint.setdefault(err.joint, []).append((ra[-1], rp[-1]))
             if result.validation is not None:
                 end.append(result.validation.position.rms)  # mm
             warned += [f"trial {seed}: {w}" for w in result.warnings]
@@ -138,6 +140,13 @@ def main(argv=None):
             f"{1e3 * _rms(ep):.4f} mm (max {1e3 * max(ep):.4f}); RMS error/std axes "
             f"{_rms(ra):.2f}, points {_rms(rp):.2f}; end point RMS {np.mean(end):.4f} mm "
             f"(mean over {len(end)} trials)"
+        )
+        print(
+            "    per joint error/std (axis, point): "
+            + ", ".join(
+                f"{j}: {_rms([a for a, _ in v]):.2f} {_rms([p for _, p in v]):.2f}"
+                for j, v in sorted(per_joint.items())
+            )
         )
         for w in warned:
             print(f"    warning, {w}")

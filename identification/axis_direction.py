@@ -316,6 +316,34 @@ class StaticModel:
         return self.c + np.cos(th)[..., None] * self.u - np.sin(th)[..., None] * zu
 
 
+def untold_static_model(s, theta) -> StaticModel:
+    """The static model of a test that tells no axis (gravity turns by too
+    little about it for :func:`fit_static_model` to converge: an axis along
+    gravity): the eigen-axis of the windows' scatter, oriented by
+    :func:`orient_axis`, with c and u fitted at it and an axis standard
+    deviation of pi rad, i.e. no information.
+
+    Parameters and units as :func:`fit_static_model`.
+    """
+    s = np.asarray(s, dtype=float)
+    theta = np.asarray(theta, dtype=float)
+    z = orient_axis(_unit(eigen_axis(s)[0]), s, theta)
+    c, u, _ = _rotation_fit_linear(z, s, theta)
+    residual = s - (c + np.cos(theta)[:, None] * u - np.sin(theta)[:, None] * np.cross(z, u))
+    no_axis = np.pi**2 / 2.0  # per tangent direction: std sqrt(2 * no_axis) = pi
+    return StaticModel(
+        direction=z,
+        c=c,
+        u=u,
+        cov_tangent=no_axis * np.eye(2),
+        tangent=tangent_basis(z),
+        std_rad=float(np.pi),
+        cov_params=np.diag([no_axis, no_axis, *np.full(5, np.inf)]),
+        residual_std=float(np.sqrt(np.mean(residual**2))),
+        solver="none",
+    )
+
+
 def _static_residual(params, z0, b0, s, theta):
     """Residuals (3N,) of the static model in a minimal parameterisation."""
     dz, c, a = params[:2], params[2:5], params[5:7]

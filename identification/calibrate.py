@@ -156,6 +156,18 @@ def held_joint_checks(folder, method) -> dict:
     }
 
 
+def _identified(campaign, method):
+    """Every tested joint's estimate and what the identification warned of
+    (its CampaignWarnings, the whole-campaign fit's warnings)."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", CampaignWarning)
+        estimates = identify_campaign(campaign, method)
+    notes = [str(w.message) for w in caught]
+    if estimates and estimates[0].campaign_fit is not None:
+        notes += estimates[0].campaign_fit.warnings
+    return estimates, notes
+
+
 def calibrate(
     campaign_folder,
     *,
@@ -194,10 +206,9 @@ def calibrate(
         # Identify, report and plot the corrected readings alike.
         campaign = corrected_campaign(campaign, triad_correction_from_campaign(campaign))
         notes.append("triad gain and bias self-calibrated from the still windows (--correct-triad)")
-    estimates = identify_campaign(campaign, method)
+    estimates, identify_notes = _identified(campaign, method)
+    notes += identify_notes
     t_identify = time.perf_counter() - t1
-    if estimates and estimates[0].campaign_fit is not None:
-        notes += estimates[0].campaign_fit.warnings
 
     dh = None
     n = campaign.robot.joints

@@ -67,9 +67,7 @@ def reading_lsb(windows) -> float | None:
             diffs.append(np.diff(u))
     if not diffs:
         return None
-    d = np.concatenate(diffs)
-    single = d[d < 1.5 * d.min()]
-    lsb = float(np.median(single))
+    lsb = _neighbour_spacing(np.concatenate(diffs))
     if not lsb > 0:
         return None
     for v in windows:
@@ -77,6 +75,12 @@ def reading_lsb(windows) -> float | None:
         if np.max(np.abs(k - np.round(k))) > LATTICE_TOLERANCE:
             return None
     return lsb
+
+
+def _neighbour_spacing(diffs):
+    """The code spacing from differences between neighbouring distinct
+    values: the median of those within 1.5 of the smallest (one code)."""
+    return float(np.median(diffs[diffs < 1.5 * diffs.min()]))
 
 
 def _refined_lsb(values, lsb):
@@ -110,8 +114,7 @@ def quantisation_std(values) -> float:
     u = np.unique(values)
     if u.size < 2:
         return 0.0
-    d = np.diff(u)
-    lsb = _refined_lsb(u, float(np.median(d[d < 1.5 * d.min()])))
+    lsb = _refined_lsb(u, _neighbour_spacing(np.diff(u)))
     k = (values - u[0]) / lsb
     if np.max(np.abs(k - np.round(k))) > LATTICE_TOLERANCE:
         return 0.0

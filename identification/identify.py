@@ -25,11 +25,13 @@ from __future__ import annotations
 
 import dataclasses
 import time
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import minimize_scalar
 
+from formats.campaign_errors import CampaignWarning
 from identification.axis_direction import (
     AxisFit,
     GravityPredictor,
@@ -37,6 +39,7 @@ from identification.axis_direction import (
     fit_axis_unit_norm,
     fit_gravity_predictor,
     fit_static_model,
+    untold_static_model,
 )
 from identification.campaign_fit import CampaignFitOptions
 from identification.centre_direct import DirectOptions, centre_direct
@@ -240,7 +243,19 @@ def _static_fits(campaign, joint, options):
     windows = still_windows_of_test(campaign, static, options.windows)
     s = np.array([w.specific_force for w in windows])
     th = np.array([w.angle for w in windows])
-    model = fit_static_model(s, th)
+    try:
+        model = fit_static_model(s, th)
+    except RuntimeError as exc:
+        model = untold_static_model(s, th)
+        turn = float(np.ptp(s, axis=0).max())
+        warnings.warn(
+            f"{static.name}: the static test tells no axis of joint {joint} ({exc}; its "
+            f"still windows' readings span {1e3 * turn:.3g} mm/s^2 at most: is the axis "
+            f"along gravity?); the per-joint methods give it no direction (std pi rad), "
+            f"the campaign method takes it from the dynamic test",
+            CampaignWarning,
+            stacklevel=2,
+        )
     paper = fit_axis_unit_norm(s, th)
     gravity = fit_gravity_predictor(s, th)
     return windows, model, paper, gravity, (model.direction, model.cov, model.std_rad)

@@ -174,27 +174,38 @@ def test_three_parallel_lines_do_not_tell_the_gain_and_say_so():
         assert err < 4 * e.direction_std_rad, (e.joint, err, e.direction_std_rad)
 
 
-def test_a_vertical_axis_is_found_from_its_dynamic_test():
-    # Joint 1's line 0.5 mrad from gravity: its static test sees gravity
-    # turn by 5 mm/s^2 at most and tells no axis (the per-joint fit's std is
-    # above STATIC_AXIS_UNTOLD_RAD); the campaign fit starts that joint
-    # from its dynamic test and finds every line within its std.
+@pytest.mark.parametrize("tilt_rad", [5e-4, 0.0])
+def test_a_vertical_axis_is_found_from_its_dynamic_test(tilt_rad):
+    # Joint 1's line 0.5 mrad from gravity, or along it: its static test
+    # sees gravity turn by 5 mm/s^2 at most, or not at all, and tells no
+    # axis (the per-joint fit's std is above STATIC_AXIS_UNTOLD_RAD; along
+    # gravity the static fit cannot converge, and says so); the campaign
+    # fit starts that joint from its dynamic test and finds every line
+    # within its std.
+    from formats.campaign_errors import CampaignWarning
     from identification.campaign_fit import STATIC_AXIS_UNTOLD_RAD
     from identification.dynamic_axis import line_from_dynamic_test
 
     up = F0 / np.linalg.norm(F0)
     side = np.cross(up, [1.0, 0.0, 0.0])
     side /= np.linalg.norm(side)
-    vertical = np.cos(5e-4) * up + np.sin(5e-4) * side
+    vertical = np.cos(tilt_rad) * up + np.sin(tilt_rad) * side
     cam = _campaign(lines=[(vertical, LINES[0][1])] + LINES[1:])
-    static = identify_campaign(cam, "direct")[0]
+
+    def identified(method):
+        if tilt_rad > 0.0:
+            return identify_campaign(cam, method)
+        with pytest.warns(CampaignWarning, match="joint1_static: the static test tells no axis"):
+            return identify_campaign(cam, method)
+
+    static = identified("direct")[0]
     assert static.direction_std_rad > STATIC_AXIS_UNTOLD_RAD
     z, p = line_from_dynamic_test(cam, 1)
     # The dynamic test's own line: within tens of mrad and mm (its
     # sensing points are d = 18.5 mm apart, the triad's gain is ignored).
     assert angle_between(z, vertical) < 0.02
     assert np.linalg.norm(p - cam.truth.joint(1).axis_point) < 0.03
-    for e in identify_campaign(cam, "campaign"):
+    for e in identified("campaign"):
         tj = cam.truth.joint(e.joint)
         err = angle_between(e.direction, tj.axis_direction)
         assert err < 4 * e.direction_std_rad and err < 1e-3, (e.joint, err)
