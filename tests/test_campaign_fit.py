@@ -210,6 +210,12 @@ def test_a_vertical_axis_is_found_from_its_dynamic_test(tilt_rad):
         err = angle_between(e.direction, tj.axis_direction)
         assert err < 4 * e.direction_std_rad and err < 1e-3, (e.joint, err)
         assert np.linalg.norm(e.point - tj.axis_point) < 4 * e.point_std_m
+    if tilt_rad == 0.0:
+        # What `triadcal identify` reports: the warning, naming the test.
+        from identification.calibrate import _identified
+
+        _, notes = _identified(cam, "campaign")
+        assert any(n.startswith("joint1_static: the static test tells no axis") for n in notes)
 
 
 def test_a_fit_stopped_before_it_converged_says_so():
