@@ -501,6 +501,8 @@ class _Problem:
             self.bias_tests += [g.test for g in statics[1:]]
         for name in self.bias_tests:
             lay.add(f"db:{name}", 3)
+        # Unknowns the chain's poses and acceleration terms do not depend on.
+        self.chain_free = set(lay.columns(["f0", "d", "w"]))
         self.steps = np.zeros(lay.size)
         for name, sl in lay.slices.items():
             key = name[:2] if name[:2] in ("dz", "dp", "dq") else name
@@ -715,12 +717,11 @@ class _Problem:
         kin_cols = self.layout.columns(self._kinematic_names(g))
         kin = np.empty((pred.shape[0], 3, len(kin_cols)))
         tau_col = self.layout.slices["tau"].start if self.options.lag else -1
-        chain_free = set(self.layout.columns(["f0", "d", "w"]))
         for m, c in enumerate(kin_cols):
             xp = x.copy()
             h = self.steps[c]
             xp[c] += h
-            if c in chain_free:  # the chain's state stays: only f0 or the sensing points move
+            if c in self.chain_free:  # the chain's state stays: only f0 or the sensing points move
                 forces_p = self.state_force(xp, g, state)
             else:
                 forces_p = self.forces(xp, g, None if c == tau_col else motion)
@@ -1023,6 +1024,8 @@ def _quantisation_variance(prob, x, g, resolution_rad):
     base = prob.readings(x, prob.forces(x, g), g)[0]
     var = np.zeros_like(base)
     for j, h in enumerate(resolution_rad):
+        if j + 1 not in prob.joints or not np.any(g.off[:, j]):
+            continue  # not modelled, or never away from its reference reading: adds nothing
         moved = dataclasses.replace(g, dq=g.dq + np.eye(g.dq.shape[1])[j] * 1e-6)
         slope = (prob.readings(x, prob.forces(x, moved), moved)[0] - base) / 1e-6
         var += slope**2 * (h**2 / 12.0) * g.off[:, j, None]

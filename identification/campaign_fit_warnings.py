@@ -49,7 +49,7 @@ def _untold_gain_combinations(fit, options) -> int:
     """How many eigen-combinations of the gain terms' covariance keep more
     than GAIN_TOLD_SHARE of the prior std (0 when the gain is not estimated)."""
     idx = [i for i, name in enumerate(fit.names) if name.startswith("L[")]
-    if not idx or not options.gain:
+    if not idx:
         return 0
     cov = fit.covariance[np.ix_(idx, idx)]
     std = np.sqrt(np.clip(np.linalg.eigvalsh(0.5 * (cov + cov.T)), 0.0, None))

@@ -70,11 +70,14 @@ def reading_lsb(windows) -> float | None:
     lsb = _neighbour_spacing(np.concatenate(diffs))
     if not lsb > 0:
         return None
-    for v in windows:
-        k = (np.asarray(v, dtype=float) - np.min(v)) / lsb
-        if np.max(np.abs(k - np.round(k))) > LATTICE_TOLERANCE:
-            return None
-    return lsb
+    return lsb if all(_on_lattice(v, lsb) for v in windows) else None
+
+
+def _on_lattice(values, lsb):
+    """Whether ``values`` sit within LATTICE_TOLERANCE of a lattice of
+    spacing ``lsb`` through their smallest."""
+    k = (np.asarray(values, dtype=float) - np.min(values)) / lsb
+    return bool(np.max(np.abs(k - np.round(k))) <= LATTICE_TOLERANCE)
 
 
 def _neighbour_spacing(diffs):
@@ -84,14 +87,14 @@ def _neighbour_spacing(diffs):
 
 
 def _refined_lsb(values, lsb):
-    """The code spacing ``lsb`` refined over the span of ``values``: the
+    """The code spacing ``lsb`` refined over the span of ``values`` (sorted
+    distinct values, as np.unique gives them): the
     neighbours' differences of values written with a few decimals are off
     by their rounding (1e-6 of 1.5e-3 m/s^2, 0.07 %), which adds up to half
     a code over a few hundred codes. Least squares of the values on their
     code numbers, over spans growing tenfold while the spacing's error
     keeps every code number exact."""
-    v = np.unique(values)
-    v = v - v[0]
+    v = values - values[0]
     span = 100.0
     while True:
         near = v[v <= span * lsb]
@@ -115,10 +118,7 @@ def quantisation_std(values) -> float:
     if u.size < 2:
         return 0.0
     lsb = _refined_lsb(u, _neighbour_spacing(np.diff(u)))
-    k = (values - u[0]) / lsb
-    if np.max(np.abs(k - np.round(k))) > LATTICE_TOLERANCE:
-        return 0.0
-    return lsb / np.sqrt(12.0)
+    return lsb / np.sqrt(12.0) if _on_lattice(values, lsb) else 0.0
 
 
 def _code_table(windows, lsb):

@@ -52,11 +52,9 @@ def line_from_dynamic_test(campaign, joint):
         origin, both in S0; None when the campaign has no dynamic test of
         the joint or its lever is shorter than MIN_LEVER_M.
     """
-    rec = next(
-        (r for r in campaign.tests if r.kind == "dynamic" and r.joint == joint),
-        None,
-    )
-    if rec is None:
+    try:
+        rec = campaign.test(joint, "dynamic")
+    except KeyError:
         return None
     i = joint - 1
     cpr = float(campaign.robot.counts_per_revolution[i])
