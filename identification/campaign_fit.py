@@ -28,12 +28,17 @@ S0, of the campaign's local gravity magnitude). A joint's angle is its
 reading's, plus its count offset wherever it reads away from its reference
 count (the arm is held anywhere within its reference counts:
 :meth:`_Problem.count_offsets`).
+A dynamic test reads (1 + kappa d^2/dt^2) y_k: the triad channel's response
+to second order in frequency, exp(-i omega tau) (1 - kappa omega^2), its
+lag tau the first order (any low-pass far below its corner; the paper's
+250 Hz conditioning filter, Section 3.1, alone takes 8e-6 of the motion's
+amplitude at 1 Hz, which would otherwise shorten every radius alike).
 The campaign's ``percussion_offset_m`` +- ``percussion_offset_std_m`` is a
 prior on d.
 
 Unknowns: every tested joint's line (unit direction, and the point when the
 joint has a dynamic test), f0's direction, b, dL, Q, cb and cs (when the
-accelerometer files log the temperature), d, w, tau, the bias changes and
+accelerometer files log the temperature), d, w, tau, kappa, the bias changes and
 every tested joint's count offset (prior: uniform over one count).
 Lines are kept on their manifold by a local chart about the per-joint
 estimates that start the fit (direction z = unit(z0 + B dz), point
@@ -185,6 +190,17 @@ class CampaignFitOptions:
         Savitzky-Golay window for the encoder angles, s.
     initial_lag_s : float or None
         Starting lag, s; None: the per-joint direct fits' lag.
+    response_curvature : bool
+        Estimate kappa (s^2), the curvature of the triad channel's
+        amplitude response 1 - kappa omega^2 at the motion's angular
+        frequencies omega (rad/s), next to its lag: the next term of any
+        low-pass's response at frequencies far below its corner (a first
+        order one of time constant T has kappa = T^2 / 2; a second-order
+        Butterworth, 0). Dynamic tests only: it leaves gravity's constant
+        part alone and shrinks the motion's, so it would otherwise be read
+        as a radius shorter by kappa omega^2.
+    response_curvature_prior_std : float
+        Prior standard deviation of kappa about 0, s^2.
     """
 
     loss: str = "linear"
@@ -220,6 +236,11 @@ class CampaignFitOptions:
     weighting_rounds: int = 2
     smoothing_window_s: float = 0.1
     initial_lag_s: float | None = None
+    response_curvature: bool = True
+    # Assumption: 2e-6 s^2 is T^2 / 2 of a first-order channel of 80 Hz
+    # (T = 2 ms), ten times the paper's 250 Hz conditioning filter's
+    # (Canepa et al., Section 3.1): the data decide inside it.
+    response_curvature_prior_std: float = 2e-6
 
 
 @dataclass
@@ -245,6 +266,7 @@ class _Dynamic:
     sos: np.ndarray  # the low-pass at the model rate
     white_std: np.ndarray  # (3,) white noise of the raw samples, m/s^2
     samples_per_row: float  # raw triad samples per model instant
+    row_step: float  # s between model instants
     test: str
     joint: int
 
@@ -319,6 +341,10 @@ class CampaignFit:
     warnings : list of str
         What the user must be told about this fit (set by
         :func:`identify_with_campaign_fit`; empty when all is well).
+    response_curvature_s2, response_curvature_std_s2 : float
+        kappa (s^2, the triad channel's amplitude response is
+        1 - kappa omega^2 at angular frequency omega, rad/s) and its
+        standard deviation (0 when not estimated).
     """
 
     joints: list
@@ -352,6 +378,8 @@ class CampaignFit:
     static_bias_change_wald: tuple = (0.0, 0)
     converged: bool = True
     warnings: list = dataclasses.field(default_factory=list)
+    response_curvature_s2: float = 0.0
+    response_curvature_std_s2: float = 0.0
 
 
 def _chain_state(directions, points, dq, qd=None, qdd=None):
@@ -379,6 +407,15 @@ def _state_force(state, f0, sensing_points):
         return out
     x = org[:, None, :] + np.einsum("nij,kj->nki", rot, sensing_points)
     return out + np.einsum("nji,nkj->nki", rot, accelerations_at(terms, x))
+
+
+def _second_derivative(a, h):
+    """Central second difference of ``a`` (N, ...) along axis 0, sampled
+    every ``h`` s (per s^2; the end rows repeat their neighbours')."""
+    out = np.empty_like(a)
+    out[1:-1] = (a[2:] - 2.0 * a[1:-1] + a[:-2]) / (h * h)
+    out[0], out[-1] = out[1], out[-2]
+    return out
 
 
 def _basis(v):
@@ -495,6 +532,8 @@ class _Problem:
             lay.add("w", 3)
         if opt.lag:
             lay.add("tau", 1)
+        if opt.response_curvature and dynamics:
+            lay.add("kappa", 1)
         if opt.bias_change != "none":
             self.bias_tests = [g.test for g in dynamics]
         if opt.bias_change == "per-test":
@@ -553,6 +592,10 @@ class _Problem:
 
     def tau(self, x):
         return float(self.get(x, "tau")[0]) if self.options.lag else self.fixed_lag
+
+    def kappa(self, x):
+        """The triad's response curvature kappa, s^2 (0 when not estimated)."""
+        return float(self.get(x, "kappa")[0]) if "kappa" in self.layout.slices else 0.0
 
     def bias_change(self, x, test):
         return self.get(x, f"db:{test}") if test in self.bias_tests else np.zeros(3)
@@ -636,15 +679,20 @@ class _Problem:
         dt = self.delta_temperature(g)[:, None]
         u = np.einsum("kj,nkj->nk", self.gain(x), forces) * (1.0 + s_t * dt)
         quad = _monomials(u) @ self.k2(x).T
-        return self.get(x, "b") + self.bias_change(x, g.test) + b_t * dt + u + quad, u
+        out = self.get(x, "b") + self.bias_change(x, g.test) + b_t * dt + u + quad
+        if isinstance(g, _Dynamic) and "kappa" in self.layout.slices:
+            out = out + self.kappa(x) * _second_derivative(out, g.row_step)
+        return out, u
 
-    def _triad_jacobian(self, x, forces, u, g):
+    def _triad_jacobian(self, x, forces, u, g, pred):
         """d readings / d (triad unknowns): column names and (N, 3, c)."""
         test = g.test
         names = ["b"] + (["L"] if self.options.gain else [])
         names += ["K2"] if self.options.second_order != "none" else []
         names += ["bT", "sT"] if self.thermal else []
         names += [f"db:{test}"] if test in self.bias_tests else []
+        curvature = isinstance(g, _Dynamic) and "kappa" in self.layout.slices
+        names += ["kappa"] if curvature else []
         cols = self.layout.columns(names)
         jac = np.zeros((forces.shape[0], 3, len(cols)))
         jac[:, :, 0:3] = np.eye(3)
@@ -682,6 +730,13 @@ class _Problem:
             c += 6
         if test in self.bias_tests:
             jac[:, :, c : c + 3] = np.eye(3)
+            c += 3
+        if curvature:
+            # d/d kappa of (1 + kappa D^2) r is D^2 r, r the readings before
+            # the curvature; D^2 of the readings after it differs by kappa
+            # D^4 r, and the other columns' factor 1 + kappa D^2 is left
+            # out: both are 1e-5 of what they correct.
+            jac[:, :, c] = _second_derivative(pred, g.row_step)
         return cols, jac
 
     def _kinematic_names(self, g):
@@ -713,7 +768,7 @@ class _Problem:
         res = self._rows(g, g.y - pred)
         if not jacobian:
             return res, None, None, None
-        cols, jac = self._triad_jacobian(x, forces, u, g)
+        cols, jac = self._triad_jacobian(x, forces, u, g, pred)
         kin_cols = self.layout.columns(self._kinematic_names(g))
         kin = np.empty((pred.shape[0], 3, len(kin_cols)))
         tau_col = self.layout.slices["tau"].start if self.options.lag else -1
@@ -751,6 +806,8 @@ class _Problem:
             out += [(c, 0.0, opt.second_order_prior_std) for c in lay.columns(["K2"])]
         if opt.percussion_rotation:
             out += [(c, 0.0, opt.percussion_rotation_prior_std) for c in lay.columns(["w"])]
+        if "kappa" in lay.slices:
+            out.append((lay.slices["kappa"].start, 0.0, opt.response_curvature_prior_std))
         if self.thermal:
             out += [(c, 0.0, opt.thermal_bias_prior_std) for c in lay.columns(["bT"])]
             out += [(c, 0.0, opt.thermal_scale_prior_std) for c in lay.columns(["sT"])]
@@ -848,6 +905,7 @@ def _prepare_dynamic(rec, ref, cpr, options):
         sos=sos,
         white_std=_dynamic_white_std(rec.accel),
         samples_per_row=float(step),
+        row_step=float(step / fs),
         test=rec.name,
         joint=rec.joint,
     )
@@ -1388,6 +1446,7 @@ _SOURCES = {
     "percussion offset d": ["d"],
     "centres of percussion's rotation w": ["w"],
     "lag": ["tau"],
+    "triad response curvature": ["kappa"],
     "gravity direction": ["f0"],
 }
 
@@ -1453,6 +1512,8 @@ def _result(prob, x, cov, crlb, groups, inflation):
         percussion_offset_std_m=std_of("d"),
         lag_s=prob.tau(x),
         lag_std_s=std_of("tau"),
+        response_curvature_s2=prob.kappa(x),
+        response_curvature_std_s2=std_of("kappa"),
         bias_changes={t: prob.bias_change(x, t).copy() for t in prob.bias_tests},
         residual_rms=residual_rms,
         correlation_inflation=inflation,

@@ -14,9 +14,10 @@ specific force of eq. (5) of Canepa et al. in S (m/s^2).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.interpolate import CubicSpline
 from scipy.ndimage import maximum_filter1d
 from scipy.signal import savgol_filter
 
@@ -67,14 +68,20 @@ class JointMotion:
     omega: np.ndarray
     alpha: np.ndarray
     rough: np.ndarray
+    _spline: CubicSpline | None = field(default=None, init=False, repr=False, compare=False)
 
     def at(self, t):
-        """(theta, omega, alpha) linearly interpolated at times ``t`` (s)."""
-        return (
-            np.interp(t, self.t, self.theta),
-            np.interp(t, self.t, self.omega),
-            np.interp(t, self.t, self.alpha),
-        )
+        """(theta, omega, alpha) at times ``t`` (s; held at the record's
+        ends outside it), interpolated by a cubic spline: a straight line
+        between samples would average them, losing (omega h)^2 / 8 of a
+        signal's amplitude at angular frequency omega midway between
+        samples h apart, so that the model's accelerations would shrink
+        with the lag's fraction of a sample."""
+        if self._spline is None:
+            values = np.stack([self.theta, self.omega, self.alpha], axis=1)
+            self._spline = CubicSpline(self.t, values, axis=0)
+        out = self._spline(np.clip(t, self.t[0], self.t[-1]))
+        return out[..., 0], out[..., 1], out[..., 2]
 
 
 def smooth_joint_angle(

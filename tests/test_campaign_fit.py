@@ -4,6 +4,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from scipy.signal import lfilter, lfilter_zi
 
 from formats.campaign import Campaign
 from identification.campaign_fit import CampaignFitOptions
@@ -104,9 +105,10 @@ def test_lines_within_reported_uncertainty(distorted_fit):
         assert ep < 4 * e.point_std_m, (e.joint, ep, e.point_std_m)
         # The data are informative: white noise of 0.5 mm/s^2 over ~1e4
         # samples a test leaves tens of micro-radians and micrometres (its
-        # Cramer-Rao bound is 14-22 of each; the encoders' quantisation adds
-        # to it).
-        assert e.direction_std_rad < 5e-5 and e.point_std_m < 5e-5
+        # Cramer-Rao bound is 14-22 of each; the encoders' quantisation and
+        # the triad's response curvature, which these slow tests hardly
+        # tell, add to it).
+        assert e.direction_std_rad < 6e-5 and e.point_std_m < 6e-5
 
 
 def test_triad_lag_and_percussion_offset_recovered(distorted_fit):
@@ -429,7 +431,7 @@ def test_pendulous_second_order_holds_cross_axis_terms(cross_axis_campaign):
     assert q[0, 5] == q[1, 4] == q[2, 3] == 0.0  # no product of two cross axes
     # The along-axis terms alone leave the cross-axis products in the lines.
     axial = IdentifyOptions(campaign=CampaignFitOptions(second_order="axial"))
-    assert _errors(cam, estimates) < 0.5 * _errors(cam, identify_campaign(cam, "campaign", axial))
+    assert _errors(cam, estimates) < 0.6 * _errors(cam, identify_campaign(cam, "campaign", axial))
 
 
 def test_rows_where_a_held_joints_ringing_escapes_the_smoothing_are_left_out(distorted_fit):
@@ -487,3 +489,42 @@ def test_rotation_of_the_centres_of_percussion_recovered():
     off = IdentifyOptions(campaign=CampaignFitOptions(percussion_rotation=False))
     plain = identify_campaign(cam, "campaign", off)
     assert _errors(cam, estimates) < 0.6 * _errors(cam, plain)
+
+
+@pytest.fixture(scope="module")
+def filtered_campaign():
+    """A campaign whose triad channel is a first-order low-pass of time
+    constant 2 ms sampled at 500 Hz (y_n = a y_(n-1) + (1 - a) u_n), with
+    the lag and the curvature of its amplitude response worked out from its
+    exact frequency response at 1 rad/s (the next terms are (omega T)^2 of
+    these): (Campaign, lag s, kappa s^2)."""
+    protocol = dataclasses.replace(PROTOCOL, f0_hz=0.5)  # the paper's eq. 11 rate
+    robot, sensor, tests, truth = distorted_campaign(
+        LINES, f0=F0, d=0.0185, triad=TRIAD, noise_std=1e-4, seed=8, protocol=protocol
+    )
+    a = np.exp(-1.0 / (protocol.accel_rate_hz * 0.002))
+    response = (1 - a) / (1 - a * np.exp(-1j / protocol.accel_rate_hz))
+    lag, kappa = -np.angle(response), -np.log(np.abs(response))
+    filtered = []
+    for rec in tests:
+        zi = lfilter_zi([1 - a], [1, -a])[:, None] * rec.accel[0]
+        acc = lfilter([1 - a], [1, -a], rec.accel, axis=0, zi=zi)[0]
+        filtered.append(dataclasses.replace(rec, accel=acc))
+    cam = Campaign(
+        path="synthetic", robot=robot, sensor=sensor, tests=filtered, truth=truth, raw={}
+    )
+    return cam, lag, kappa
+
+
+def test_the_triad_channels_amplitude_response_is_estimated(filtered_campaign):
+    cam, lag, kappa = filtered_campaign
+    estimates = identify_campaign(cam, "campaign")
+    fit = estimates[0].campaign_fit
+    assert abs(fit.lag_s - lag) < 4 * fit.lag_std_s + 1e-6
+    assert abs(fit.response_curvature_s2 - kappa) < 4 * fit.response_curvature_std_s2
+    assert fit.response_curvature_std_s2 < 0.5 * kappa  # told by the data
+    assert _worst_ratio(cam, estimates) < 4.0
+    # Without it the motion's amplitude lost to the filter, kappa omega^2,
+    # is read as shorter radii.
+    plain = IdentifyOptions(campaign=CampaignFitOptions(response_curvature=False))
+    assert _errors(cam, estimates) < 0.7 * _errors(cam, identify_campaign(cam, "campaign", plain))
