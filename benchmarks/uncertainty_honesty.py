@@ -6,6 +6,7 @@ Usage::
     python benchmarks/uncertainty_honesty.py --synthetic 100 --parallel  # joints 2-4 parallel
     python benchmarks/uncertainty_honesty.py --synthetic 100 --parallel --joints 6
     python benchmarks/uncertainty_honesty.py --study STUDY_DIR      # a triadcal study
+    python benchmarks/uncertainty_honesty.py --campaigns STUDY_DIR/campaigns  # identified again
 
 ``--synthetic N`` runs N closed-form campaigns (identification/synthetic_triad.py:
 rigid rotation about one line at a time, no simulator) of four (``--joints``) random joint
@@ -16,7 +17,9 @@ drawn from the prior 18.2 +- 0.25 mm, a lag of 0.2-1 ms (assumption) and
 0.5 mm/s^2 white noise (the paper's environmental noise, sec. 4), and
 identifies each with the default ``campaign`` method. ``--study`` reads the
 per-joint errors and reported standard deviations of every trial of a
-study's results.parquet (``triadcal study``).
+study's results.parquet (``triadcal study``); ``--campaigns`` identifies
+every simulated campaign of a folder again with the current code (a study
+run with ``--keep-campaigns``, after a change to the identification).
 
 Prints, for axes and for points, the RMS over trials and joints of
 error / std (an honest std gives 1; the target is 0.8-1.25), the same
@@ -163,10 +166,85 @@ def from_study(folder):
 _STUDY_COLUMNS = ("axis_error_mrad", "axis_std_mrad", "point_error_mm", "point_std_mm")
 
 
+def _identify_again(folder):
+    """(folder, per-joint (joint, axis error rad, axis std rad, point error
+    m, point std m), end point RMS mm or nan, warnings) of one simulated
+    campaign identified with the current default method; None where the
+    reader refuses it."""
+    from formats.campaign_errors import CampaignFormatError
+    from identification.calibrate import calibrate
+
+    try:
+        result = calibrate(folder)
+    except CampaignFormatError:
+        return None
+    std = {e.joint: e for e in result.estimates}
+    rows = [
+        (
+            err.joint,
+            err.axis_error_rad,
+            std[err.joint].direction_std_rad,
+            err.point_error_m,
+            std[err.joint].point_std_m,
+        )
+        for err in result.errors
+    ]
+    end = result.validation.position.rms if result.validation is not None else float("nan")
+    return folder, rows, end, list(result.warnings)
+
+
+def from_campaigns(folder, workers):
+    """Every campaign folder directly under ``folder`` (simulated: with its
+    truth.yaml, on the shipped arm; a study's ``campaigns/`` kept with
+    ``--keep-campaigns``) identified again with the current code: the same
+    figures as :func:`from_study`."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    folders = sorted(
+        os.path.join(folder, name)
+        for name in os.listdir(folder)
+        if os.path.isfile(os.path.join(folder, name, "campaign.yaml"))
+    )
+    t0 = time.perf_counter()
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        results = list(pool.map(_identify_again, folders))
+    done = [r for r in results if r is not None]
+    rows = [row for _, trial, _, _ in done for row in trial]
+    ra = [a / sa for _, a, sa, _, _ in rows]
+    rp = [p / sp for _, _, _, p, sp in rows]
+    end = [e for _, _, e, _ in done if np.isfinite(e)]
+    print(
+        f"{len(folders)} campaigns, {len(done)} identified ({len(folders) - len(done)} refused "
+        f"by the reader), {len(rows)} joints, {time.perf_counter() - t0:.0f} s; RMS error/std "
+        f"axes {_rms(ra):.3f}, points {_rms(rp):.3f}; RMS error axes "
+        f"{1e3 * _rms([r[1] for r in rows]):.4f} mrad, points "
+        f"{1e3 * _rms([r[3] for r in rows]):.4f} mm; end point RMS {np.mean(end):.4f} mm "
+        f"(mean over {len(end)} trials)"
+    )
+    joints = sorted({r[0] for r in rows})
+    print(
+        "    per joint error/std (axis, point): "
+        + ", ".join(
+            f"{j}: {_rms([r[1] / r[2] for r in rows if r[0] == j]):.2f} "
+            f"{_rms([r[3] / r[4] for r in rows if r[0] == j]):.2f}"
+            for j in joints
+        )
+    )
+    warned = [(f, w) for f, _, _, ws in done for w in ws]
+    print(f"    warnings: {len(warned)} in {len({f for f, _ in warned})} campaigns")
+    for f, w in warned:
+        print(f"    {os.path.basename(f)}: {w}")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--synthetic", type=int, metavar="N", help="run N closed-form trials")
     ap.add_argument("--study", help="a triadcal study folder (results.parquet)")
+    ap.add_argument(
+        "--campaigns",
+        help="a folder of simulated campaigns (a study's campaigns/) to identify again",
+    )
+    ap.add_argument("--workers", type=int, default=2, help="processes for --campaigns")
     ap.add_argument("--seed", type=int, default=0, help="first trial's seed")
     ap.add_argument(
         "--parallel", action="store_true", help="synthetic trials with joints 2-4 parallel"
@@ -175,6 +253,9 @@ def main(argv=None):
     args = ap.parse_args(argv)
     if args.study:
         from_study(args.study)
+        return
+    if args.campaigns:
+        from_campaigns(args.campaigns, args.workers)
         return
     n = args.synthetic or 100
     t0 = time.perf_counter()

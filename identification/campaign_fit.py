@@ -99,7 +99,7 @@ from identification.campaign_fit_warnings import fit_warnings
 from identification.chain_model import acceleration_terms, accelerations_at, chain_poses
 from identification.dequantize import dequantized_window_means, quantisation_std
 from identification.dynamic_axis import line_from_dynamic_test
-from identification.joint_motion import smooth_joint_angle
+from identification.joint_motion import held_joint_motion, smooth_joint_angle
 from identification.signal import white_noise_std
 from identification.still_windows import still_windows_of_test
 
@@ -847,22 +847,31 @@ def _prepare_static(campaign, rec, ref, cpr, windows=None):
 
 def _prepare_dynamic(rec, ref, cpr, options):
     ang = 2 * np.pi * (rec.counts - ref) / cpr
-    motions = []
-    for i in range(ang.shape[1]):
-        if np.ptp(rec.counts[:, i]) == 0:
-            motions.append(None)
-            continue
-        motions.append(
-            smooth_joint_angle(
-                rec.t_joints,
-                ang[:, i],
-                window_s=options.smoothing_window_s,
-                resolution_rad=2 * np.pi / cpr[i],
-            )
-        )
-    m = motions[rec.joint - 1]
-    if m is None:
+    tested = rec.joint - 1
+    if np.ptp(rec.counts[:, tested]) == 0:
         return None
+    m = smooth_joint_angle(
+        rec.t_joints,
+        ang[:, tested],
+        window_s=options.smoothing_window_s,
+        resolution_rad=2 * np.pi / cpr[tested],
+    )
+    # Held joints: their response to the tested joint's motion
+    # (joint_motion.held_joint_motion), not their quantised readings alone.
+    motions = [
+        m
+        if i == tested
+        else None
+        if np.ptp(rec.counts[:, i]) == 0
+        else held_joint_motion(
+            rec.t_joints,
+            ang[:, i],
+            m,
+            window_s=options.smoothing_window_s,
+            resolution_rad=2 * np.pi / cpr[i],
+        )
+        for i in range(ang.shape[1])
+    ]
     ta = rec.t_accel
     fs = 1.0 / float(np.median(np.diff(ta)))
     step = max(1, int(round(fs / options.model_rate_hz)))

@@ -14,6 +14,7 @@ specific force of eq. (5) of Canepa et al. in S (m/s^2).
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -142,6 +143,77 @@ def smooth_joint_angle(
     rough[: n // 2 + 1] = True
     rough[-(n // 2 + 1) :] = True
     return JointMotion(t=t, theta=theta, omega=omega, alpha=alpha, rough=rough)
+
+
+#: Lags of the tested joint's motion that a held joint's deflection is
+#: regressed on, s (assumption: from 0.1 s before, for the encoder
+#: smoothing's own spread, to 0.6 s after, several periods of a stiff
+#: servo's ringing), every HELD_JOINT_LAG_STEP_S.
+HELD_JOINT_LAGS_S = (-0.1, 0.6)
+HELD_JOINT_LAG_STEP_S = 0.02
+
+#: Window of the smoothing of what that regression leaves, s (assumption:
+#: three times the encoder smoothing's, so that a held joint's slow motion
+#: of its own is kept and its quantisation averaged).
+HELD_JOINT_REST_WINDOW_S = 0.3
+
+#: What the regression leaves is quantisation alone (and dropped) while its
+#: RMS stays within this many counts (assumption: 0.5, against the 0.29 of
+#: a reading rounded to its count, 1 / sqrt(12)).
+HELD_JOINT_REST_COUNTS = 0.5
+
+
+def coupling_regressors(driver, t):
+    """Regressors (N, m) of a held joint's deflection at times ``t`` (s):
+    the tested joint's (``driver``, a JointMotion) acceleration alpha and
+    squared rate omega^2 at the lags of HELD_JOINT_LAGS_S, and a constant.
+    A held joint is a stiff servo driven by the coupling torque
+    M_ij alpha_j + C_ij omega_j^2: its deflection is, to first order, a
+    linear time-invariant response to these."""
+    _, omega, alpha = driver.at(t)
+    dt = float(np.median(np.diff(t)))
+    step = max(1, int(round(HELD_JOINT_LAG_STEP_S / dt)))
+    lo, hi = (int(round(v / dt)) for v in HELD_JOINT_LAGS_S)
+    cols = [np.ones_like(t)]
+    for v in (alpha, omega**2):
+        for lag in range(lo, hi + 1, step):
+            shifted = np.zeros_like(v)
+            if lag >= 0:
+                shifted[lag:] = v[: v.size - lag]
+            else:
+                shifted[:lag] = v[-lag:]
+            cols.append(shifted)
+    return np.stack(cols, axis=1)
+
+
+def held_joint_motion(t, angle, driver, *, window_s=SMOOTHING_WINDOW_S, resolution_rad=0.0):
+    """The motion of a joint held while ``driver`` (the tested joint's
+    JointMotion) turns, from its encoder angle (rad from q_ref) at ``t``
+    (s). A held joint deflects by a few to a few hundred counts; smoothed
+    as it reads, its quantisation, differentiated twice, and the
+    smoothing's loss at the servo's few hertz are most of a dynamic test's
+    misfit. It is instead fitted by its response to the tested joint's
+    motion (:func:`coupling_regressors`, least squares over the whole
+    test, which averages the quantisation out), plus what that fit leaves,
+    smoothed over HELD_JOINT_REST_WINDOW_S, where that is more than
+    quantisation (HELD_JOINT_REST_COUNTS; a few counts' deflection rounds
+    to a staircase whose error follows the motion, which no smoothing
+    removes); then smoothed and differentiated as
+    :func:`smooth_joint_angle` does. ``rough`` is that of the angle as
+    read, so that where a held joint's ringing escapes the smoothing stays
+    marked."""
+    raw = smooth_joint_angle(t, angle, window_s=window_s, resolution_rad=resolution_rad)
+    readings = np.interp(raw.t, np.asarray(t, dtype=float), np.asarray(angle, dtype=float))
+    x = coupling_regressors(driver, raw.t)
+    fit = x @ np.linalg.lstsq(x, readings, rcond=None)[0]
+    n_rest = int(round(HELD_JOINT_REST_WINDOW_S / float(np.median(np.diff(raw.t))))) | 1
+    if n_rest >= raw.t.size:
+        return raw
+    left = readings - fit
+    if resolution_rad > 0 and np.sqrt(np.mean(left**2)) > HELD_JOINT_REST_COUNTS * resolution_rad:
+        fit = fit + savgol_filter(left, n_rest, 3, mode="interp")
+    smooth = smooth_joint_angle(raw.t, fit, window_s=window_s, resolution_rad=resolution_rad)
+    return dataclasses.replace(smooth, rough=raw.rough)
 
 
 @dataclass

@@ -112,6 +112,9 @@ def campaign_fit_section(fit) -> list:
         f"- centres of percussion turned against S by w = "
         f"{np.array2string(1e3 * fit.percussion_rotation, precision=3)} mrad",
         f"- triad lag behind the encoders = {1e3 * fit.lag_s:.4f} +- {1e3 * fit.lag_std_s:.4f} ms",
+        f"- triad response curvature kappa = {1e6 * fit.response_curvature_s2:.4f} +- "
+        f"{1e6 * fit.response_curvature_std_s2:.4f} ms^2 (amplitude 1 - kappa omega^2; a "
+        "first-order filter of time constant T has T^2 / 2)",
         f"- triad bias = {np.array2string(1e3 * fit.bias, precision=3)} mm/s^2, second order "
         f"K2 = {np.array2string(fit.second_order, precision=3)} s^2/m",
         f"- triad thermal coefficients about {fit.reference_temperature:.3f} degC: bias "

@@ -35,3 +35,41 @@ def test_motion_outside_the_record_holds_its_end_values():
     np.testing.assert_allclose(theta, [0.0, 0.3], atol=1e-12)
     np.testing.assert_allclose(omega, [0.0, 0.6], atol=1e-9)
     np.testing.assert_allclose(alpha, [0.6, 0.6], atol=1e-7)
+
+
+def test_a_held_joints_deflection_is_read_through_its_response_to_the_tested_joint():
+    # The tested joint turns by eq. 11 (f0 = 0.5 Hz, 1 rad); a held joint,
+    # a stiff servo of 8 Hz and damping 0.3, deflects in response to the
+    # tested joint's acceleration by a few counts (the truth: the servo's
+    # equation integrated at 0.1 ms, its acceleration from that equation).
+    from identification.joint_motion import held_joint_motion
+
+    res = 2 * np.pi / 400_000  # rad a count
+    h, fine = 1e-3, 10
+    tf = np.arange(0.0, 8.0, h / fine)
+    moving = (tf > 1.0) & (tf < 7.0)
+    w0 = np.pi  # 2 pi f0, rad/s
+    theta = np.where(moving, 0.5 * (1 - np.cos(w0 * (tf - 1.0))), 0.0)
+    alpha = np.where(moving, 0.5 * w0**2 * np.cos(w0 * (tf - 1.0)), 0.0)
+    wn, zeta, gain = 2 * np.pi * 8.0, 0.3, 1.5e-5  # rad/s, -, rad per rad/s^2
+    x = v = 0.0
+    defl, accel = np.zeros(tf.size), np.zeros(tf.size)
+    for i, a in enumerate(alpha):  # semi-implicit Euler at h / 10
+        acc = wn**2 * (gain * a - x) - 2 * zeta * wn * v
+        v += acc * h / fine
+        x += v * h / fine
+        defl[i], accel[i] = x, acc
+    t = tf[::fine]
+    counts_driver = np.round(theta[::fine] / res)
+    counts_held = np.round(defl[::fine] / res)
+    assert 3 <= np.ptp(counts_held) <= 30  # a few counts, as a stiff servo
+    driver = smooth_joint_angle(t, counts_driver * res, resolution_rad=res)
+    modelled = held_joint_motion(t, counts_held * res, driver, resolution_rad=res)
+    as_read = smooth_joint_angle(t, counts_held * res, resolution_rad=res)
+    inside = (t > 1.2) & (t < 6.8)
+    true = accel[::fine][inside]
+    err_modelled = np.sqrt(np.mean((modelled.at(t[inside])[2] - true) ** 2))
+    err_read = np.sqrt(np.mean((as_read.at(t[inside])[2] - true) ** 2))
+    assert err_modelled < 0.3 * err_read, (err_modelled, err_read)
+    # Where it was rough as read, it stays so.
+    np.testing.assert_array_equal(modelled.rough, as_read.rough)
