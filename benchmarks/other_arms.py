@@ -3,7 +3,7 @@ shipped Sarcos-like one.
 
 Usage::
 
-    python benchmarks/other_arms.py OUT_DIR [--trials N] [--arms parallel-234,vertical-1]
+    python benchmarks/other_arms.py OUT_DIR [--trials N] [--arms parallel-234,vertical-1] [--reuse]
 
 Two 7-joint arms of standard DH tables (``ARMS``), each simulated with the
 ``default`` scenario's rig (QA700 triad instance, deflecting held joints):
@@ -83,9 +83,11 @@ def nominal_arm(name):
     return dataclasses.replace(shipped, joints=joints, base=base, name=name)
 
 
-def run_trial(name, seed, out_dir):
+def run_trial(name, seed, out_dir, reuse=False):
     """Simulate and identify trial ``seed`` of arm ``name`` in ``out_dir``:
-    the CalibrationResult."""
+    the CalibrationResult. ``reuse``: identify a campaign an earlier run left
+    there again instead of simulating it anew (the same campaign: the
+    simulation is seeded)."""
     folder = os.path.join(out_dir, f"{name}-{seed:03d}")
     os.makedirs(folder, exist_ok=True)
     nominal = nominal_arm(name)
@@ -103,7 +105,8 @@ def run_trial(name, seed, out_dir):
         seed=seed,
     )
     campaign = os.path.join(folder, "campaign")
-    run_campaign(scenario, campaign, progress=False, force=True)
+    if not (reuse and os.path.isfile(os.path.join(campaign, "campaign.yaml"))):
+        run_campaign(scenario, campaign, progress=False, force=True)
     return calibrate(campaign, nominal=nominal)
 
 
@@ -117,12 +120,18 @@ def main(argv=None):
     ap.add_argument("out", help="folder for the trials' campaigns and models")
     ap.add_argument("--trials", type=int, default=5, help="trials per arm (seeds 1..N)")
     ap.add_argument("--arms", default=",".join(ARMS), help="comma-separated arms of ARMS")
+    ap.add_argument(
+        "--reuse",
+        action="store_true",
+        help="identify the campaigns an earlier run left in OUT again (after a change to the "
+        "identification) instead of simulating them anew",
+    )
     args = ap.parse_args(argv)
     for name in args.arms.split(","):
         t0 = time.perf_counter()
         ea, ep, ra, rp, end, warned, per_joint = [], [], [], [], [], [], {}
         for seed in range(1, args.trials + 1):
-            result = run_trial(name, seed, args.out)
+            result = run_trial(name, seed, args.out, args.reuse)
             std = {e.joint: e for e in result.estimates}
             for err in result.errors:
                 e = std[err.joint]

@@ -201,6 +201,10 @@ class CampaignFitOptions:
         as a radius shorter by kappa omega^2.
     response_curvature_prior_std : float
         Prior standard deviation of kappa about 0, s^2.
+    held_joints : {"readings", "response"}
+        A held joint's motion in a dynamic test: its readings smoothed and
+        differentiated (default), or its response to the tested joint's
+        motion (:func:`identification.joint_motion.held_joint_motion`).
     """
 
     loss: str = "linear"
@@ -241,6 +245,7 @@ class CampaignFitOptions:
     # (T = 2 ms), ten times the paper's 250 Hz conditioning filter's
     # (Canepa et al., Section 3.1): the data decide inside it.
     response_curvature_prior_std: float = 2e-6
+    held_joints: str = "readings"
 
 
 @dataclass
@@ -856,22 +861,16 @@ def _prepare_dynamic(rec, ref, cpr, options):
         window_s=options.smoothing_window_s,
         resolution_rad=2 * np.pi / cpr[tested],
     )
-    # Held joints: their response to the tested joint's motion
-    # (joint_motion.held_joint_motion), not their quantised readings alone.
-    motions = [
-        m
-        if i == tested
-        else None
-        if np.ptp(rec.counts[:, i]) == 0
-        else held_joint_motion(
-            rec.t_joints,
-            ang[:, i],
-            m,
-            window_s=options.smoothing_window_s,
-            resolution_rad=2 * np.pi / cpr[i],
-        )
-        for i in range(ang.shape[1])
-    ]
+    motions = []
+    for i in range(ang.shape[1]):
+        if i == tested or np.ptp(rec.counts[:, i]) == 0:
+            motions.append(m if i == tested else None)
+            continue
+        kw = dict(window_s=options.smoothing_window_s, resolution_rad=2 * np.pi / cpr[i])
+        if options.held_joints == "response":
+            motions.append(held_joint_motion(rec.t_joints, ang[:, i], m, **kw))
+        else:
+            motions.append(smooth_joint_angle(rec.t_joints, ang[:, i], **kw))
     ta = rec.t_accel
     fs = 1.0 / float(np.median(np.diff(ta)))
     step = max(1, int(round(fs / options.model_rate_hz)))
@@ -969,6 +968,10 @@ def fit_campaign(campaign, start, options=None):
         raise ValueError(
             f"unknown second_order {options.second_order!r}; expected pendulous, full, axial "
             "or none"
+        )
+    if options.held_joints not in ("readings", "response"):
+        raise ValueError(
+            f"unknown held_joints {options.held_joints!r}; expected readings or response"
         )
     if options.bias_change not in _BIAS_CHANGES:
         raise ValueError(
