@@ -234,6 +234,12 @@ def test_unknown_loss_is_refused():
         )
 
 
+def test_unknown_held_joint_model_is_refused():
+    options = IdentifyOptions(campaign=CampaignFitOptions(held_joints="measured"))
+    with pytest.raises(ValueError, match="unknown held_joints"):
+        identify_campaign(_campaign(), "campaign", options)
+
+
 def test_report_names_each_joints_dominant_source(distorted_fit):
     from identification.report import campaign_fit_section
 
