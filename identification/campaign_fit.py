@@ -602,6 +602,11 @@ class _Problem:
         """The triad's response curvature kappa, s^2 (0 when not estimated)."""
         return float(self.get(x, "kappa")[0]) if "kappa" in self.layout.slices else 0.0
 
+    def curved(self, g):
+        """Whether group ``g``'s readings go through the response curvature
+        (a dynamic test, kappa estimated)."""
+        return isinstance(g, _Dynamic) and "kappa" in self.layout.slices
+
     def bias_change(self, x, test):
         return self.get(x, f"db:{test}") if test in self.bias_tests else np.zeros(3)
 
@@ -685,7 +690,7 @@ class _Problem:
         u = np.einsum("kj,nkj->nk", self.gain(x), forces) * (1.0 + s_t * dt)
         quad = _monomials(u) @ self.k2(x).T
         out = self.get(x, "b") + self.bias_change(x, g.test) + b_t * dt + u + quad
-        if isinstance(g, _Dynamic) and "kappa" in self.layout.slices:
+        if self.curved(g):
             out = out + self.kappa(x) * _second_derivative(out, g.row_step)
         return out, u
 
@@ -696,8 +701,7 @@ class _Problem:
         names += ["K2"] if self.options.second_order != "none" else []
         names += ["bT", "sT"] if self.thermal else []
         names += [f"db:{test}"] if test in self.bias_tests else []
-        curvature = isinstance(g, _Dynamic) and "kappa" in self.layout.slices
-        names += ["kappa"] if curvature else []
+        names += ["kappa"] if self.curved(g) else []
         cols = self.layout.columns(names)
         jac = np.zeros((forces.shape[0], 3, len(cols)))
         jac[:, :, 0:3] = np.eye(3)
@@ -736,7 +740,7 @@ class _Problem:
         if test in self.bias_tests:
             jac[:, :, c : c + 3] = np.eye(3)
             c += 3
-        if curvature:
+        if self.curved(g):
             # d/d kappa of (1 + kappa D^2) r is D^2 r, r the readings before
             # the curvature; D^2 of the readings after it differs by kappa
             # D^4 r, and the other columns' factor 1 + kappa D^2 is left
@@ -855,22 +859,21 @@ def _prepare_dynamic(rec, ref, cpr, options):
     tested = rec.joint - 1
     if np.ptp(rec.counts[:, tested]) == 0:
         return None
-    m = smooth_joint_angle(
-        rec.t_joints,
-        ang[:, tested],
-        window_s=options.smoothing_window_s,
-        resolution_rad=2 * np.pi / cpr[tested],
-    )
+
+    def settings(i):
+        return dict(window_s=options.smoothing_window_s, resolution_rad=2 * np.pi / cpr[i])
+
+    m = smooth_joint_angle(rec.t_joints, ang[:, tested], **settings(tested))
     motions = []
     for i in range(ang.shape[1]):
-        if i == tested or np.ptp(rec.counts[:, i]) == 0:
-            motions.append(m if i == tested else None)
-            continue
-        kw = dict(window_s=options.smoothing_window_s, resolution_rad=2 * np.pi / cpr[i])
-        if options.held_joints == "response":
-            motions.append(held_joint_motion(rec.t_joints, ang[:, i], m, **kw))
+        if i == tested:
+            motions.append(m)
+        elif np.ptp(rec.counts[:, i]) == 0:
+            motions.append(None)
+        elif options.held_joints == "response":
+            motions.append(held_joint_motion(rec.t_joints, ang[:, i], m, **settings(i)))
         else:
-            motions.append(smooth_joint_angle(rec.t_joints, ang[:, i], **kw))
+            motions.append(smooth_joint_angle(rec.t_joints, ang[:, i], **settings(i)))
     ta = rec.t_accel
     fs = 1.0 / float(np.median(np.diff(ta)))
     step = max(1, int(round(fs / options.model_rate_hz)))

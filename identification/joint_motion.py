@@ -203,12 +203,12 @@ def held_joint_motion(t, angle, driver, *, window_s=SMOOTHING_WINDOW_S, resoluti
     read, so that where a held joint's ringing escapes the smoothing stays
     marked."""
     raw = smooth_joint_angle(t, angle, window_s=window_s, resolution_rad=resolution_rad)
-    readings = np.interp(raw.t, np.asarray(t, dtype=float), np.asarray(angle, dtype=float))
-    x = coupling_regressors(driver, raw.t)
-    fit = x @ np.linalg.lstsq(x, readings, rcond=None)[0]
     n_rest = int(round(HELD_JOINT_REST_WINDOW_S / float(np.median(np.diff(raw.t))))) | 1
     if n_rest >= raw.t.size:
         return raw
+    readings = np.interp(raw.t, np.asarray(t, dtype=float), np.asarray(angle, dtype=float))
+    x = coupling_regressors(driver, raw.t)
+    fit = x @ np.linalg.lstsq(x, readings, rcond=None)[0]
     left = readings - fit
     if resolution_rad > 0 and np.sqrt(np.mean(left**2)) > HELD_JOINT_REST_COUNTS * resolution_rad:
         fit = fit + savgol_filter(left, n_rest, 3, mode="interp")
