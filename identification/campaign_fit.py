@@ -70,10 +70,13 @@ joint's ringing) are left out. Each group of rows (a static test's
 windows, a dynamic test) is weighted by its own noise level, estimated from
 its residuals (variance components), and the covariance accounts for the
 noise's time correlation as it falls on each unknown: the sandwich
-H^-1 M H^-1, H the information J^T W J, M = J^T W T W J with T each group's
-stationary noise covariance (its cross-covariances between axes up to the
-lags after which the residuals' autocorrelation stays insignificant,
-Politis's rule, flat-top tapered), priors counted in both. T is
+H^-1 M H^-1, H the information J^T W J, M = J^T W S T S W J with T each
+group's stationary noise covariance (its cross-covariances between axes up
+to the lags after which the residuals' autocorrelation stays insignificant,
+Politis's rule, flat-top tapered) and S a dynamic test's local noise level
+(the residuals' RMS over half a second about each row, relative to the
+test's: the noise grows with the motion, where the rows that fix the
+point lie), priors counted in both. T is
 measured from the residuals and corrected for what the fit takes from them
 (:func:`long_run_meats`): unknowns that only one group's rows see (a
 dynamic test's point) would otherwise keep a third to half of their
@@ -205,6 +208,11 @@ class CampaignFitOptions:
         A held joint's motion in a dynamic test: its readings smoothed and
         differentiated (default), or its response to the tested joint's
         motion (:func:`identification.joint_motion.held_joint_motion`).
+    local_noise_window_s : float or None
+        A dynamic test's noise is taken as a stationary noise times a local
+        level, the residuals' root mean square over this window about each
+        row, s (:func:`local_noise_scale`), in the covariance; None: a
+        stationary noise.
     """
 
     loss: str = "linear"
@@ -246,6 +254,9 @@ class CampaignFitOptions:
     # (Canepa et al., Section 3.1): the data decide inside it.
     response_curvature_prior_std: float = 2e-6
     held_joints: str = "readings"
+    # Assumption: a quarter of the period of the paper's 0.5 Hz motion
+    # (eq. 11), a few times the correlation time behind the 4 Hz low-pass.
+    local_noise_window_s: float | None = 0.5
 
 
 @dataclass
@@ -1225,13 +1236,16 @@ class ResidualBlock:
     (R, 3): its standardised residuals (residual / noise standard deviation);
     positions (R,) int: each row's place on an evenly spaced grid
     (increasing; gaps allowed); lags: the longest lag, in grid steps, of the
-    residuals' correlation."""
+    residuals' correlation; scale (R, 3) or None: the noise's local standard
+    deviation relative to its block's, s (the noise is s times a stationary
+    one; None: 1)."""
 
     cols: list
     b: np.ndarray
     e: np.ndarray
     positions: np.ndarray
     lags: int
+    scale: np.ndarray | None = None
 
 
 def flat_top_taper(lags):
@@ -1274,6 +1288,41 @@ def _correlated(grid_b, tau):
     return out
 
 
+def _prepared_block(blk, h_inv):
+    """:func:`long_run_meats`'s working arrays of one block on its grid: its
+    Jacobian where the noise enters the unknowns (grid_b, s b) and where the
+    fit's share shows in the residuals (grid_r, b / s), the rows present,
+    the pairs of rows at each lag, the residuals' stationary part's lag
+    products (rho), u = (b / s) H^-1 and the first tau."""
+    n = blk.positions.size
+    lags = int(min(blk.lags, blk.positions[-1]))
+    s = np.ones_like(blk.e) if blk.scale is None else blk.scale
+    grid_b = _on_grid(blk.b * s[:, :, None], blk.positions)
+    grid_r = _on_grid(blk.b / s[:, :, None], blk.positions)
+    present = _on_grid(np.ones((n, 1, 1)), blk.positions)
+    eps = blk.e / s
+    if blk.scale is not None:
+        # A scale taken from these residuals is large where they are by
+        # chance, so e / s reads less than the noise; its mean square is
+        # kept at e's (which it equals when s is the noise's own).
+        eps = eps * np.sqrt(np.mean(blk.e**2, axis=0) / np.maximum(np.mean(eps**2, axis=0), 1e-300))
+    grid_e = _on_grid(eps, blk.positions)[:, :, None]
+    pairs = _lag_products(present, present, lags)[:, 0, 0]  # rows t with t + l present
+    pairs = np.maximum(pairs, 1.0)[:, None, None]
+    rho = _lag_products(grid_e, grid_e, lags) / n
+    u = np.einsum("tka,ab->tkb", grid_r, h_inv[np.ix_(blk.cols, blk.cols)])
+    return dict(
+        blk=blk,
+        grid_b=grid_b,
+        grid_r=grid_r,
+        present=present,
+        pairs=pairs,
+        rho=rho,
+        u=u,
+        tau=rho * n / pairs,
+    )
+
+
 def long_run_meats(blocks, h_inv, prior_information):
     """The sandwich's meat from every block's residual correlation, corrected
     for what the fit takes from the residuals.
@@ -1289,10 +1338,11 @@ def long_run_meats(blocks, h_inv, prior_information):
     Returns
     -------
     meat : ndarray (c, c)
-        sum over blocks of b^T T b, T the block's stationary noise covariance
-        with cross-covariances tau_kj(l) up to its lags, Bartlett-weighted
-        w(l) = 1 - l / (lags + 1) (a positive semi-definite estimate), plus
-        the priors' information.
+        sum over blocks of (s b)^T T (s b), T the block's stationary noise
+        covariance with cross-covariances tau_kj(l) up to its lags,
+        flat-top tapered (:func:`flat_top_taper`; made positive
+        semi-definite), s its local noise scale, plus the priors'
+        information.
     long_run_ratio : list of ndarray (3,)
         Per block and axis, sum_l w(l) tau_kk(l) / tau_kk(0): 1 for white
         noise, rows per independent one for correlated noise.
@@ -1307,21 +1357,11 @@ def long_run_meats(blocks, h_inv, prior_information):
     covariance of the unknowns, E[r r^T] = T - T b u^T - u b^T T + b C b^T.
     tau is the covariance for which that expectation gives the measured
     rho (a fixed point, ``CORRELATION_ROUNDS`` rounds, C updated with the
-    meats), and the meat is computed with tau.
+    meats), and the meat is computed with tau. With a local scale s the
+    same holds for the stationary part e / s, with s b in place of b where
+    the noise enters the unknowns and b / s where the fit's share shows.
     """
-    prepared = []
-    for blk in blocks:
-        n = blk.positions.size
-        lags = int(min(blk.lags, blk.positions[-1]))
-        grid_b = _on_grid(blk.b, blk.positions)
-        present = _on_grid(np.ones((n, 1, 1)), blk.positions)
-        grid_e = _on_grid(blk.e, blk.positions)[:, :, None]
-        pairs = _lag_products(present, present, lags)[:, 0, 0]  # rows t with t + l present
-        pairs = np.maximum(pairs, 1.0)[:, None, None]
-        rho = _lag_products(grid_e, grid_e, lags) / n
-        u = np.einsum("tka,ab->tkb", grid_b, h_inv[np.ix_(blk.cols, blk.cols)])
-        prepared.append(dict(blk=blk, grid_b=grid_b, present=present, pairs=pairs, rho=rho, u=u))
-        prepared[-1]["tau"] = rho * n / pairs
+    prepared = [_prepared_block(blk, h_inv) for blk in blocks]
 
     def meat_of(tau_of):
         meat = np.diag(np.asarray(prior_information, dtype=float))
@@ -1339,14 +1379,14 @@ def long_run_meats(blocks, h_inv, prior_information):
         meat, ys = meat_of(lambda item: item["tau"])
         cov = h_inv @ meat @ h_inv
         for item, y in zip(prepared, ys):
-            blk, grid_b, tau = item["blk"], item["grid_b"], item["tau"]
+            blk, grid_r, tau = item["blk"], item["grid_r"], item["tau"]
             lags = tau.shape[0] - 1
-            bc = np.einsum("tka,ab->tkb", grid_b, cov[np.ix_(blk.cols, blk.cols)])
+            bc = np.einsum("tka,ab->tkb", grid_r, cov[np.ix_(blk.cols, blk.cols)])
             # ... what the fit takes from the residuals' lag products ...
             taken = (
                 _lag_products(item["u"], y, lags)
                 + _lag_products(y, item["u"], lags)
-                - _lag_products(bc, grid_b, lags)
+                - _lag_products(bc, grid_r, lags)
             )
             n = blk.positions.size
             expected = (tau * item["pairs"] - taken) / n
@@ -1373,13 +1413,16 @@ def _long_run_information(prob, groups, linear, sigma, robust, h_inv, options):
     for g in groups:
         res, cols, jac, _ = linear[g.test]
         root = np.sqrt(robust[g.test]) / sigma[g.test]
+        e = res * root
+        scale = _local_noise_scale(g, e, options)
         blocks.append(
             ResidualBlock(
                 cols=list(cols),
                 b=jac * root[:, :, None],
-                e=res * root,
+                e=e,
                 positions=_row_positions(g),
-                lags=_correlation_lags(g, options, res * root),
+                lags=_correlation_lags(g, options, e if scale is None else e / scale),
+                scale=scale,
             )
         )
     prior = np.zeros(prob.layout.size)
@@ -1387,6 +1430,40 @@ def _long_run_information(prob, groups, linear, sigma, robust, h_inv, options):
         prior[c] += 1.0 / std**2
     meat, ratios = long_run_meats(blocks, h_inv, prior)
     return meat, {g.test: r for g, r in zip(groups, ratios)}
+
+
+#: Smallest local noise scale, relative to the test's (assumption: a tenth,
+#: so that e / s stays bounded on a stretch with almost no residual).
+LOCAL_NOISE_FLOOR = 0.1
+
+
+def _local_noise_scale(g, e, options):
+    """A dynamic test's :func:`local_noise_scale` over
+    ``local_noise_window_s``; None for a static test or when the option is
+    off."""
+    if not isinstance(g, _Dynamic) or options.local_noise_window_s is None:
+        return None
+    width = max(1, int(round(options.local_noise_window_s / g.row_step)))
+    return local_noise_scale(e, _row_positions(g), width)
+
+
+def local_noise_scale(e, positions, width):
+    """The noise's standard deviation about each row relative to the
+    block's, s (R, 3): the root of the standardised residuals' ``e`` (R, 3)
+    mean square over ``width`` grid steps about the row (rows at
+    ``positions`` (R,), increasing grid steps; gaps allowed), divided by its
+    mean over the rows, at least LOCAL_NOISE_FLOOR. A dynamic test's
+    residual grows with the motion (vibration, the encoders' smoothing of
+    fast joints, held joints' quantised readings), where the rows that fix
+    the point lie: a stationary noise would spread it over the rest."""
+    box = np.ones(width) / width
+    present = _on_grid(np.ones((positions.size, 1)), positions)
+    square = _on_grid(e * e, positions)
+    total = fftconvolve(square, box[:, None], mode="same", axes=0)[positions]
+    count = fftconvolve(present, box[:, None], mode="same", axes=0)[positions]
+    local = np.maximum(total, 0.0) / np.maximum(count, 1e-12)
+    local /= np.maximum(np.mean(local, axis=0), 1e-300)
+    return np.sqrt(np.maximum(local, LOCAL_NOISE_FLOOR**2))
 
 
 def _weighted_gram(jac, w):

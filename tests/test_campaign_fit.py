@@ -408,6 +408,51 @@ def test_sandwich_of_a_short_correlated_record_matches_the_spread_of_estimates(r
     assert np.all((ratio > 0.85) & (ratio < 1.18)), ratio
 
 
+@pytest.mark.parametrize("bump", [1.5, 0.0])
+def test_sandwich_with_a_local_noise_scale_matches_the_spread_of_estimates(bump):
+    # AR(1) noise (phi = 0.5) whose standard deviation grows (bump 1.5) from
+    # 0.3 to 1.8 where a slope's regressor lives, as a dynamic test's noise
+    # grows with the motion that fixes its point; or stays constant (bump 0).
+    # The scale is estimated from the residuals over 50 rows (a quarter of
+    # the bump's period). The reported variances must match the spread of
+    # the estimates over 400 seeded records; with the growing noise a
+    # stationary meat reports less than 0.6 of the slope's.
+    from identification.campaign_fit import ResidualBlock, local_noise_scale, long_run_meats
+
+    rng = np.random.default_rng(11)
+    rows, lags, phi, trials = 400, 40, 0.5, 400
+    x = np.linspace(0.0, 4.0 * np.pi, rows)
+    envelope = np.sin(x / 2.0) ** 4
+    std = 0.3 + bump * envelope
+    jac = np.zeros((rows, 3, 4))
+    for k in range(3):
+        jac[:, k, k] = 1.0
+        jac[:, k, 3] = envelope * np.cos(3.0 * x) * (1.0 + 0.5 * k)
+    flat = jac.transpose(1, 0, 2).reshape(3 * rows, 4)
+    h_inv = np.linalg.inv(flat.T @ flat)
+    estimates, scaled, stationary = [], [], []
+    for _ in range(trials):
+        e = rng.standard_normal((rows + 50, 3))
+        for t in range(1, e.shape[0]):
+            e[t] += phi * e[t - 1]
+        noise = e[50:] * std[:, None]
+        theta = h_inv @ flat.T @ noise.T.reshape(-1)
+        res = noise - np.einsum("rka,a->rk", jac, theta)
+        positions = np.arange(rows)
+        scale = local_noise_scale(res, positions, 50)
+        for out, s in ((scaled, scale), (stationary, None)):
+            block = ResidualBlock(list(range(4)), jac, res, positions, lags, s)
+            meat, _ = long_run_meats([block], h_inv, np.zeros(4))
+            out.append(np.diag(h_inv @ meat @ h_inv))
+        estimates.append(theta)
+    spread = np.var(estimates, axis=0)
+    ratio = np.mean(scaled, axis=0) / spread
+    # 400 trials: the spread's own variance is known to ~7 %.
+    assert np.all((ratio > 0.8) & (ratio < 1.2)), ratio
+    if bump:
+        assert np.mean(stationary, axis=0)[3] / spread[3] < 0.6
+
+
 # Cross-axis coefficients of a pendulous accelerometer, about 50 ug/g^2 each
 # (assumption: the size of Table 1's along-axis 47 ug/g^2, Canepa et al.).
 CROSS = 50e-6 / G * np.array([[1.0, -0.8], [-0.6, 0.9], [0.7, -1.0]])
