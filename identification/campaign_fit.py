@@ -1130,6 +1130,11 @@ def _white_sigma(g):
 #: its own standard deviation (assumption).
 STEP_TOLERANCE = 1e-3
 
+#: A Gauss-Newton step within this fraction of every unknown's standard
+#: deviation that raises the cost is taken as the finite-difference
+#: Jacobian's limit, not tried again with more damping (assumption).
+STALL_TOLERANCE = 0.05
+
 
 def _gauss_newton(prob, groups, x, sigma, robust, max_iterations):
     """Levenberg-damped Gauss-Newton: the solution, the steps taken and
@@ -1137,17 +1142,21 @@ def _gauss_newton(prob, groups, x, sigma, robust, max_iterations):
     lam = 1e-6
     for it in range(1, max_iterations + 1):
         h, gvec, cost, _ = _normal_equations(prob, groups, x, sigma, robust)
+        scale = np.sqrt(np.diag(h))
+        # An undamped step this small that does not lower the cost is at
+        # the minimum as far as the Jacobian tells: no damping is tried.
+        stall = np.max(np.abs(_inverse(h) @ gvec) * scale) < STALL_TOLERANCE
         while True:
             step = np.linalg.solve(h + lam * np.diag(np.diag(h)), -gvec)
             cost_new = _normal_equations(prob, groups, x + step, sigma, robust, jacobian=False)[2]
-            if cost_new <= cost or lam > 1e6:
+            if cost_new <= cost or lam > 1e6 or stall:
                 break
             lam *= 10
         if cost_new > cost:  # no step lowers the cost: at its minimum
             return x, it, True
         x = x + step
         lam = max(lam / 10, 1e-9)
-        if np.max(np.abs(step) * np.sqrt(np.diag(h))) < STEP_TOLERANCE:
+        if np.max(np.abs(step) * scale) < STEP_TOLERANCE:
             return x, it, True
     return x, max_iterations, False
 
