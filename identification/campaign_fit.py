@@ -212,7 +212,8 @@ class CampaignFitOptions:
         A dynamic test's noise is taken as a stationary noise times a local
         level, the residuals' root mean square over this window about each
         row, s (:func:`local_noise_scale`), in the covariance; None: a
-        stationary noise.
+        stationary noise. A window of only a few low-pass periods reads the
+        noise's own fluctuations as its level and reports too small a std.
     """
 
     loss: str = "linear"
@@ -324,9 +325,10 @@ class CampaignFit:
     residual_rms : dict str -> ndarray (3,)
         Per test, RMS residual per axis, m/s^2 (dynamic: of the filtered rows).
     correlation_inflation : dict str -> ndarray (3,)
-        Per test and axis, long-run / plain variance of its noise (a
-        diagnostic: 1 for white noise, rows per independent one for
-        correlated noise).
+        Per test and axis, long-run / plain variance of its noise's
+        stationary part (of a dynamic test's noise divided by its local
+        level; a diagnostic: 1 for white noise, rows per independent one
+        for correlated noise).
     covariance : ndarray
         Covariance of the whole unknown vector (chart coordinates): the
         sandwich of the information and the scores' long-run covariance.
@@ -983,6 +985,9 @@ def fit_campaign(campaign, start, options=None):
             f"unknown second_order {options.second_order!r}; expected pendulous, full, axial "
             "or none"
         )
+    window = options.local_noise_window_s
+    if window is not None and not window > 0:
+        raise ValueError(f"local_noise_window_s must be None or positive (s), got {window!r}")
     if options.held_joints not in ("readings", "response"):
         raise ValueError(
             f"unknown held_joints {options.held_joints!r}; expected readings or response"
@@ -1130,9 +1135,11 @@ def _white_sigma(g):
 #: its own standard deviation (assumption).
 STEP_TOLERANCE = 1e-3
 
-#: A Gauss-Newton step within this fraction of every unknown's standard
-#: deviation that raises the cost is taken as the finite-difference
-#: Jacobian's limit, not tried again with more damping (assumption).
+#: An undamped Gauss-Newton step within this fraction of every unknown's
+#: standard deviation given the others (1 / sqrt(H_ii)) that raises the
+#: cost is taken as the finite-difference Jacobian's limit: the fit ends
+#: there (converged) instead of trying it again with more damping
+#: (assumption).
 STALL_TOLERANCE = 0.05
 
 
@@ -1143,11 +1150,12 @@ def _gauss_newton(prob, groups, x, sigma, robust, max_iterations):
     for it in range(1, max_iterations + 1):
         h, gvec, cost, _ = _normal_equations(prob, groups, x, sigma, robust)
         scale = np.sqrt(np.diag(h))
-        # An undamped step this small that does not lower the cost is at
-        # the minimum as far as the Jacobian tells: no damping is tried.
-        stall = np.max(np.abs(_inverse(h) @ gvec) * scale) < STALL_TOLERANCE
+        undamped = -(_inverse(h) @ gvec)
+        # An undamped step this small is tried alone: if it does not lower
+        # the cost, x is at the minimum as far as the Jacobian tells.
+        stall = np.max(np.abs(undamped) * scale) < STALL_TOLERANCE
         while True:
-            step = np.linalg.solve(h + lam * np.diag(np.diag(h)), -gvec)
+            step = undamped if stall else np.linalg.solve(h + lam * np.diag(np.diag(h)), -gvec)
             cost_new = _normal_equations(prob, groups, x + step, sigma, robust, jacobian=False)[2]
             if cost_new <= cost or lam > 1e6 or stall:
                 break

@@ -240,6 +240,13 @@ def test_unknown_held_joint_model_is_refused():
         identify_campaign(_campaign(), "campaign", options)
 
 
+@pytest.mark.parametrize("window", [0.0, -0.5])
+def test_a_local_noise_window_that_is_not_positive_is_refused(window):
+    options = IdentifyOptions(campaign=CampaignFitOptions(local_noise_window_s=window))
+    with pytest.raises(ValueError, match="local_noise_window_s must be None or positive"):
+        identify_campaign(_campaign(), "campaign", options)
+
+
 def test_report_names_each_joints_dominant_source(distorted_fit):
     from identification.report import campaign_fit_section
 
@@ -451,6 +458,39 @@ def test_sandwich_with_a_local_noise_scale_matches_the_spread_of_estimates(bump)
     assert np.all((ratio > 0.8) & (ratio < 1.2)), ratio
     if bump:
         assert np.mean(stationary, axis=0)[3] / spread[3] < 0.6
+
+
+def test_gauss_newton_at_its_minimum_ends_after_one_try():
+    # A linear least squares whose cost carries a rounding noise of 1e-9 in
+    # every residual (as a finite-difference Jacobian's model evaluation
+    # does): Gauss-Newton must land on the closed-form solution within
+    # 1e-3 of each unknown's std and end with one cost evaluation per
+    # iteration, not by damping a step the noise refuses a dozen times.
+    from types import SimpleNamespace
+
+    from identification.campaign_fit import _gauss_newton
+
+    rng = np.random.default_rng(3)
+    a = rng.standard_normal((200, 3, 2))
+    y = np.einsum("rka,a->rk", a, [0.3, -1.2]) + 0.01 * rng.standard_normal((200, 3))
+    calls = {"cost": 0}
+
+    def evaluate(x, g, jacobian=True):
+        calls["cost"] += not jacobian
+        res = y - np.einsum("rka,a->rk", a, x) + 1e-9 * np.sin(1e9 * np.sum(x))
+        return res, [0, 1], a, None
+
+    prob = SimpleNamespace(layout=SimpleNamespace(size=2), evaluate=evaluate, priors=lambda: [])
+    group = SimpleNamespace(test="t")
+    sigma = {"t": np.full((200, 3), 0.01)}
+    robust = {"t": np.ones((200, 3))}
+    x, iterations, converged = _gauss_newton(prob, [group], np.zeros(2), sigma, robust, 12)
+    flat = a.transpose(1, 0, 2).reshape(-1, 2)
+    exact = np.linalg.lstsq(flat, y.T.reshape(-1), rcond=None)[0]
+    std = 0.01 / np.sqrt(np.diag(flat.T @ flat))
+    assert converged
+    assert np.all(np.abs(x - exact) < 1e-3 * std)
+    assert calls["cost"] == iterations
 
 
 # Cross-axis coefficients of a pendulous accelerometer, about 50 ug/g^2 each
