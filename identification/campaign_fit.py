@@ -1313,16 +1313,19 @@ def _prepared_block(blk, h_inv):
     products (rho), u = (b / s) H^-1 and the first tau."""
     n = blk.positions.size
     lags = int(min(blk.lags, blk.positions[-1]))
-    s = np.ones_like(blk.e) if blk.scale is None else blk.scale
-    grid_b = _on_grid(blk.b * s[:, :, None], blk.positions)
-    grid_r = _on_grid(blk.b / s[:, :, None], blk.positions)
-    present = _on_grid(np.ones((n, 1, 1)), blk.positions)
-    eps = blk.e / s
-    if blk.scale is not None:
+    if blk.scale is None:
+        grid_b = grid_r = _on_grid(blk.b, blk.positions)
+        eps = blk.e
+    else:
+        s = blk.scale
+        grid_b = _on_grid(blk.b * s[:, :, None], blk.positions)
+        grid_r = _on_grid(blk.b / s[:, :, None], blk.positions)
         # A scale taken from these residuals is large where they are by
         # chance, so e / s reads less than the noise; its mean square is
         # kept at e's (which it equals when s is the noise's own).
+        eps = blk.e / s
         eps = eps * np.sqrt(np.mean(blk.e**2, axis=0) / np.maximum(np.mean(eps**2, axis=0), 1e-300))
+    present = _on_grid(np.ones((n, 1, 1)), blk.positions)
     grid_e = _on_grid(eps, blk.positions)[:, :, None]
     pairs = _lag_products(present, present, lags)[:, 0, 0]  # rows t with t + l present
     pairs = np.maximum(pairs, 1.0)[:, None, None]
