@@ -268,7 +268,7 @@ def make_calibration_rig(
         true_model,
         time_step=time_step,
         with_scene_graph=options.meshcat is not None,
-        discrete_contact_approximation="kTamsi",
+        discrete_contact_approximation="kLagged",
     )
     plant = arm.plant
     command = arm_trajectory(q_start, joint_index, motion)

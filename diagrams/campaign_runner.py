@@ -36,7 +36,8 @@ from formats.truth import TRUTH_FILE, Truth, TruthJoint, write_truth
 from kinematics.lines import joint_lines_in_s0
 from kinematics.sarcos import COUNTS_PER_REVOLUTION, nominal_model, reference_counts, true_robot
 from systems.arm_plant import STANDARD_GRAVITY_M_S2, build_arm_plant
-from systems.hydraulic_servo_params import HydraulicServoParams, servo_params_for_inertia
+from systems.arm_servo_sizing import arm_loops, range_configurations, servo_params_for_arm
+from systems.hydraulic_servo_params import HydraulicServoParams
 from systems.triaxial_accelerometer import sensor_frame_rotation
 from systems.triaxial_accelerometer_params import (
     PERCUSSION_OFFSET,
@@ -185,22 +186,31 @@ def plan_tests(scenario: Scenario, model, q_start, joints=None) -> list:
 
 def servo_params_for_campaign(model, q_start, specs, time_step) -> HydraulicServoParams:
     """One servo design for the whole campaign, for a discrete plant at
-    ``time_step`` (s): each joint sized for the
-    geometric mean of the smallest and largest inertia about its axis over
-    the commanded test configurations, so its oil-column mode stays stable
-    and damped at the plant step across the campaign."""
-    arm = build_arm_plant(None, model, time_step=time_step)
-    context = arm.plant.CreateDefaultContext()
-    lo = np.full(model.n, np.inf)
-    hi = np.zeros(model.n)
+    ``time_step`` (s): each joint sized for the geometric mean of the
+    smallest and largest inertia about its axis over the commanded test
+    configurations, then checked and corrected on the coupled loop of all
+    servos and the arm (`systems.arm_servo_sizing.servo_params_for_arm`) at
+    those configurations and at `range_configurations` over the joint
+    ranges, so that every mode, the coupled oil-column modes of aligned axes
+    included, decays at the plant step wherever the arm is. A sizing that
+    cannot hold the arm is a ScenarioError saying where."""
+    plant = build_arm_plant(None, model, time_step=time_step, with_scene_graph=False).plant
+    commanded = []
     for spec in specs:
         for s in np.linspace(0.0, 1.0, 25):
             q = np.array(q_start, dtype=float)
             q[spec.joint - 1] += s * spec.motion.span_rad
-            arm.plant.SetPositions(context, q)
-            J = np.diag(arm.plant.CalcMassMatrix(context))
-            lo, hi = np.minimum(lo, J), np.maximum(hi, J)
-    return servo_params_for_inertia(np.sqrt(lo * hi), time_step=time_step, plant_first=True)
+            commanded.append(q)
+    along_tests = arm_loops(plant, commanded)
+    inertia = np.array([np.diag(loop.mass_matrix) for loop in along_tests])
+    ranges = np.asarray(model.ranges, dtype=float)
+    loops = along_tests + arm_loops(plant, range_configurations(ranges[:, 0], ranges[:, 1]))
+    try:
+        return servo_params_for_arm(
+            np.sqrt(inertia.min(axis=0) * inertia.max(axis=0)), loops, time_step
+        )
+    except ValueError as exc:
+        raise ScenarioError(f"servo sizing of {model.name}: {exc}") from None
 
 
 def campaign_truth(true_model, q_ref, percussion_offset_m, sensor_frame=None) -> Truth:

@@ -423,20 +423,28 @@ def check_joint_motion(
             continue  # the running median cannot stray further than the raw readings
         dev = np.abs(col - col[0])
         lasting = np.abs(_running_median(col, t, HELD_JOINT_MEDIAN_S) - col[0])
-        worst = None
-        if lasting.max() > max_other_joint_motion_counts:
-            worst = int(np.argmax(lasting > max_other_joint_motion_counts)), "lasting "
-        elif dev.max() > HELD_JOINT_RAW_FACTOR * max_other_joint_motion_counts:
-            worst = int(np.argmax(dev > HELD_JOINT_RAW_FACTOR * max_other_joint_motion_counts)), ""
-        if worst is not None:
-            row, what = worst
-            raise CampaignFormatError(
-                f"{table.at(row, name)}: joint {i + 1} must stay still while joint {joint} is "
-                f"tested, but it moved {int(dev[row])} counts from its first reading ({what}"
-                f"motion allowed: {max_other_joint_motion_counts} counts after a "
-                f"{HELD_JOINT_MEDIAN_S} s running median; a larger tolerance can be given as "
-                f"max_other_joint_motion_counts)"
+        limit = max_other_joint_motion_counts
+        raw_limit = HELD_JOINT_RAW_FACTOR * limit
+        if lasting.max() > limit:
+            row = int(np.argmax(lasting > limit))
+            broken = (
+                f"its {HELD_JOINT_MEDIAN_S} s running median moved {lasting[row]:.0f} counts, "
+                f"more than the {limit} counts of lasting motion allowed"
             )
+        elif dev.max() > raw_limit:
+            row = int(np.argmax(dev > raw_limit))
+            broken = (
+                f"a reading moved {int(dev[row])} counts, more than the {raw_limit:g} counts "
+                f"allowed for any one reading ({HELD_JOINT_RAW_FACTOR:g} x the {limit} counts "
+                "of lasting motion)"
+            )
+        else:
+            continue
+        raise CampaignFormatError(
+            f"{table.at(row, name)}: joint {i + 1} must stay still while joint {joint} is "
+            f"tested, but {broken}, from its first reading; a larger tolerance can be given "
+            "as max_other_joint_motion_counts"
+        )
 
 
 #: Samples a chunk's median is taken over in :func:`static_change`. Assumption:

@@ -316,6 +316,13 @@ class StaticModel:
         return self.c + np.cos(th)[..., None] * self.u - np.sin(th)[..., None] * zu
 
 
+#: A static fit whose axis std exceeds this tells no axis (assumption:
+#: 50 mrad, about the error of the dynamic test's own estimate,
+#: identification.dynamic_axis; a static test that sees gravity turn gives
+#: hundredths of a mrad). Such a test is given `untold_static_model`.
+STATIC_AXIS_UNTOLD_RAD = 0.05
+
+
 def untold_static_model(s, theta) -> StaticModel:
     """The static model of a test that tells no axis (gravity turns by too
     little about it for :func:`fit_static_model` to converge: an axis along

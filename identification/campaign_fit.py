@@ -98,6 +98,7 @@ from scipy.ndimage import maximum_filter1d
 from scipy.signal import butter, fftconvolve, sosfiltfilt
 from scipy.stats import chi2
 
+from identification.axis_direction import STATIC_AXIS_UNTOLD_RAD
 from identification.campaign_fit_warnings import fit_warnings
 from identification.chain_model import acceleration_terms, accelerations_at, chain_poses
 from identification.dequantize import dequantized_window_means, quantisation_std
@@ -1641,13 +1642,6 @@ def _result(prob, x, cov, crlb, groups, inflation):
         count_offset_std={j: std_of(f"dq{j}") for j in prob.joints},
         **out,
     )
-
-
-#: A per-joint static fit whose axis std exceeds this tells no axis to start
-#: from (assumption: 50 mrad, about the error of the dynamic test's own
-#: estimate, identification.dynamic_axis; a static test that sees gravity
-#: turn gives hundredths of a mrad).
-STATIC_AXIS_UNTOLD_RAD = 0.05
 
 
 def starting_values(campaign, estimates):

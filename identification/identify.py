@@ -33,6 +33,7 @@ from scipy.optimize import minimize_scalar
 
 from formats.campaign_errors import CampaignWarning
 from identification.axis_direction import (
+    STATIC_AXIS_UNTOLD_RAD,
     AxisFit,
     GravityPredictor,
     StaticModel,
@@ -243,13 +244,24 @@ def _static_fits(campaign, joint, options):
     windows = still_windows_of_test(campaign, static, options.windows)
     s = np.array([w.specific_force for w in windows])
     th = np.array([w.angle for w in windows])
+    # A static fit that does not converge and one that converges to an axis
+    # std of tens of mrad or more say the same: gravity hardly turns about
+    # this axis. Which of the two happens depends on the last bits of the
+    # arithmetic, so both are handled alike.
     try:
         model = fit_static_model(s, th)
+        why = (
+            f"its axis std is {model.std_rad:.3g} rad"
+            if model.std_rad > STATIC_AXIS_UNTOLD_RAD
+            else None
+        )
     except RuntimeError as exc:
+        why = str(exc)
+    if why is not None:
         model = untold_static_model(s, th)
         turn = float(np.ptp(s, axis=0).max())
         warnings.warn(
-            f"{static.name}: the static test tells no axis of joint {joint} ({exc}; its "
+            f"{static.name}: the static test tells no axis of joint {joint} ({why}; its "
             f"still windows' readings span {1e3 * turn:.3g} mm/s^2 at most: is the axis "
             f"along gravity?); the per-joint methods give it no direction (std pi rad), "
             f"the campaign method takes it from the dynamic test",

@@ -92,37 +92,90 @@ def coupled_loop_matrix(
 ) -> np.ndarray:
     """Transition matrix of the sampled loop servo + rigid inertia, one joint.
 
-    State z = [x_v, P, q, v]; regulation about zero (u = -Kp q - Kd v), no
-    saturation, no gravity.  The servo is discretised exactly; the joint
-    (inertia J, kg m^2) advances like a discrete MultibodyPlant, semi-implicit
-    Euler with the torque of the servo's current state: v+ = v + h Dm P / J,
-    q+ = q + h v+.  Which plant state the servo's update sees depends on the
-    plant's output-port sampling (measured with drake 1.51 on a pendulum):
-
-    - ``plant_first=True``: the state after the plant's step (MultibodyPlant
-      with ``use_sampled_output_ports=True``, Drake's default);
-    - ``plant_first=False``: the state before it (unsampled output ports),
-      one step more delay, the less damped of the two.
+    State z = [x_v, P, q, v]; regulation about zero, no saturation, no
+    gravity, no damping: `arm_loop_matrix` for the one joint ``joint``
+    (0-based) alone on an inertia J (kg m^2), time step h (s).
     """
     a = params.arrays()
     one = HydraulicServoParams(**{k: [float(v[joint])] for k, v in a.items()})
-    A, B, C = continuous_servo_matrices(one)
-    Ad, Bd = discretize_zoh(A, B, time_step)
-    Kp, Kd = a["proportional_gain"][joint], a["derivative_gain"][joint]
-    h = time_step
-    Bu, Bq, Bv = Bd[:, 0], Bd[:, 1], Bd[:, 2]
-    plant = np.zeros((2, 4))
-    plant[1] = np.array([0.0, h * C[0, 1] / inertia, 0.0, 1.0])  # v+
-    plant[0] = np.array([0.0, 0.0, 1.0, 0.0]) + h * plant[1]  # q+
-    feed = np.outer(-Kp * Bu + Bq, [1, 0]) + np.outer(-Kd * Bu + Bv, [0, 1])
-    M = np.zeros((4, 4))
-    M[2:] = plant
+    return arm_loop_matrix(one, [[float(inertia)]], time_step, plant_first=plant_first)
+
+
+def arm_loop_matrix(
+    params: HydraulicServoParams,
+    mass_matrix,
+    time_step: float,
+    *,
+    gravity_stiffness=None,
+    damping=None,
+    plant_first: bool = True,
+) -> np.ndarray:
+    """Transition matrix of the sampled closed loop of n servos and the arm.
+
+    The loop linearised about a configuration at rest, regulating about it
+    (u = -Kp q - Kd v, no saturation). State z = [x_v (n); P (n, Pa);
+    q (n, rad); v (n, rad/s)], z[k+1] = T z[k].  The servo is discretised
+    exactly (zero-order hold); the arm advances like a discrete
+    MultibodyPlant with the torque of the servo's current state: joint
+    damping implicit, gravity and actuation explicit,
+
+        (M + h D) v+ = M v + h (Dm P + G q),   q+ = q + h v+,
+
+    with M the mass matrix (n, n; kg m^2) at that configuration, G the
+    gravity stiffness d tau_g / dq (n, n; N m/rad) and D the joint damping
+    (n,; N m s/rad).  Which plant state the servo's update sees depends on
+    the plant's discretisation:
+
+    - ``plant_first=True``: the state after the plant's step.  This is a
+      MultibodyPlant with the SAP solver (``kLagged``, the rig's), checked
+      against a finite-difference linearisation of Drake's step by
+      tests/test_servo_arm_loop.py;
+    - ``plant_first=False``: the state before it, one step more delay, the
+      less damped of the two.
+
+    Returns T, shape (4n, 4n).
+    """
+    a = params.arrays()
+    n = params.num_joints
+    h = float(time_step)
+    M = np.asarray(mass_matrix, dtype=float).reshape(n, n)
+    G = np.zeros((n, n)) if gravity_stiffness is None else np.asarray(gravity_stiffness, float)
+    D = np.zeros(n) if damping is None else np.broadcast_to(np.asarray(damping, float), (n,))
+    A, B, C = continuous_servo_matrices(params)
+    Ad, Bd = discretize_zoh(A, B, h)
+    Bu, Bq, Bv = Bd[:, :n], Bd[:, n : 2 * n], Bd[:, 2 * n :]
+    Kp, Kd = np.diag(a["proportional_gain"]), np.diag(a["derivative_gain"])
+    solve = np.linalg.inv(M + h * np.diag(D))
+    # Rows v+ and q+ as functions of z = [servo (2n); q; v].
+    v_next = np.hstack([h * solve @ C, h * solve @ G, solve @ M])
+    q_next = np.hstack([np.zeros((n, 2 * n)), np.eye(n), np.zeros((n, n))]) + h * v_next
+    plant = np.vstack([q_next, v_next])
+    feed = np.hstack([-Bu @ Kp + Bq, -Bu @ Kd + Bv])  # the servo's input from [q; v]
+    T = np.zeros((4 * n, 4 * n))
+    T[2 * n :] = plant
     if plant_first:
-        M[:2] = np.hstack([Ad, np.zeros((2, 2))]) + feed @ plant
+        T[: 2 * n] = np.hstack([Ad, np.zeros((2 * n, 2 * n))]) + feed @ plant
     else:
-        M[:2, :2] = Ad
-        M[:2, 2:] = feed
-    return M
+        T[: 2 * n, : 2 * n] = Ad
+        T[: 2 * n, 2 * n :] = feed
+    return T
+
+
+def arm_loop_decay_rate(params: HydraulicServoParams, mass_matrix, time_step: float, **kw):
+    """Slowest decay rate -log|z|/h (1/s) of `arm_loop_matrix` (keywords
+    passed on), that mode's joint-rate share |v_i| sqrt(M_ii), scaled to a
+    largest share of 1 (n,), and its frequency |arg z| / (2 pi h) (Hz).
+    A negative rate: the sampled loop is unstable."""
+    T = arm_loop_matrix(params, mass_matrix, time_step, **kw)
+    z, vectors = np.linalg.eig(T)
+    i = int(np.argmax(np.abs(z)))
+    n = params.num_joints
+    share = np.abs(vectors[3 * n :, i]) * np.sqrt(np.diag(np.asarray(mass_matrix, float)))
+    return (
+        float(-np.log(np.abs(z[i])) / time_step),
+        share / max(share.max(), 1e-300),
+        float(abs(np.angle(z[i])) / (2 * np.pi * time_step)),
+    )
 
 
 def coupled_loop_poles(

@@ -205,8 +205,8 @@ def test_other_joint_moving(folder):
         r"joint1_dynamic\.joints\.csv",
         r"line 40, column 3 \('q2'\)",
         r"joint 2 must stay still",
-        r"moved 51 counts",
-        r"allowed: 50",
+        r"its 0.1 s running median moved 51 counts, more than the 50 counts of lasting "
+        r"motion allowed",
     )
 
 
@@ -228,7 +228,10 @@ def test_other_joint_ringing_is_tolerated_but_a_jump_is_not(folder):
     read_campaign(path)
     _edit_line(f, 80, lambda line: ",".join(line.split(",")[:2] + ["1501"] + line.split(",")[3:]))
     _raises(
-        path, r"joint1_dynamic\.joints\.csv", r"line 80, column 3 \('q2'\)", r"moved 501 counts"
+        path,
+        r"joint1_dynamic\.joints\.csv",
+        r"line 80, column 3 \('q2'\)",
+        r"a reading moved 501 counts, more than the 500 counts allowed for any one reading",
     )
 
 

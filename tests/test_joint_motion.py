@@ -2,29 +2,58 @@
 
 import numpy as np
 
-from identification.joint_motion import smooth_joint_angle
+from identification.joint_motion import JointMotion, smooth_joint_angle
+
+EPS = np.finfo(float).eps
 
 
-def test_motion_between_samples_is_the_smoothed_polynomials():
-    # theta = c t^5 (rad): a Savitzky-Golay filter of order 5 reproduces it
-    # and its derivatives exactly, so any error left is the interpolation's.
-    # Midway between samples h apart a straight line would be off by
-    # h^2 / 8 of the second derivative: 15 c t h^2 for alpha = 20 c t^3,
-    # about 1e-6 rad/s^2 here.
-    h, c = 1e-3, 0.05
+def _quintic(t, c=0.05):
+    """theta = c t^5 (rad) and its first four derivatives."""
+    return c * t**5, 5 * c * t**4, 20 * c * t**3, 60 * c * t**2, 120 * c * t
+
+
+def test_motion_between_samples_follows_the_samples():
+    # Exact samples of theta = c t^5 and its rates: what is left between
+    # samples is the cubic spline's own error, at most (5/384) h^4 times the
+    # largest fourth derivative (de Boor, A Practical Guide to Splines, for a
+    # complete cubic spline; not-a-knot ends, far from them), plus the
+    # rounding of a few flops on values of at most max|f|. A straight line
+    # between samples h apart is off by h^2 / 8 of the second derivative
+    # midway: 15 c t h^2 for alpha.
+    h = 1e-3
     t = np.arange(0.0, 2.0 + h / 2, h)
-    motion = smooth_joint_angle(t, c * t**5, window_s=0.05, polyorder=5)
+    theta, omega, alpha, _, snap = _quintic(t)
+    motion = JointMotion(t=t, theta=theta, omega=omega, alpha=alpha, rough=np.zeros(t.size, bool))
     mid = t[200:-200] + 0.5 * h
-    theta, omega, alpha = motion.at(mid)
-    np.testing.assert_allclose(theta, c * mid**5, rtol=0, atol=1e-10)
-    np.testing.assert_allclose(omega, 5 * c * mid**4, rtol=0, atol=1e-9)
-    # alpha keeps the filter's own rounding (about 1e-7 rad/s^2 at the
-    # samples themselves) and adds nothing between them.
-    at_samples = np.max(np.abs(motion.alpha[200:-200] - 20 * c * t[200:-200] ** 3))
-    between = np.max(np.abs(alpha - 20 * c * mid**3))
-    assert between <= 1.01 * at_samples + 1e-10, (between, at_samples)
-    linear = np.interp(mid, motion.t, motion.alpha)
-    assert np.max(np.abs(linear - 20 * c * mid**3)) > 5 * between
+    got = motion.at(mid)
+    want = _quintic(mid)
+    fourth = (snap, np.full(t.size, 120 * 0.05), np.zeros(t.size))  # of theta, omega, alpha
+    for g, w, f4, f in zip(got, want[:3], fourth, (theta, omega, alpha)):
+        bound = 5 / 384 * h**4 * np.max(np.abs(f4)) + 64 * EPS * np.max(np.abs(f))
+        assert np.max(np.abs(g - w)) <= bound
+    linear = np.interp(mid, t, alpha)
+    np.testing.assert_allclose(linear - want[2], 15 * 0.05 * mid * h**2, rtol=1e-3)
+
+
+def test_smoothing_reproduces_a_quintic_at_its_samples():
+    # A Savitzky-Golay filter of order 5 reproduces a quintic and its
+    # derivatives exactly but for rounding. Its coefficients come from a
+    # least-squares solve on the window's Vandermonde matrix V, so they carry
+    # a relative error of up to cond(V) eps, and an output of derivative k
+    # up to cond(V) eps sum|c_k| max|theta|: a bound for any machine.
+    from scipy.signal import savgol_coeffs
+
+    h = 1e-3
+    t = np.arange(0.0, 2.0 + h / 2, h)
+    theta = _quintic(t)
+    motion = smooth_joint_angle(t, theta[0], window_s=0.05, polyorder=5)
+    n = 51  # the window in samples: 0.05 s at 1 ms, odd
+    V = np.vander(np.arange(-(n // 2), n // 2 + 1.0), 6, increasing=True)
+    inner = slice(200, -200)
+    for k, got in enumerate((motion.theta, motion.omega, motion.alpha)):
+        c = savgol_coeffs(n, 5, deriv=k, delta=h, use="dot")
+        bound = np.linalg.cond(V) * EPS * np.abs(c).sum() * np.max(np.abs(theta[0]))
+        assert np.max(np.abs(got[inner] - theta[k][inner])) <= bound, k
 
 
 def test_motion_outside_the_record_holds_its_end_values():

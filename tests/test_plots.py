@@ -261,9 +261,11 @@ def test_trajectory_is_the_double_integration_estimate(cosine):
         d = plots.reconstructed_trajectory(cam, e)
         # Same steps as the estimator: its centre is the circle's centre.
         np.testing.assert_allclose(d.identified_centre, d.circle_centre, rtol=0, atol=1e-9)
-        np.testing.assert_allclose(d.basis, tangent_basis(e.direction))
+        # Unit vectors and points within 1 m: equal but for a few roundings
+        # of order eps (an entry may be a rounding-level zero of either sign).
+        np.testing.assert_allclose(d.basis, tangent_basis(e.direction), rtol=0, atol=1e-12)
         tj = cam.truth.joint(e.joint)
-        np.testing.assert_allclose(d.truth_centre, d.basis.T @ tj.axis_point)
+        np.testing.assert_allclose(d.truth_centre, d.basis.T @ tj.axis_point, rtol=0, atol=1e-12)
         assert d.path.shape == (len(d.t), 2)
         # One cycle of eq. 11 from rest: starts and ends near the S0 origin.
         assert np.linalg.norm(d.path[0]) < 1e-3

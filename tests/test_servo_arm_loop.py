@@ -1,0 +1,137 @@
+"""The coupled closed loop of all servos and the arm: the linear model
+against Drake's own plant step, and the campaign's servo design stable with
+margin over the joint ranges, aligned axes and long handles included."""
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
+
+from diagrams.campaign_runner import (
+    held_configuration,
+    plan_tests,
+    scenario_reference_counts,
+    scenario_true_model,
+    servo_params_for_campaign,
+)
+from diagrams.scenario import load_scenario, with_overrides
+from systems.arm_plant import build_arm_plant
+from systems.arm_servo_sizing import arm_loops
+from systems.hydraulic_servo import HydraulicServo, arm_loop_matrix
+
+DT = 1e-3
+# The design margin of systems.arm_servo_sizing.ArmLoopMargin is 2 1/s at the
+# configurations it checks; at configurations it never saw, every mode must
+# still decay at half of it.
+CHECKED_DECAY_PER_S = 1.0
+
+
+def _campaign_servo(handle_length_m):
+    scenario = with_overrides(load_scenario("default"), handle_length_m=handle_length_m)
+    model = scenario_true_model(scenario)
+    q_start = held_configuration(scenario, model, scenario_reference_counts(scenario, model))
+    specs = plan_tests(scenario, model, q_start, None)
+    return model, q_start, servo_params_for_campaign(model, q_start, specs, DT)
+
+
+def _drake_step_jacobian(model, params, q):
+    """Finite-difference Jacobian of one step of Drake's discrete plant (SAP,
+    as in the rig) and the servo, at rest at q with the servo's pressure
+    holding gravity, in the state order [x_v; P; q; v]."""
+    builder = DiagramBuilder()
+    arm = build_arm_plant(
+        builder,
+        model,
+        time_step=DT,
+        with_scene_graph=False,
+        discrete_contact_approximation="kLagged",
+    )
+    servo = builder.AddSystem(HydraulicServo(params=params, time_step=DT))
+    builder.Connect(arm.plant.get_state_output_port(), servo.measured_state_input)
+    builder.Connect(servo.torque_output, arm.plant.get_actuation_input_port())
+    source = builder.AddSystem(ConstantVectorSource(np.concatenate([q, np.zeros(model.n)])))
+    builder.Connect(source.get_output_port(), servo.desired_state_input)
+    diagram = builder.Build()
+    base = diagram.CreateDefaultContext()
+    plant_context = arm.plant.GetMyMutableContextFromRoot(base)
+    arm.plant.SetPositions(plant_context, q)
+    servo.set_holding_torque(base, -arm.plant.CalcGravityGeneralizedForces(plant_context))
+    n = model.n
+    servo_state = servo._lin.GetMyContextFromRoot(base).get_discrete_state_vector()
+    x0 = np.concatenate([servo_state.CopyToVector(), q, np.zeros(n)])
+    # Steps: a part in 1e6 of each state's scale (stroke, Pa, rad, rad/s).
+    scale = np.concatenate([np.full(n, 1.0), np.abs(x0[n : 2 * n]) + 1e3, np.ones(2 * n)])
+
+    def step(x):
+        context = base.Clone()
+        servo._lin.GetMyMutableContextFromRoot(context).SetDiscreteState(x[: 2 * n])
+        pc = arm.plant.GetMyMutableContextFromRoot(context)
+        arm.plant.SetPositions(pc, x[2 * n : 3 * n])
+        arm.plant.SetVelocities(pc, x[3 * n :])
+        simulator = Simulator(diagram, context)
+        simulator.AdvanceTo(DT)
+        after = servo._lin.GetMyContextFromRoot(context).get_discrete_state_vector()
+        return np.concatenate(
+            [after.CopyToVector(), arm.plant.GetPositions(pc), arm.plant.GetVelocities(pc)]
+        )
+
+    J = np.empty((4 * n, 4 * n))
+    for i in range(4 * n):
+        dx = np.zeros(4 * n)
+        dx[i] = 1e-6 * scale[i]
+        J[:, i] = (step(x0 + dx) - step(x0 - dx)) / (2 * dx[i])
+    return J, scale
+
+
+@pytest.mark.parametrize("q2_deg", [30.0, 0.0])
+def test_loop_model_is_drakes_plant_step(q2_deg):
+    """arm_loop_matrix against Drake's step, away from and at the aligned
+    axes of joints 1 and 3 (q2 = 0), gravity and damping included."""
+    model, q_start, params = _campaign_servo(0.5)
+    q = q_start.copy()
+    q[1] = np.radians(q2_deg)
+    J, scale = _drake_step_jacobian(model, params, q)
+    (loop,) = arm_loops(build_arm_plant(None, model, time_step=DT).plant, [q])
+    T = arm_loop_matrix(
+        params,
+        loop.mass_matrix,
+        DT,
+        gravity_stiffness=loop.gravity_stiffness,
+        damping=loop.damping,
+    )
+    # In the states' own scales, entries are O(1) or less; central
+    # differences of a smooth step at steps of 1e-6 are good to about 1e-6.
+    S = np.diag(scale)
+    Si = np.diag(1.0 / scale)
+    err = np.abs(Si @ (J - T) @ S)
+    assert err.max() < 1e-5 * max(1.0, np.abs(Si @ T @ S).max())
+    rho_model = np.abs(np.linalg.eigvals(T)).max()
+    rho_drake = np.abs(np.linalg.eigvals(Si @ J @ S)).max()
+    assert abs(rho_model - rho_drake) < 1e-4
+
+
+@pytest.mark.parametrize("handle_length_m", [0.3, 0.5, 0.7, 1.0])
+def test_campaign_servo_is_stable_over_the_joint_ranges(handle_length_m):
+    """1,200 configurations the sizing did not see (random within the
+    ranges; a third of them with q2 = 0, q4 = 0 or q6 = 0, where axes line
+    up): every mode of the sampled loop decays at CHECKED_DECAY_PER_S."""
+    model, _, params = _campaign_servo(handle_length_m)
+    rng = np.random.default_rng(20)
+    ranges = np.asarray(model.ranges)
+    Q = rng.uniform(ranges[:, 0], ranges[:, 1], size=(1200, model.n))
+    for k, joint in enumerate((1, 3, 5)):
+        Q[k::9, joint] = 0.0
+    plant = build_arm_plant(None, model, time_step=DT).plant
+    bound = np.exp(-CHECKED_DECAY_PER_S * DT)
+    worst = 0.0
+    for loop in arm_loops(plant, Q):
+        T = arm_loop_matrix(
+            params,
+            loop.mass_matrix,
+            DT,
+            gravity_stiffness=loop.gravity_stiffness,
+            damping=loop.damping,
+        )
+        worst = max(worst, np.abs(np.linalg.eigvals(T)).max())
+    assert worst <= bound, f"spectral radius {worst} > {bound}"
