@@ -1,7 +1,7 @@
 """End-point accuracy of the calibrated arm for each centre-of-rotation
 method, beside the nominal model and the paper's estimate.
 
-    python benchmarks/endpoint_accuracy.py [CAMPAIGN_DIR] [--scenario default] [--seed 0]
+    python -m benchmarks.endpoint_accuracy [CAMPAIGN_DIR] [--scenario default] [--seed 0]
 
 Without CAMPAIGN_DIR the scenario is simulated into a temporary folder first.
 Prints, per method, the end-point position error (mm) and orientation error
@@ -21,13 +21,11 @@ import sys
 import tempfile
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-from identification.calibrate import calibrate, truth_model  # noqa: E402
-from identification.identify import METHODS  # noqa: E402
-from identification.validation import validate  # noqa: E402
+from triadcal.identification.calibrate import calibrate, truth_model
+from triadcal.identification.identify import METHODS
+from triadcal.identification.validation import validate
 
 PAPER_ENDPOINT_ERROR_MM = 15.0  # Canepa et al., Section 6
 
@@ -61,8 +59,8 @@ def main() -> int:
     tmp = None
     folder = args.campaign
     if folder is None:
-        from diagrams.campaign_runner import run_campaign
-        from diagrams.scenario import load_scenario, with_overrides
+        from triadcal.diagrams.campaign_runner import run_campaign
+        from triadcal.diagrams.scenario import load_scenario, with_overrides
 
         tmp = tempfile.mkdtemp(prefix="triadcal-endpoint-")
         folder = os.path.join(tmp, "campaign")

@@ -2,8 +2,8 @@
 
 Usage::
 
-    python benchmarks/identification_accuracy.py CAMPAIGN_DIR
-    python benchmarks/identification_accuracy.py --synthetic OUT_DIR   # closed-form campaign
+    python -m benchmarks.identification_accuracy CAMPAIGN_DIR
+    python -m benchmarks.identification_accuracy --synthetic OUT_DIR   # closed-form campaign
 
 Prints one table, per joint and method (the whole-campaign fit
 ``campaign`` and the per-joint ``direct`` and paper's methods): the axis
@@ -18,23 +18,22 @@ paper, with no lag ("-nolag").
 from __future__ import annotations
 
 import argparse
-import os
-import sys
 import time
 
 import numpy as np
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-
-from formats.campaign import EXACT_PRECISION, read_campaign, write_campaign  # noqa: E402
-from identification.identify import METHODS, IdentifyOptions, identify_campaign  # noqa: E402
-from identification.triad_calibration import corrected_campaign, triad_correction_from_campaign  # noqa: E402
-from kinematics.transforms import angle_between  # noqa: E402
+from triadcal.formats.campaign import EXACT_PRECISION, read_campaign, write_campaign
+from triadcal.identification.identify import METHODS, IdentifyOptions, identify_campaign
+from triadcal.identification.triad_calibration import (
+    corrected_campaign,
+    triad_correction_from_campaign,
+)
+from triadcal.kinematics.transforms import angle_between
 
 
 def write_synthetic(folder, seed=0, steps=60, force=False):
     """A 7-joint closed-form campaign (QA700-like white noise, eq. 11 motion)."""
-    from identification.synthetic import SyntheticProtocol, synthetic_campaign
+    from triadcal.identification.synthetic import SyntheticProtocol, synthetic_campaign
 
     rng = np.random.default_rng(seed)
     g = 9.80665
@@ -121,10 +120,17 @@ def main(argv=None):
                 cp = f"{1e3 * np.sqrt(np.trace(fit.point_crlb[e.joint])):>7.4f}"
             else:
                 ca = cp = f"{'-':>7}"
+            if e.std_withheld:  # the per-joint methods report no std
+                astd = aratio = pstd = pratio = f"{'n/a':>7}"
+            else:
+                astd = f"{1e3 * e.direction_std_rad:>7.4f}"
+                aratio = f"{ea / e.direction_std_rad:>7.2f}"
+                pstd = f"{1e3 * e.point_std_m:>7.4f}"
+                pratio = f"{ep / e.point_std_m:>7.2f}"
             print(
-                f"{e.joint:>5} {label:>24} {1e3 * ea:>9.4f} {1e3 * e.direction_std_rad:>7.4f}"
-                f" {ea / e.direction_std_rad:>7.2f} {ca} {1e3 * ep:>9.4f}"
-                f" {1e3 * e.point_std_m:>7.4f} {ep / e.point_std_m:>7.2f} {cp}"
+                f"{e.joint:>5} {label:>24} {1e3 * ea:>9.4f} {astd}"
+                f" {aratio} {ca} {1e3 * ep:>9.4f}"
+                f" {pstd} {pratio} {cp}"
                 f" {1e3 * e.centre.delay_s:>6.2f} {e.wall_time_s:>7.3f}"
             )
         summary.append((label, axis_err, point_err, wall))

@@ -3,7 +3,7 @@ shipped Sarcos-like one.
 
 Usage::
 
-    python benchmarks/other_arms.py OUT_DIR [--trials N] [--arms parallel-234,vertical-1] [--reuse]
+    python -m benchmarks.other_arms OUT_DIR [--trials N] [--arms parallel-234,vertical-1] [--reuse]
 
 Two 7-joint arms of standard DH tables (``ARMS``), each simulated with the
 ``default`` scenario's rig (QA700 triad instance, deflecting held joints):
@@ -15,7 +15,7 @@ Two 7-joint arms of standard DH tables (``ARMS``), each simulated with the
   dynamic test alone.
 
 Trial k draws its true robot from the nominal table with seed k
-(``kinematics.sarcos.true_robot``'s DH errors), the triad instance k and the
+(``triadcal.kinematics.sarcos.true_robot``'s DH errors), the triad instance k and the
 noise seed k; it is identified (``triadcal identify`` with the arm's nominal
 model) and compared with its truth. Prints per arm the RMS axis and point
 errors, the RMS of error / reported std (over all lines and per joint), the
@@ -29,19 +29,16 @@ import argparse
 import dataclasses
 import math
 import os
-import sys
 import time
 
 import numpy as np
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-
-from diagrams.campaign_runner import run_campaign  # noqa: E402
-from diagrams.scenario import load_scenario  # noqa: E402
-from formats.dh_model import save_model  # noqa: E402
-from identification.calibrate import calibrate  # noqa: E402
-from kinematics.sarcos import nominal_model, true_robot  # noqa: E402
-from systems.triaxial_accelerometer_params import TriadPreset  # noqa: E402
+from triadcal.diagrams.campaign_runner import run_campaign
+from triadcal.diagrams.scenario import load_scenario
+from triadcal.formats.dh_model import save_model
+from triadcal.identification.calibrate import calibrate
+from triadcal.kinematics.sarcos import nominal_model, true_robot
+from triadcal.systems.triaxial_accelerometer_params import TriadPreset
 
 DEG = math.pi / 180.0
 

@@ -1,6 +1,6 @@
 """The plan's predicted accuracy against a Monte Carlo of the identification.
 
-    python benchmarks/plan_accuracy.py [--trials 200] [--noise 0.005] [--method direct]
+    python -m benchmarks.plan_accuracy [--trials 200] [--noise 0.005] [--method direct]
 
 Closed-form synthetic campaigns (identification/synthetic.py) of one joint
 with seeded white noise, the short protocol of tests/test_plan_accuracy.py
@@ -11,24 +11,21 @@ the identification's own mean reported standard deviations.
 """
 
 import argparse
-import os
 import sys
 import time
 
 import numpy as np
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-
-from formats.campaign import Campaign  # noqa: E402
-from identification.identify import identify_joint  # noqa: E402
-from identification.plan_accuracy import (  # noqa: E402
+from triadcal.formats.campaign import Campaign
+from triadcal.identification.identify import identify_joint
+from triadcal.identification.plan_accuracy import (
     DynamicMotion,
     JointGeometry,
     StillWindows,
     dynamic_fit_samples,
     predict_joint_accuracy,
 )
-from identification.synthetic import (  # noqa: E402
+from triadcal.identification.synthetic import (
     SyntheticProtocol,
     cosine_move,
     synthetic_campaign,
@@ -94,8 +91,8 @@ def main() -> int:
         true = truth.joint(1)
         axis.append(np.linalg.norm(np.cross(est.direction, true.axis_direction)))
         point.append(np.linalg.norm(est.point - true.axis_point))
-        axis_std.append(est.direction_std_rad)
-        point_std.append(est.point_std_m)
+        axis_std.append(est.static_model.std_rad)  # the fit's own (withheld as reported)
+        point_std.append(np.sqrt(np.trace(est.point_cov)))  # the fit's own (withheld)
     wall = time.perf_counter() - start
     rms = lambda x: float(np.sqrt(np.mean(np.square(x))))  # noqa: E731
     print(

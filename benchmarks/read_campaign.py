@@ -1,9 +1,9 @@
 """Read a campaign folder and print the read time and the peak memory.
 
-    python benchmarks/read_campaign.py CAMPAIGN [--repeat N]
+    python -m benchmarks.read_campaign CAMPAIGN [--repeat N]
 
 Prints the data files' total size and rows, the wall and CPU time of
-``formats.campaign.read_campaign`` for each repetition with their medians,
+``triadcal.formats.campaign.read_campaign`` for each repetition with their medians,
 the peak resident memory the first read added to the process
 (``resource.getrusage``'s ru_maxrss before and after it; pyarrow's buffers
 are outside Python's allocator, so tracemalloc would not see them) in MiB and
@@ -21,9 +21,7 @@ import sys
 import time
 import warnings
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-
-from formats.campaign import read_campaign  # noqa: E402
+from triadcal.formats.campaign import read_campaign
 
 
 def _maxrss_mib() -> float:

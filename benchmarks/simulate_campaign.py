@@ -2,7 +2,7 @@
 real-time factor per test, per kind of test (static, dynamic: simulated s
 over the tests' own wall s, i.e. per core) and overall.
 
-    python benchmarks/simulate_campaign.py [--scenario default] [--jobs N] [--out DIR]
+    python -m benchmarks.simulate_campaign [--scenario default] [--jobs N] [--out DIR]
 
 Target (the project's issue on the rig speed): the whole ``default``
 campaign (7 joints x 2 tests, about 4,100 simulated s) in at most 60 s wall
@@ -17,10 +17,8 @@ import sys
 import tempfile
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-
-from diagrams.campaign_runner import run_campaign  # noqa: E402
-from diagrams.scenario import load_scenario, with_overrides  # noqa: E402
+from triadcal.diagrams.campaign_runner import run_campaign
+from triadcal.diagrams.scenario import load_scenario, with_overrides
 
 
 def _load() -> str:

@@ -6,7 +6,7 @@ count and prints trials per minute, the speed-up, the machine's load
 average before and after, and whether both runs gave the same rows apart
 from the wall times.
 
-    python benchmarks/study_throughput.py [--trials 6] [--workers 1,2] [--scenario quick]
+    python -m benchmarks.study_throughput [--trials 6] [--workers 1,2] [--scenario quick]
 """
 
 import argparse
@@ -16,12 +16,10 @@ import shutil
 import sys
 import tempfile
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+import pyarrow.parquet as pq
 
-import pyarrow.parquet as pq  # noqa: E402
-
-from triadcal.study import run_study  # noqa: E402
-from triadcal.study_spec import StudySpec  # noqa: E402
+from triadcal.study import run_study
+from triadcal.study_spec import StudySpec
 
 
 def _rows(folder):

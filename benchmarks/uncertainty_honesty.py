@@ -2,11 +2,11 @@
 
 Usage::
 
-    python benchmarks/uncertainty_honesty.py --synthetic 100        # closed-form trials
-    python benchmarks/uncertainty_honesty.py --synthetic 100 --parallel  # joints 2-4 parallel
-    python benchmarks/uncertainty_honesty.py --synthetic 100 --parallel --joints 6
-    python benchmarks/uncertainty_honesty.py --study STUDY_DIR      # a triadcal study
-    python benchmarks/uncertainty_honesty.py --campaigns STUDY_DIR/campaigns  # identified again
+    python -m benchmarks.uncertainty_honesty --synthetic 100        # closed-form trials
+    python -m benchmarks.uncertainty_honesty --synthetic 100 --parallel  # joints 2-4 parallel
+    python -m benchmarks.uncertainty_honesty --synthetic 100 --parallel --joints 6
+    python -m benchmarks.uncertainty_honesty --study STUDY_DIR      # a triadcal study
+    python -m benchmarks.uncertainty_honesty --campaigns STUDY_DIR/campaigns  # identified again
 
 ``--synthetic N`` runs N closed-form campaigns (identification/synthetic_triad.py:
 rigid rotation about one line at a time, no simulator) of four (``--joints``) random joint
@@ -32,18 +32,15 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 import time
 
 import numpy as np
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-
-from formats.campaign import Campaign  # noqa: E402
-from identification.identify import identify_campaign  # noqa: E402
-from identification.synthetic import SyntheticProtocol  # noqa: E402
-from identification.synthetic_triad import distorted_campaign  # noqa: E402
-from kinematics.transforms import angle_between  # noqa: E402
+from triadcal.formats.campaign import Campaign
+from triadcal.identification.identify import identify_campaign
+from triadcal.identification.synthetic import SyntheticProtocol
+from triadcal.identification.synthetic_triad import distorted_campaign
+from triadcal.kinematics.transforms import angle_between
 
 G = 9.80665
 PROTOCOL = SyntheticProtocol(
@@ -125,6 +122,16 @@ def _rms(values):
     return float(np.sqrt(np.mean(v * v)))
 
 
+def _ratio_text(value) -> str:
+    return f"{value:.2f}" if np.isfinite(value) else "n/a"
+
+
+def _rms_finite(values):
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    return _rms(v) if v.size else float("nan")
+
+
 def from_study(folder):
     """RMS error / std per method over a study's trials and joints, per joint
     too, and the RMS errors themselves (axis mrad, point mm, end point mm)."""
@@ -140,7 +147,7 @@ def from_study(folder):
             col = {k: np.asarray(table[f"{k}_j{j}"], dtype=float)[rows] for k in _STUDY_COLUMNS}
             a = col["axis_error_mrad"] / col["axis_std_mrad"]
             p = col["point_error_mm"] / col["point_std_mm"]
-            per_joint.append((j, _rms(a[np.isfinite(a)]), _rms(p[np.isfinite(p)])))
+            per_joint.append((j, _rms_finite(a), _rms_finite(p)))
             ra += list(a)
             rp += list(p)
             ea += list(col["axis_error_mrad"])
@@ -151,15 +158,17 @@ def from_study(folder):
         ep = [v for v in ep if np.isfinite(v)]
         end = np.asarray(table["endpoint_rms_mm"], dtype=float)[rows]
         end = end[np.isfinite(end)]
+        axes = f"{_rms(ra):.3f}" if ra else "withheld"
+        points = f"{_rms(rp):.3f}" if rp else "withheld"
         print(
-            f"{method:>20}: {int(rows.sum())} trials, {len(ra)} joints, RMS error/std "
-            f"axes {_rms(ra):.3f}, points {_rms(rp):.3f}; RMS error axes {_rms(ea):.4f} mrad, "
+            f"{method:>20}: {int(rows.sum())} trials, {len(ea)} joints, RMS error/std "
+            f"axes {axes}, points {points}; RMS error axes {_rms(ea):.4f} mrad, "
             f"points {_rms(ep):.4f} mm; end point RMS {np.mean(end):.4f} mm (mean over "
             f"{end.size} trials)"
         )
         print(
             "    per joint error/std (axis, point): "
-            + ", ".join(f"{j}: {a:.2f} {p:.2f}" for j, a, p in per_joint)
+            + ", ".join(f"{j}: {_ratio_text(a)} {_ratio_text(p)}" for j, a, p in per_joint)
         )
 
 
@@ -171,8 +180,8 @@ def _identify_again(folder):
     m, point std m), end point RMS mm or nan, warnings) of one simulated
     campaign identified with the current default method; None where the
     reader refuses it."""
-    from formats.campaign_errors import CampaignFormatError
-    from identification.calibrate import calibrate
+    from triadcal.formats.campaign_errors import CampaignFormatError
+    from triadcal.identification.calibrate import calibrate
 
     try:
         result = calibrate(folder)

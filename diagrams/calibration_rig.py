@@ -32,7 +32,7 @@ the RandomSource inputs, seeded once per run with ``SetRandomContext``.
 Timing: encoder samples are stamped with their sampling instant, triad
 samples with the instant of the arm's motion they describe before the
 conditioning filter (the triad's specific force is a second difference of
-poses, one plant step old: ``systems.percussion_point_kinematics``). The
+poses, one plant step old: ``triadcal.systems.percussion_point_kinematics``). The
 triad then lags the encoders by its conditioning filter only: 0.5 ms for
 the 250 Hz filter discretised at the 1 ms plant step (a two-sample average;
 the analog filter's delay would be 0.64 ms), checked by tests/test_rig.py.
@@ -49,24 +49,24 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, Multiplexer, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from diagrams.motion_plans import JointMotion, arm_trajectory
-from systems.ad_sampler import (
+from triadcal.diagrams.motion_plans import JointMotion, arm_trajectory
+from triadcal.systems.ad_sampler import (
     ADSampler,
     ADSamplerParams,
     filtered_record,
     quantize,
     sample_ratio,
 )
-from systems.arm_plant import build_arm_plant
-from systems.discrete_time import steps_per_period
-from systems.hydraulic_servo import HydraulicServo
-from systems.joint_sensor_quantizer import (
+from triadcal.systems.arm_plant import build_arm_plant
+from triadcal.systems.discrete_time import steps_per_period
+from triadcal.systems.hydraulic_servo import HydraulicServo
+from triadcal.systems.joint_sensor_quantizer import (
     JointSensorParams,
     JointSensorQuantizer,
     angles_to_counts,
 )
-from systems.percussion_point_kinematics import specific_forces_from_poses
-from systems.triaxial_accelerometer import (
+from triadcal.systems.percussion_point_kinematics import specific_forces_from_poses
+from triadcal.systems.triaxial_accelerometer import (
     add_triaxial_accelerometer,
     sensor_readings,
     temperature_record,
@@ -173,7 +173,7 @@ class RigOptions:
         Optional Meshcat to watch the arm.
     triad_kinematics : str
         How the triad's ideal specific force is computed in the
-        ``in-loop`` chain, one of ``systems.triaxial_accelerometer.KINEMATICS``
+        ``in-loop`` chain, one of ``triadcal.systems.triaxial_accelerometer.KINEMATICS``
         (the ``after-run`` chain always takes second differences).
     sensor_chain : str
         One of ``SENSOR_CHAINS``: ``after-run`` (default) logs the arm's
@@ -257,12 +257,16 @@ def make_calibration_rig(
     (`RigOptions`).
     """
     builder = DiagramBuilder()
-    # A discrete plant and a discrete servo, both updated every ``time_step``
-    # from the same state, so the plant's reported acceleration (that of the
-    # step just taken) and its pose form a consistent pair, one step old: a
+    # A discrete plant and a discrete servo, both updated every ``time_step``,
+    # so the plant's reported acceleration (that of the step just taken) and
+    # its pose form a consistent pair, one step old: a
     # pure lag the identification estimates. (With a continuous plant the
     # servo's torque changes at the instant the sensors sample, so the triad
-    # would see the previous step's torque with the new pose.)
+    # would see the previous step's torque with the new pose.) The plant's
+    # solver is SAP (kLagged): its step is the one the servo design is
+    # checked on (triadcal.systems.hydraulic_servo.arm_loop_matrix, tested against
+    # this step); TAMSI's differs and let the servo loop run away where two
+    # joint axes line up.
     arm = build_arm_plant(
         builder,
         true_model,

@@ -20,26 +20,31 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from diagrams.calibration_rig import RigOptions, make_calibration_rig, simulate_rig
-from diagrams.motion_plans import JointMotion, dynamic_motion, static_motion
-from diagrams.scenario import Scenario, ScenarioError, check_reference
-from formats.atomic import check_output_folder, install_folder, temporary_folder_beside
-from formats.campaign import (
+from triadcal.diagrams.calibration_rig import RigOptions, make_calibration_rig, simulate_rig
+from triadcal.diagrams.motion_plans import JointMotion, dynamic_motion, static_motion
+from triadcal.diagrams.scenario import Scenario, ScenarioError, check_reference
+from triadcal.formats.atomic import check_output_folder, install_folder, temporary_folder_beside
+from triadcal.formats.campaign import (
     RobotInfo,
     SensorInfo,
     TestRecord,
     write_campaign_yaml,
     write_test_files,
 )
-from formats.dh_model import load_model
-from formats.truth import TRUTH_FILE, Truth, TruthJoint, write_truth
-from kinematics.lines import joint_lines_in_s0
-from kinematics.sarcos import COUNTS_PER_REVOLUTION, nominal_model, reference_counts, true_robot
-from systems.arm_plant import STANDARD_GRAVITY_M_S2, build_arm_plant
-from systems.arm_servo_sizing import arm_loops, range_configurations, servo_params_for_arm
-from systems.hydraulic_servo_params import HydraulicServoParams
-from systems.triaxial_accelerometer import sensor_frame_rotation
-from systems.triaxial_accelerometer_params import (
+from triadcal.formats.dh_model import load_model
+from triadcal.formats.truth import TRUTH_FILE, Truth, TruthJoint, write_truth
+from triadcal.kinematics.lines import joint_lines_in_s0
+from triadcal.kinematics.sarcos import (
+    COUNTS_PER_REVOLUTION,
+    nominal_model,
+    reference_counts,
+    true_robot,
+)
+from triadcal.systems.arm_plant import STANDARD_GRAVITY_M_S2, build_arm_plant
+from triadcal.systems.arm_servo_sizing import arm_loops, range_configurations, servo_params_for_arm
+from triadcal.systems.hydraulic_servo_params import HydraulicServoParams
+from triadcal.systems.triaxial_accelerometer import sensor_frame_rotation
+from triadcal.systems.triaxial_accelerometer_params import (
     PERCUSSION_OFFSET,
     PERCUSSION_OFFSET_STD,
     TriadPreset,
@@ -47,8 +52,8 @@ from systems.triaxial_accelerometer_params import (
 )
 
 #: The triad's kinematics per kind of test for the ``in-loop`` sensor chain
-#: (diagrams.calibration_rig.SENSOR_CHAINS; the default ``after-run`` chain
-#: always takes second differences) (systems.triaxial_accelerometer):
+#: (triadcal.diagrams.calibration_rig.SENSOR_CHAINS; the default ``after-run`` chain
+#: always takes second differences) (triadcal.systems.triaxial_accelerometer):
 #: dynamic tests need every term of a reading at one instant (method 1's
 #: double integration turns a half-step timing error of the centripetal term
 #: into millimetres of drift); static tests are read only in still windows,
@@ -84,7 +89,7 @@ def scenario_true_model(scenario: Scenario):
     """The simulated true robot of ``scenario`` (DHModel), each joint with the
     counts per revolution of its sensor: ``true_model_file``, or the
     Sarcos-like arm with a handle of ``handle_length_m`` (m) and errors drawn
-    with ``true_robot_seed`` (a ``kinematics.sarcos.SarcosArm``)."""
+    with ``true_robot_seed`` (a ``triadcal.kinematics.sarcos.SarcosArm``)."""
     if scenario.true_model_file:
         model = load_model(scenario.true_model_file)
     else:
@@ -107,7 +112,7 @@ def scenario_true_model(scenario: Scenario):
 def scenario_reference_counts(scenario: Scenario, model) -> np.ndarray:
     """q_ref in counts (int64, (n,)) at the model's counts per revolution:
     the scenario's ``q_ref_deg`` rounded to the nearest count, or when it
-    is empty ``kinematics.sarcos.reference_counts`` rescaled from its
+    is empty ``triadcal.kinematics.sarcos.reference_counts`` rescaled from its
     resolution. Raises ``ScenarioError`` naming ``q_ref_deg`` for angles
     outside ``model``'s joint ranges."""
     q_deg = scenario.reference_degrees()
@@ -189,7 +194,7 @@ def servo_params_for_campaign(model, q_start, specs, time_step) -> HydraulicServ
     ``time_step`` (s): each joint sized for the geometric mean of the
     smallest and largest inertia about its axis over the commanded test
     configurations, then checked and corrected on the coupled loop of all
-    servos and the arm (`systems.arm_servo_sizing.servo_params_for_arm`) at
+    servos and the arm (`triadcal.systems.arm_servo_sizing.servo_params_for_arm`) at
     those configurations and at `range_configurations` over the joint
     ranges, so that every mode, the coupled oil-column modes of aligned axes
     included, decays at the plant step wherever the arm is. A sizing that
@@ -218,7 +223,7 @@ def campaign_truth(true_model, q_ref, percussion_offset_m, sensor_frame=None) ->
     ``true_model`` at its true reference angles ``q_ref`` (rad), and the true
     percussion offset (m). ``sensor_frame`` (3, 3) rotates the model's sensor
     (case) frame to S, the orthonormal frame nearest the triad's sensing
-    axes (:func:`systems.triaxial_accelerometer.sensor_frame_rotation`),
+    axes (:func:`triadcal.systems.triaxial_accelerometer.sensor_frame_rotation`),
     the frame a calibration can recover; None: identity."""
     u = np.eye(3) if sensor_frame is None else np.asarray(sensor_frame, dtype=float)
     lines = joint_lines_in_s0(true_model, q_ref)

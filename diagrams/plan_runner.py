@@ -7,7 +7,7 @@ The command files hold the commanded angles at the controller rate; the
 rig's command is the cubic Hermite curve through those samples (rates by
 central differences), with the runs where the joint holds still reduced to
 their ends. Feed-forward, servo sizing, noise seeds and the campaign files
-are those of :mod:`diagrams.campaign_runner`.
+are those of :mod:`triadcal.diagrams.campaign_runner`.
 """
 
 from __future__ import annotations
@@ -21,8 +21,8 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 import numpy as np
 from pydrake.trajectories import PiecewisePolynomial
 
-from diagrams.calibration_rig import RigOptions, simulate_rig
-from diagrams.campaign_runner import (
+from triadcal.diagrams.calibration_rig import RigOptions, simulate_rig
+from triadcal.diagrams.campaign_runner import (
     TRIAD_KINEMATICS,
     CampaignSummary,
     PlannedTest,
@@ -34,13 +34,13 @@ from diagrams.campaign_runner import (
     scenario_true_model,
     servo_params_for_campaign,
 )
-from diagrams.motion_plans import JointMotion
-from diagrams.scenario import Scenario, ScenarioError
-from formats.atomic import check_output_folder, install_folder, temporary_folder_beside
-from formats.campaign import TestEntry, TestRecord, write_campaign_yaml, write_test_files
-from formats.plan import command_path, read_command, read_plan
-from formats.truth import TRUTH_FILE, write_truth
-from systems.triaxial_accelerometer import sensor_frame_rotation
+from triadcal.diagrams.motion_plans import JointMotion
+from triadcal.diagrams.scenario import Scenario, ScenarioError
+from triadcal.formats.atomic import check_output_folder, install_folder, temporary_folder_beside
+from triadcal.formats.campaign import TestEntry, TestRecord, write_campaign_yaml, write_test_files
+from triadcal.formats.plan import command_path, read_command, read_plan
+from triadcal.formats.truth import TRUTH_FILE, write_truth
+from triadcal.systems.triaxial_accelerometer import sensor_frame_rotation
 
 #: Commanded angles of a held joint may differ from q_ref by this much (rad)
 #: (the command files are rounded to 1e-9 rad).

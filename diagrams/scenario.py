@@ -2,10 +2,10 @@
 commented dataclass loaded from YAML with ``yaml_load_typed``.
 
 ``Scenario`` nests the simulated systems' own parameter dataclasses
-(``systems.ad_sampler.ADSamplerParams``, ``systems.joint_sensor_quantizer.
-JointSensorParams``, ``systems.triaxial_accelerometer_params.TriadPreset`` or
-``TriadParams``, ``kinematics.sarcos.DHErrors``) and the test protocol
-(``diagrams.motion_plans``), so a YAML key is the field of the system that
+(``triadcal.systems.ad_sampler.ADSamplerParams``, ``triadcal.systems.joint_sensor_quantizer.
+JointSensorParams``, ``triadcal.systems.triaxial_accelerometer_params.TriadPreset`` or
+``TriadParams``, ``triadcal.kinematics.sarcos.DHErrors``) and the test protocol
+(``triadcal.diagrams.motion_plans``), so a YAML key is the field of the system that
 uses it, with no translation in between.
 
 Shipped scenarios live in ``diagrams/scenarios/NAME.yaml``: ``default`` (the
@@ -23,17 +23,17 @@ from dataclasses import dataclass, field
 
 from pydrake.common.yaml import yaml_load_typed
 
-from diagrams.motion_plans import DynamicTestConfig, StaticTestConfig
-from kinematics.sarcos import (
+from triadcal.diagrams.motion_plans import DynamicTestConfig, StaticTestConfig
+from triadcal.kinematics.sarcos import (
     COUNTS_PER_REVOLUTION,
     HANDLE_LENGTH_M,
     REFERENCE_COUNTS,
     DHErrors,
     nominal_model,
 )
-from systems.ad_sampler import ADSamplerParams, triad_ad_params
-from systems.joint_sensor_quantizer import JointSensorParams
-from systems.triaxial_accelerometer_params import PRESETS, TriadParams, TriadPreset
+from triadcal.systems.ad_sampler import ADSamplerParams, triad_ad_params
+from triadcal.systems.joint_sensor_quantizer import JointSensorParams
+from triadcal.systems.triaxial_accelerometer_params import PRESETS, TriadParams, TriadPreset
 
 SCENARIO_FOLDER = os.path.join(os.path.dirname(__file__), "scenarios")
 
@@ -61,7 +61,7 @@ class Scenario:
     # Free text, written into campaign.yaml.
     name: str = "default"
     # The simulated true robot: the Sarcos-like nominal model plus kinematic
-    # errors drawn with this seed (kinematics.sarcos.true_robot) ...
+    # errors drawn with this seed (triadcal.kinematics.sarcos.true_robot) ...
     true_robot_seed: int = 1
     # ... of these standard deviations (m, rad) ...
     true_robot_errors: DHErrors = field(default_factory=DHErrors)
@@ -70,31 +70,31 @@ class Scenario:
     # Handle length (m): the flange-to-triad distance along x7 of the
     # Sarcos-like arm, in both the true robot (before its tool errors) and
     # the nominal model its campaign is identified against; the simulated
-    # handle's mass scales with it (systems.arm_plant.handle_mass_kg). The
+    # handle's mass scales with it (triadcal.systems.arm_plant.handle_mass_kg). The
     # paper's is 0.5 m (Canepa et al., Section 3.1). Must stay 0.5 with a
     # true_model_file, whose tool transform is the handle.
     handle_length_m: float = HANDLE_LENGTH_M
     # q_ref, where every test starts: one angle per joint (deg, from the
     # joint's zero), each within the true robot's joint range, rounded to the
     # nearest encoder count; empty or null: the shipped arm's
-    # (kinematics.sarcos.reference_counts, rescaled to joint_sensors).
+    # (triadcal.kinematics.sarcos.reference_counts, rescaled to joint_sensors).
     q_ref_deg: list[float] | None = None
     # The triad: a preset instance (YAML: {preset: qa700, instance_seed: 0};
-    # presets in systems.triaxial_accelerometer_params.PRESETS, qa700-paper
+    # presets in triadcal.systems.triaxial_accelerometer_params.PRESETS, qa700-paper
     # the paper's own triad; dynamic tests add the paper's vibration to every
     # preset but ideal), or every parameter given (YAML tag !TriadParams),
     # used as given in every test.
     triad: TriadPreset | TriadParams = field(default_factory=TriadPreset)
-    # Conditioning filters and A/D of the triad (systems.ad_sampler): the
+    # Conditioning filters and A/D of the triad (triadcal.systems.ad_sampler): the
     # channels ax, ay, az (m/s^2) and temperature (deg C). Paper Section 3.1:
     # 250 Hz and 1 Hz filters, 500 Hz sampling; ranges and bits assumed.
     # filter_period must equal plant_time_step_s.
     ad: ADSamplerParams = field(default_factory=triad_ad_params)
-    # Joint sensors (systems.joint_sensor_quantizer): one counts per
+    # Joint sensors (triadcal.systems.joint_sensor_quantizer): one counts per
     # revolution per joint, read every sample_period s. zero_angle must be 0:
     # the true robot's joint offsets already place each sensor's zero.
     joint_sensors: JointSensorParams = field(default_factory=_default_joint_sensors)
-    # Test protocol (diagrams.motion_plans).
+    # Test protocol (triadcal.diagrams.motion_plans).
     static: StaticTestConfig = field(default_factory=StaticTestConfig)
     dynamic: DynamicTestConfig = field(default_factory=DynamicTestConfig)
     # Share of the held joints' dynamic coupling torque (their rows of
@@ -102,7 +102,7 @@ class Scenario:
     # feed-forward: 1 is the exact inverse dynamics of the true arm, below 1
     # a controller whose coupling model is off by the rest, so held joints
     # deflect by about (1 - share) coupling torque / servo static stiffness
-    # (diagrams.calibration_rig.feedforward_torque). ASSUMPTION: 0.94, a
+    # (triadcal.diagrams.calibration_rig.feedforward_torque). ASSUMPTION: 0.94, a
     # coupling model 6 % off, the worst held joint of the default campaign
     # (joint 6 while joint 2 turns) then deflecting by about 20 counts.
     coupling_feedforward_fraction: float = 0.94

@@ -1,4 +1,4 @@
-"""Writer and reader of ``calibration.json`` (format ``triadcal-calibration/1``).
+"""Writer and reader of ``calibration.json`` (format ``triadcal-calibration/2``).
 
 The file holds, in S0 (the sensor frame S at the reference configuration),
 every joint's identified line (unit direction, signed so that positive counts
@@ -16,12 +16,17 @@ homogeneous transform (m). Documented in ``docs/formats/calibration.md``.
 A *partial* calibration, from a campaign that tested only some joints (the
 paper tested joints 1 and 2), holds the lines of the tested joints (their
 numbers in increasing order) and no ``dh`` key: a DH chain needs every
-joint's line. Full calibrations are unchanged, so every reader of full
-``triadcal-calibration/1`` files still reads them.
+joint's line.
+
+Version 2 lets a standard deviation be withheld: ``null``, with the reason in
+the top-level ``std_withheld`` (a method that leaves out an error source
+which dominates its error reports no std rather than one that is too small).
+The reader reads version 1 files too (they never withhold a std).
 
 Writing is atomic (a temporary file and a rename), so no half-written file is
-ever left. Floats are written with full (repr) precision; NaN and infinity
-are refused. Reading validates every key and raises
+ever left. Floats are written with full (repr) precision; a NaN std is
+written as null (withheld, with the reason), any other NaN or infinity is
+refused. A file with no std withheld is written as version 1. Reading validates every key and raises
 :class:`CalibrationFormatError` naming the file and the key; keys the format
 does not define are refused too.
 """
@@ -35,17 +40,23 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from formats.atomic import write_text_atomic
-from kinematics.dh import DHJoint, DHModel
-from kinematics.lines import Line
+from triadcal.formats.atomic import write_text_atomic
+from triadcal.kinematics.dh import DHJoint, DHModel
+from triadcal.kinematics.lines import Line
 
-FORMAT = "triadcal-calibration/1"
+FORMAT = "triadcal-calibration/2"
+#: Version 1: every std a number. The writer writes it when no std is
+#: withheld, so that version-1 readers still read those files.
+FORMAT_V1 = "triadcal-calibration/1"
+#: Versions the reader takes.
+READ_FORMATS = (FORMAT_V1, FORMAT)
 FRAME = "S0"
 DH_CONVENTION = "standard"
 
-TOP_KEYS = ("format", "frame", "joints", "percussion_offset_m", "dh")
-#: Top-level keys a partial calibration may omit.
-OPTIONAL_TOP_KEYS = ("dh",)
+TOP_KEYS = ("format", "frame", "joints", "percussion_offset_m", "dh", "std_withheld")
+#: Top-level keys a file may omit: dh (a partial calibration), std_withheld
+#: (every std given).
+OPTIONAL_TOP_KEYS = ("dh", "std_withheld")
 JOINT_KEYS = ("joint", "axis_direction", "axis_point", "axis_direction_std_rad", "axis_point_std_m")
 DH_KEYS = ("convention", "joints", "tool")
 DH_JOINT_KEYS = ("joint", "a", "alpha", "d", "theta_offset")
@@ -75,7 +86,8 @@ class Calibration:
     axis_points : ndarray, shape (n, 3)
         Point of each line nearest the S0 origin (m, S0).
     axis_direction_std_rad, axis_point_std_m : ndarray, shape (n,)
-        One standard deviation of the direction (rad) and of the point (m).
+        One standard deviation of the direction (rad) and of the point (m);
+        NaN where withheld (``std_withheld`` says why).
     percussion_offset_m : float
         The triad's percussion offset d (m).
     dh_parameters : ndarray, shape (n, 4), or None
@@ -85,6 +97,8 @@ class Calibration:
         T_nS, the sensor frame in DH frame n (m); None in a partial calibration.
     joints : tuple of int
         1-based number of each line's joint; empty means 1..n.
+    std_withheld : str
+        Why some standard deviations are withheld; empty when none is.
     """
 
     axis_directions: np.ndarray
@@ -95,6 +109,7 @@ class Calibration:
     dh_parameters: np.ndarray | None
     tool: np.ndarray | None
     joints: tuple = ()
+    std_withheld: str = ""
 
     @property
     def n(self) -> int:
@@ -186,7 +201,14 @@ def _vector(value, size: int, where: str) -> np.ndarray:
     return np.array([_number(v, f"{where}[{k}]") for k, v in enumerate(value)])
 
 
-def _std(value, where: str) -> float:
+def _std(value, where: str, withheld: str) -> float:
+    if value is None:
+        if not withheld:
+            raise CalibrationFormatError(
+                f"{where}: a withheld (null) standard deviation needs the reason in "
+                "'std_withheld' (format triadcal-calibration/2)"
+            )
+        return math.nan
     value = _number(value, where)
     if value < 0.0:
         raise CalibrationFormatError(f"{where}: a standard deviation must be >= 0, got {value!r}")
@@ -226,10 +248,18 @@ def calibration_from_dict(data, source: str = "calibration") -> Calibration:
     :class:`CalibrationFormatError` naming ``source`` and the bad key."""
     _keys(data, TOP_KEYS, source, optional=OPTIONAL_TOP_KEYS)
     partial = "dh" not in data
-    if data["format"] != FORMAT:
+    if data["format"] not in READ_FORMATS:
         raise CalibrationFormatError(
-            f"{source}: key 'format' is {data['format']!r}, expected {FORMAT!r}"
+            f"{source}: key 'format' is {data['format']!r}, expected one of "
+            f"{', '.join(READ_FORMATS)}"
         )
+    withheld = data.get("std_withheld", "")
+    if not isinstance(withheld, str) or ("std_withheld" in data and not withheld.strip()):
+        raise CalibrationFormatError(
+            f"{source}: std_withheld must be a non-empty string, got {withheld!r}"
+        )
+    if withheld and data["format"] != FORMAT:
+        raise CalibrationFormatError(f"{source}: std_withheld needs format {FORMAT!r}")
     if data["frame"] != FRAME:
         raise CalibrationFormatError(
             f"{source}: key 'frame' is {data['frame']!r}, expected {FRAME!r}"
@@ -257,9 +287,9 @@ def calibration_from_dict(data, source: str = "calibration") -> Calibration:
         directions.append(u)
         points.append(_vector(entry["axis_point"], 3, f"{where}.axis_point"))
         direction_std.append(
-            _std(entry["axis_direction_std_rad"], f"{where}.axis_direction_std_rad")
+            _std(entry["axis_direction_std_rad"], f"{where}.axis_direction_std_rad", withheld)
         )
-        point_std.append(_std(entry["axis_point_std_m"], f"{where}.axis_point_std_m"))
+        point_std.append(_std(entry["axis_point_std_m"], f"{where}.axis_point_std_m", withheld))
     offset = _number(data["percussion_offset_m"], f"{source}: percussion_offset_m")
     if partial:
         return Calibration(
@@ -271,6 +301,7 @@ def calibration_from_dict(data, source: str = "calibration") -> Calibration:
             dh_parameters=None,
             tool=None,
             joints=tuple(numbers),
+            std_withheld=withheld,
         )
     dh = _keys(data["dh"], DH_KEYS, f"{source}: dh")
     if dh["convention"] != DH_CONVENTION:
@@ -297,14 +328,43 @@ def calibration_from_dict(data, source: str = "calibration") -> Calibration:
         dh_parameters=np.array(params),
         tool=_tool(dh["tool"], f"{source}: dh.tool"),
         joints=tuple(numbers),
+        std_withheld=withheld,
     )
 
 
 # --- writing --------------------------------------------------------------------
 
 
+def _std_or_null(value):
+    return None if math.isnan(value) else float(value)
+
+
 def _floats(values) -> list:
     return [float(v) for v in np.asarray(values, dtype=float).ravel()]
+
+
+def _joint_entries(numbers, directions, points, direction_std, point_std) -> list:
+    """The ``joints`` entries of the file."""
+    entries = []
+    for i in range(len(numbers)):
+        u, p = directions[i], points[i]
+        # The point nearest the S0 origin (the format's axis_point), moved
+        # there only if it is not already within rounding (so written values
+        # round-trip bit for bit); a bad direction passes through to the
+        # validation below.
+        usable = np.all(np.isfinite(u)) and np.all(np.isfinite(p)) and u @ u > 0.0
+        moved = usable and abs(u @ p) / np.sqrt(u @ u) > NEAREST_POINT_TOLERANCE_M
+        nearest = Line(u, p).point if moved else p
+        entries.append(
+            {
+                "joint": numbers[i],
+                "axis_direction": _floats(u),
+                "axis_point": _floats(nearest),
+                "axis_direction_std_rad": _std_or_null(direction_std[i]),
+                "axis_point_std_m": _std_or_null(point_std[i]),
+            }
+        )
+    return entries
 
 
 def calibration_to_dict(
@@ -316,8 +376,10 @@ def calibration_to_dict(
     percussion_offset_m: float,
     model: DHModel | None,
     joints=None,
+    std_withheld: str = "",
 ) -> dict:
-    """The ``triadcal-calibration/1`` dict (JSON-ready, validated).
+    """The calibration.json dict (JSON-ready, validated): format version 2
+    when a std is withheld, else version 1.
 
     Parameters
     ----------
@@ -327,7 +389,8 @@ def calibration_to_dict(
         A point of each line (m, S0); written as the line's point nearest the
         S0 origin.
     axis_direction_std_rad, axis_point_std_m : array_like, shape (n,)
-        One standard deviation of each direction (rad) and point (m).
+        One standard deviation of each direction (rad) and point (m); NaN
+        where withheld, written as null.
     percussion_offset_m : float
         The triad's percussion offset d (m).
     model : DHModel or None
@@ -337,6 +400,8 @@ def calibration_to_dict(
     joints : sequence of int, optional
         1-based joint number of each line, increasing; default 1..n. With a
         ``model`` they 1..model.n.
+    std_withheld : str
+        Why a std is withheld; required when one is NaN.
 
     Returns
     -------
@@ -364,31 +429,15 @@ def calibration_to_dict(
             raise CalibrationFormatError(
                 f"{key}: expected shape {shape} for a {n}-joint model, got {value.shape}"
             )
-    entries = []
-    for i in range(n):
-        u, p = directions[i], points[i]
-        # The point nearest the S0 origin (the format's axis_point), moved
-        # there only if it is not already within rounding (so written values
-        # round-trip bit for bit); a bad direction passes through to the
-        # validation below.
-        usable = np.all(np.isfinite(u)) and np.all(np.isfinite(p)) and u @ u > 0.0
-        moved = usable and abs(u @ p) / np.sqrt(u @ u) > NEAREST_POINT_TOLERANCE_M
-        nearest = Line(u, p).point if moved else p
-        entries.append(
-            {
-                "joint": numbers[i],
-                "axis_direction": _floats(u),
-                "axis_point": _floats(nearest),
-                "axis_direction_std_rad": float(direction_std[i]),
-                "axis_point_std_m": float(point_std[i]),
-            }
-        )
+    entries = _joint_entries(numbers, directions, points, direction_std, point_std)
     data = {
-        "format": FORMAT,
+        "format": FORMAT if std_withheld else FORMAT_V1,
         "frame": FRAME,
         "joints": entries,
         "percussion_offset_m": float(percussion_offset_m),
     }
+    if std_withheld:
+        data["std_withheld"] = str(std_withheld)
     if model is not None:
         data["dh"] = {
             "convention": DH_CONVENTION,
@@ -421,7 +470,8 @@ def _refuse_constant(name):
 
 
 def read_calibration(path) -> Calibration:
-    """Read and validate ``calibration.json`` (format ``triadcal-calibration/1``);
+    """Read and validate ``calibration.json`` (format ``triadcal-calibration/2``,
+    or 1);
     raises :class:`CalibrationFormatError` naming the file and the key (or the
     line and column of a JSON syntax error)."""
     path = os.fspath(path)

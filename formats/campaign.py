@@ -3,9 +3,9 @@
 Documented in ``docs/formats/campaign.md``. The one path by which simulated
 and real data enter the identification: ``campaign.yaml``, then for every
 test ``<test>.accel.csv`` and ``<test>.joints.csv`` (or ``.parquet`` files
-with the same columns), and an optional ``truth.yaml`` (``formats.truth``).
-Tables are read by ``formats.campaign_table``; the data checks and their
-thresholds are in ``formats.campaign_checks``.
+with the same columns), and an optional ``truth.yaml`` (``triadcal.formats.truth``).
+Tables are read by ``triadcal.formats.campaign_table``; the data checks and their
+thresholds are in ``triadcal.formats.campaign_checks``.
 
 Units and frames
 ----------------
@@ -35,19 +35,19 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from formats import campaign_checks as checks
-from formats import yaml_lines as yl
-from formats.atomic import (
+from triadcal.formats import campaign_checks as checks
+from triadcal.formats import yaml_lines as yl
+from triadcal.formats.atomic import (
     check_output_folder,
     install_folder,
     temporary_folder_beside,
     write_text_atomic,
 )
-from formats.campaign_errors import CampaignFormatError
-from formats.campaign_errors import CampaignWarning as CampaignWarning  # part of this API
-from formats.campaign_table import read_table
-from formats.truth import TRUTH_FILE, Truth, TruthFormatError, write_truth
-from formats.truth import read_truth as read_truth_file
+from triadcal.formats.campaign_errors import CampaignFormatError
+from triadcal.formats.campaign_errors import CampaignWarning as CampaignWarning  # part of this API
+from triadcal.formats.campaign_table import read_table
+from triadcal.formats.truth import TRUTH_FILE, Truth, TruthFormatError, write_truth
+from triadcal.formats.truth import read_truth as read_truth_file
 
 FORMAT = "triadcal-campaign/1"
 CAMPAIGN_FILE = "campaign.yaml"
@@ -151,7 +151,7 @@ class TestRecord:
         Joint sample times (s) on the same clock, strictly increasing.
     counts : ndarray, shape (M, n), int64
         Joint readings (counts) of all joints.
-    gaps : list of formats.campaign_checks.Gap
+    gaps : list of triadcal.formats.campaign_checks.Gap
         Stretches without samples found in either file (empty for data
         written here).
     """
@@ -353,7 +353,7 @@ def read_test(folder, name, joint, kind, robot, sensor=None, **checks_options):
         two checks are skipped.
     **checks_options
         Thresholds of the checks (defaults and reasons in
-        ``formats.campaign_checks``): ``max_other_joint_motion_counts`` (largest
+        ``triadcal.formats.campaign_checks``): ``max_other_joint_motion_counts`` (largest
         lasting excursion of a held joint after a running median over
         HELD_JOINT_MEDIAN_S; raw excursions may be HELD_JOINT_RAW_FACTOR times
         larger), ``min_test_joint_motion_counts`` (the joint under test must

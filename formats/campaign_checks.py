@@ -16,8 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.ndimage import maximum_filter1d, median_filter, minimum_filter1d
 
-from formats.campaign_errors import CampaignFormatError
-from formats.campaign_table import Table, plain
+from triadcal.formats.campaign_errors import CampaignFormatError
+from triadcal.formats.campaign_table import Table, plain
 
 #: Largest lasting excursion (counts) of a joint that is not under test:
 #: its readings, after a running median over HELD_JOINT_MEDIAN_S, may stray
@@ -428,22 +428,22 @@ def check_joint_motion(
         if lasting.max() > limit:
             row = int(np.argmax(lasting > limit))
             broken = (
-                f"its {HELD_JOINT_MEDIAN_S} s running median moved {lasting[row]:.0f} counts, "
-                f"more than the {limit} counts of lasting motion allowed"
+                f"its {HELD_JOINT_MEDIAN_S} s running median moved {lasting[row]:.0f} counts "
+                f"from its first reading, more than the {limit} counts of lasting motion allowed"
             )
         elif dev.max() > raw_limit:
             row = int(np.argmax(dev > raw_limit))
             broken = (
-                f"a reading moved {int(dev[row])} counts, more than the {raw_limit:g} counts "
-                f"allowed for any one reading ({HELD_JOINT_RAW_FACTOR:g} x the {limit} counts "
-                "of lasting motion)"
+                f"a reading moved {int(dev[row])} counts from its first reading, more than the "
+                f"{raw_limit:g} counts allowed for any one reading ({HELD_JOINT_RAW_FACTOR:g} x "
+                f"the {limit} counts of lasting motion)"
             )
         else:
             continue
         raise CampaignFormatError(
             f"{table.at(row, name)}: joint {i + 1} must stay still while joint {joint} is "
-            f"tested, but {broken}, from its first reading; a larger tolerance can be given "
-            "as max_other_joint_motion_counts"
+            f"tested, but {broken}; a larger tolerance can be given as "
+            "max_other_joint_motion_counts"
         )
 
 

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from formats.campaign_errors import CampaignFormatError
+from triadcal.formats.campaign_errors import CampaignFormatError
 
 #: Bytes read to find the header line; a longer first line is refused.
 MAX_HEADER_BYTES = 65536

@@ -11,7 +11,7 @@ Documented in ``docs/formats/dh-model.md``. A YAML mapping:
   (rad), ``d`` (m), ``theta_offset`` (rad), ``range`` ([min, max] joint angle
   in rad) and ``counts_per_revolution`` (a positive integer).
 
-The convention is standard DH (``kinematics.dh``):
+The convention is standard DH (``triadcal.kinematics.dh``):
 A_i = Rot_z(theta_offset_i + q_i) Trans_z(d_i) Trans_x(a_i) Rot_x(alpha_i).
 Unknown and missing keys, non-finite numbers and transforms that are not
 rigid are refused with :class:`ModelFormatError` naming the file and key.
@@ -26,8 +26,8 @@ import os
 import numpy as np
 import yaml
 
-from formats.atomic import write_text_atomic
-from kinematics.dh import DHJoint, DHModel
+from triadcal.formats.atomic import write_text_atomic
+from triadcal.kinematics.dh import DHJoint, DHModel
 
 MODEL_FORMAT = "triadcal-dh/1"
 

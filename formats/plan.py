@@ -28,8 +28,8 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.csv as pacsv
 
-from formats.atomic import write_bytes_atomic
-from formats.campaign import CampaignHeader, read_campaign_header
+from triadcal.formats.atomic import write_bytes_atomic
+from triadcal.formats.campaign import CampaignHeader, read_campaign_header
 
 CAMPAIGN_FORMAT = "triadcal-campaign/1"
 COMMAND_SUFFIX = ".command.csv"
@@ -158,11 +158,11 @@ def _first_bad_field(path, expected, exc) -> str:
 
 def read_plan(folder) -> CampaignHeader:
     """``campaign.yaml`` of a plan folder (read as a campaign's, without the
-    logs: :func:`formats.campaign.read_campaign_header`).
+    logs: :func:`triadcal.formats.campaign.read_campaign_header`).
 
     Raises
     ------
-    formats.campaign.CampaignFormatError
+    triadcal.formats.campaign.CampaignFormatError
         The message names the file, the line and the key.
     """
     return read_campaign_header(os.fspath(folder))

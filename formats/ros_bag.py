@@ -14,7 +14,7 @@ installation needed).
 Times are the header stamps (integer nanoseconds) relative to the first
 sample of the test, either topic; a topic whose header stamps are all zero
 (a publisher that leaves them unset) falls back to the bag's record times.
-The result is written by :func:`formats.campaign.write_campaign` (the folder
+The result is written by :func:`triadcal.formats.campaign.write_campaign` (the folder
 built under a temporary name, then renamed), with full-precision times.
 Every problem raises :class:`RosImportError` naming the bag.
 """
@@ -28,8 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
-from formats.campaign import EXACT_PRECISION, TestRecord, write_campaign
-from formats.plan import read_plan
+from triadcal.formats.campaign import EXACT_PRECISION, TestRecord, write_campaign
+from triadcal.formats.plan import read_plan
 
 IMU_TYPES = ("sensor_msgs/msg/Imu", "sensor_msgs/Imu")
 JOINT_STATE_TYPES = ("sensor_msgs/msg/JointState", "sensor_msgs/JointState")

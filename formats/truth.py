@@ -25,8 +25,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from formats import yaml_lines as yl
-from formats.atomic import write_text_atomic
+from triadcal.formats import yaml_lines as yl
+from triadcal.formats.atomic import write_text_atomic
 
 TRUTH_FORMAT = "triadcal-truth/1"
 TRUTH_FILE = "truth.yaml"

@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.solvers import MathematicalProgram, SnoptSolver, SolverOptions
 
-from kinematics.transforms import angle_between, rotation_about
+from triadcal.kinematics.transforms import angle_between, rotation_about
 
 #: Eigen-solution and program may disagree by this much (rad) before a
 #: warning (assumption: far above solver tolerance, far below any noise).
@@ -318,16 +318,17 @@ class StaticModel:
 
 #: A static fit whose axis std exceeds this tells no axis (assumption:
 #: 50 mrad, about the error of the dynamic test's own estimate,
-#: identification.dynamic_axis; a static test that sees gravity turn gives
+#: triadcal.identification.dynamic_axis; a static test that sees gravity turn gives
 #: hundredths of a mrad). Such a test is given `untold_static_model`.
 STATIC_AXIS_UNTOLD_RAD = 0.05
 
 
 def untold_static_model(s, theta) -> StaticModel:
     """The static model of a test that tells no axis (gravity turns by too
-    little about it for :func:`fit_static_model` to converge: an axis along
-    gravity): the eigen-axis of the windows' scatter, oriented by
-    :func:`orient_axis`, with c and u fitted at it and an axis standard
+    little about it for :func:`fit_static_model` to converge, or to give an
+    axis std under STATIC_AXIS_UNTOLD_RAD: an axis along gravity): the
+    eigen-axis of the windows' scatter, oriented by :func:`orient_axis`,
+    with c and u fitted at it and an axis standard
     deviation of pi rad, i.e. no information.
 
     Parameters and units as :func:`fit_static_model`.

@@ -16,26 +16,29 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from formats.atomic import (
+from triadcal.formats.atomic import (
     check_output_folder,
     install_folder,
     temporary_folder_beside,
     write_text_atomic,
 )
-from formats.calibration import write_calibration
-from formats.campaign import CampaignWarning, read_campaign, read_campaign_header
-from formats.dh_model import load_model
-from identification.campaign_fit import MODELLED_HELD_JOINT_MOTION_RAD
-from identification.identify import identify_campaign
-from identification.lines_to_dh import DHFromLines, isotropic_line_covariance, lines_to_dh
-from identification.report import report_markdown
-from identification.triad_calibration import corrected_campaign, triad_correction_from_campaign
-from identification.validation import ValidationResult, validate
-from kinematics.dh import DHModel
-from kinematics.lines import Line
-from kinematics.sarcos import HANDLE_LENGTH_M, nominal_model
-from kinematics.transforms import angle_between
-from kinematics.urdf import model_to_urdf
+from triadcal.formats.calibration import write_calibration
+from triadcal.formats.campaign import CampaignWarning, read_campaign, read_campaign_header
+from triadcal.formats.dh_model import load_model
+from triadcal.identification.campaign_fit import MODELLED_HELD_JOINT_MOTION_RAD
+from triadcal.identification.identify import identify_campaign
+from triadcal.identification.lines_to_dh import DHFromLines, isotropic_line_covariance, lines_to_dh
+from triadcal.identification.report import report_markdown
+from triadcal.identification.triad_calibration import (
+    corrected_campaign,
+    triad_correction_from_campaign,
+)
+from triadcal.identification.validation import ValidationResult, validate
+from triadcal.kinematics.dh import DHModel
+from triadcal.kinematics.lines import Line
+from triadcal.kinematics.sarcos import HANDLE_LENGTH_M, nominal_model
+from triadcal.kinematics.transforms import angle_between
+from triadcal.kinematics.urdf import model_to_urdf
 
 #: Configurations of the validation (at least 1,000, the project's brief).
 VALIDATION_CONFIGURATIONS = 1000
@@ -55,7 +58,7 @@ class JointError:
 class CalibrationResult:
     """Everything ``calibrate`` found.
 
-    estimates: per joint (identification.identify.JointEstimate); dh:
+    estimates: per joint (triadcal.identification.identify.JointEstimate); dh:
     DHFromLines (None when not every joint was tested); nominal: the
     uncalibrated DHModel; errors: JointError per joint when the
     campaign has truth; validation: ValidationResult or None; timings (s).
@@ -78,7 +81,7 @@ def shipped_nominal(campaign) -> DHModel:
 
     triadcal's simulator records what it simulated under ``simulation`` in
     campaign.yaml; its ``true_robot`` names a seeded true robot of the
-    shipped model (``kinematics.sarcos.true_robot``: ``sarcos-like-true-seed<N>``).
+    shipped model (``triadcal.kinematics.sarcos.true_robot``: ``sarcos-like-true-seed<N>``).
     Any other campaign (a real arm's, a synthetic one) must be given its
     nominal model. The nominal's handle is the block's ``handle_length_m``
     (m) when present (:func:`simulated_handle_length`).
@@ -141,7 +144,7 @@ def held_joint_checks(folder, method) -> dict:
     """The reader's held-joint tolerance: the ``campaign`` fit models the
     motion of held joints through their own lines, so a campaign that tests
     every joint may let them stray up to
-    :data:`~identification.campaign_fit.MODELLED_HELD_JOINT_MOTION_RAD`;
+    :data:`~triadcal.identification.campaign_fit.MODELLED_HELD_JOINT_MOTION_RAD`;
     the per-joint methods, and joints without tests, keep the reader's own."""
     if method != "campaign":
         return {}
@@ -166,6 +169,39 @@ def _identified(campaign, method):
     if estimates and estimates[0].campaign_fit is not None:
         notes += estimates[0].campaign_fit.warnings
     return estimates, notes
+
+
+def _dh_from_lines(campaign, estimates, nominal, notes):
+    """The DH model of every joint's line (a ``lines_to_dh`` result), or
+    None for a partial campaign, saying so in ``notes``."""
+    dh = None
+    n = campaign.robot.joints
+    if [e.joint for e in estimates] == list(range(1, n + 1)):
+        # No DH standard deviations from a withheld axis std.
+        covariances = (
+            None
+            if any(e.std_withheld for e in estimates)
+            else [
+                isotropic_line_covariance(e.as_line(), e.direction_std_rad, e.point_std_m)
+                for e in estimates
+            ]
+        )
+        dh = lines_to_dh(
+            [e.as_line() for e in estimates],
+            campaign.robot.reference_counts,
+            campaign.robot.counts_per_revolution,
+            ranges=nominal.ranges,
+            sign_hint=nominal,
+            line_covariances=covariances,
+            name=f"{campaign.robot.name}-calibrated",
+        )
+    else:
+        notes.append(
+            f"only joints {[e.joint for e in estimates]} of 1..{n} were tested: "
+            f"calibration.json holds their lines only (a partial calibration); no DH model, "
+            f"URDF or validation without every joint's line"
+        )
+    return dh
 
 
 def calibrate(
@@ -210,28 +246,8 @@ def calibrate(
     notes += identify_notes
     t_identify = time.perf_counter() - t1
 
-    dh = None
+    dh = _dh_from_lines(campaign, estimates, nominal, notes)
     n = campaign.robot.joints
-    if [e.joint for e in estimates] == list(range(1, n + 1)):
-        covariances = [
-            isotropic_line_covariance(e.as_line(), e.direction_std_rad, e.point_std_m)
-            for e in estimates
-        ]
-        dh = lines_to_dh(
-            [e.as_line() for e in estimates],
-            campaign.robot.reference_counts,
-            campaign.robot.counts_per_revolution,
-            ranges=nominal.ranges,
-            sign_hint=nominal,
-            line_covariances=covariances,
-            name=f"{campaign.robot.name}-calibrated",
-        )
-    else:
-        notes.append(
-            f"only joints {[e.joint for e in estimates]} of 1..{n} were tested: "
-            f"calibration.json holds their lines only (a partial calibration); no DH model, "
-            f"URDF or validation without every joint's line"
-        )
 
     errors, validation = [], None
     if campaign.truth is not None:
@@ -267,6 +283,12 @@ def calibrate(
     )
 
 
+def withheld_std_reason(estimates) -> str:
+    """Why some of the ``estimates``' standard deviations are withheld (the
+    distinct reasons joined), or "" when every one is reported."""
+    return "; ".join(dict.fromkeys(e.std_withheld for e in estimates if e.std_withheld))
+
+
 def write_calibration_folder(
     result: CalibrationResult, out_dir, *, force=False, plots=True
 ) -> list:
@@ -280,7 +302,7 @@ def write_calibration_folder(
         written = []
         figures = []
         if plots:
-            from identification.plots import write_all_plots
+            from triadcal.identification.plots import write_all_plots
 
             figures = [
                 os.path.basename(p)
@@ -300,6 +322,7 @@ def write_calibration_folder(
             percussion_offset_m=float(np.mean([e.percussion_offset_m for e in est])),
             model=None if result.dh is None else result.dh.model,
             joints=[e.joint for e in est],
+            std_withheld=withheld_std_reason(est),
         )
         written += ["calibration.json"]
         if result.dh is not None:

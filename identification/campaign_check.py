@@ -2,7 +2,7 @@
 every reason ``triadcal identify`` would refuse it before its fits.
 
 The refusals are the identification's own pre-fit checks, run the same way:
-the campaign reader's (``formats.campaign.read_campaign``: format, units,
+the campaign reader's (``triadcal.formats.campaign.read_campaign``: format, units,
 absurd values, gaps in a dynamic motion, held joints, ...), a nominal model
 with the campaign's number of joints (``calibrate.shipped_nominal`` unless one
 is given), at least one joint with a static and a dynamic test, at least
@@ -20,19 +20,19 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from formats.campaign import CampaignWarning, read_campaign
-from formats.campaign_checks import clipped_runs
-from formats.dh_model import load_model
-from identification.calibrate import held_joint_checks, shipped_nominal  # identify's own
-from identification.joint_motion import smooth_joint_angle
-from identification.plan_accuracy import logged_joint_accuracy
-from identification.signal import white_noise_std
-from identification.still_windows import still_windows_of_test
+from triadcal.formats.campaign import CampaignWarning, read_campaign
+from triadcal.formats.campaign_checks import clipped_runs
+from triadcal.formats.dh_model import load_model
+from triadcal.identification.calibrate import held_joint_checks, shipped_nominal  # identify's own
+from triadcal.identification.joint_motion import smooth_joint_angle
+from triadcal.identification.plan_accuracy import logged_joint_accuracy
+from triadcal.identification.signal import white_noise_std
+from triadcal.identification.still_windows import still_windows_of_test
 
 #: The accuracy each joint can reach: a callable ``(campaign, joint,
 #: nominal) -> (axis_std_rad, point_std_m)`` predicting the one-standard-
 #: deviation white-noise accuracy of the joint's line from its tests
-#: (identification.plan_accuracy.logged_joint_accuracy: the nominal's line,
+#: (triadcal.identification.plan_accuracy.logged_joint_accuracy: the nominal's line,
 #: the still windows, the encoder's motion and the measured noise; no fit).
 ACCURACY_MODEL = logged_joint_accuracy
 
@@ -72,7 +72,7 @@ class TestSummary:
         it: in a static test the median over the still windows of each
         window's sample standard deviation (the static fit's weights); in a
         dynamic test the white noise of the whole record, 1.4826 MAD of the
-        second differences / sqrt(6) (``identification.signal.white_noise_std``).
+        second differences / sqrt(6) (``triadcal.identification.signal.white_noise_std``).
     problems : list of str
         Why identify would refuse this test.
     """

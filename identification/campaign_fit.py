@@ -4,7 +4,7 @@ Every test of a campaign sees the same triad, the same percussion offset d
 and the same chain of joint lines, so they are estimated together, from
 every still window of every static test and every sample of every dynamic
 test, each modelled through the chain of all joints
-(:mod:`identification.chain_model`; held joints that deflect are part of
+(:mod:`triadcal.identification.chain_model`; held joints that deflect are part of
 the model through their own lines). Accelerometer k reads
 
     y_k = b_k + db_k(test) + cb_k dT + u_k + sum_{i<=j} Q_kij u_i u_j,
@@ -55,7 +55,7 @@ left out of a test's rows where they enter only through held joints'
 deflections), and the chart removes the constraints.
 
 A static test's still windows are reduced to the maximum-likelihood reading
-of their quantised samples (:mod:`identification.dequantize`: a poorly
+of their quantised samples (:mod:`triadcal.identification.dequantize`: a poorly
 dithered A/D leaves a periodic error in a plain mean).
 
 Dynamic tests are compared after one linear low-pass filter applied alike to
@@ -89,7 +89,6 @@ Units: m, rad, s, m/s^2; lines in S0. Formats: docs/formats/campaign.md.
 from __future__ import annotations
 
 import dataclasses
-import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -98,14 +97,13 @@ from scipy.ndimage import maximum_filter1d
 from scipy.signal import butter, fftconvolve, sosfiltfilt
 from scipy.stats import chi2
 
-from identification.axis_direction import STATIC_AXIS_UNTOLD_RAD
-from identification.campaign_fit_warnings import fit_warnings
-from identification.chain_model import acceleration_terms, accelerations_at, chain_poses
-from identification.dequantize import dequantized_window_means, quantisation_std
-from identification.dynamic_axis import line_from_dynamic_test
-from identification.joint_motion import held_joint_motion, smooth_joint_angle
-from identification.signal import white_noise_std
-from identification.still_windows import still_windows_of_test
+from triadcal.identification.axis_direction import STATIC_AXIS_UNTOLD_RAD
+from triadcal.identification.chain_model import acceleration_terms, accelerations_at, chain_poses
+from triadcal.identification.dequantize import dequantized_window_means, quantisation_std
+from triadcal.identification.dynamic_axis import line_from_dynamic_test
+from triadcal.identification.joint_motion import held_joint_motion, smooth_joint_angle
+from triadcal.identification.signal import white_noise_std
+from triadcal.identification.still_windows import still_windows_of_test
 
 #: Rate at which dynamic tests are modelled, Hz (assumption: well above the
 #: low-pass below and the encoder smoothing's bandwidth, so nothing aliases).
@@ -208,7 +206,7 @@ class CampaignFitOptions:
     held_joints : {"readings", "response"}
         A held joint's motion in a dynamic test: its readings smoothed and
         differentiated (default), or its response to the tested joint's
-        motion (:func:`identification.joint_motion.held_joint_motion`).
+        motion (:func:`triadcal.identification.joint_motion.held_joint_motion`).
     local_noise_window_s : float or None
         A dynamic test's noise is taken as a stationary noise times a local
         level, the residuals' root mean square over this window about each
@@ -356,10 +354,11 @@ class CampaignFit:
         Whether the last Gauss-Newton round converged within
         ``CampaignFitOptions.max_iterations`` steps (when not, neither the
         lines nor their covariance are to be trusted:
-        :func:`identification.campaign_fit_warnings.fit_warnings`).
+        :func:`triadcal.identification.campaign_fit_warnings.fit_warnings`).
     warnings : list of str
         What the user must be told about this fit (set by
-        :func:`identify_with_campaign_fit`; empty when all is well).
+        :func:`triadcal.identification.identify.identify_with_campaign_fit`; empty
+        when all is well).
     response_curvature_s2, response_curvature_std_s2 : float
         kappa (s^2, the triad channel's amplitude response is
         1 - kappa omega^2 at angular frequency omega, rad/s) and its
@@ -404,7 +403,7 @@ class CampaignFit:
 def _chain_state(directions, points, dq, qd=None, qdd=None):
     """What the specific force takes from the chain, for every sample: S's
     rotation (N, 3, 3) and origin (N, 3, m) in S0, and the last link's
-    acceleration terms (:func:`identification.chain_model.acceleration_terms`;
+    acceleration terms (:func:`triadcal.identification.chain_model.acceleration_terms`;
     None at rest). The joints at ``dq`` (N, n) rad from q_ref with rates
     ``qd`` (rad/s) and accelerations ``qdd`` (rad/s^2)."""
     rot, org, w, c = chain_poses(directions, points, dq)
@@ -417,7 +416,7 @@ def _state_force(state, f0, sensing_points):
     """Specific force (N, 3, 3), m/s^2 in S, at each accelerometer's centre
     of percussion (row k of ``sensing_points``, m in S; not needed at rest)
     with the chain in ``state`` (:func:`_chain_state`) and ``f0`` (3,) m/s^2
-    in S0; as :func:`identification.chain_model.triad_specific_force`, with
+    in S0; as :func:`triadcal.identification.chain_model.triad_specific_force`, with
     the three points given."""
     rot, org, terms = state
     gravity_s = np.einsum("nji,j->ni", rot, np.asarray(f0, dtype=float))  # R^T f0
@@ -1651,9 +1650,9 @@ def starting_values(campaign, estimates):
     ----------
     campaign : Campaign
     estimates : list of JointEstimate
-        Per-joint lines (``identification.identify``), S0; where a static
-        fit tells no axis (std above STATIC_AXIS_UNTOLD_RAD), the joint's
-        line from its dynamic test (:mod:`identification.dynamic_axis`).
+        Per-joint lines (``triadcal.identification.identify``), S0; where a static
+        fit tells no axis (its static model's std above STATIC_AXIS_UNTOLD_RAD), the joint's
+        line from its dynamic test (:mod:`triadcal.identification.dynamic_axis`).
 
     Returns
     -------
@@ -1666,7 +1665,7 @@ def starting_values(campaign, estimates):
     for e in estimates:
         # An axis the static test cannot tell (vertical, or nearly: gravity
         # hardly turns about it) starts from its dynamic test instead.
-        if e.direction_std_rad > STATIC_AXIS_UNTOLD_RAD:
+        if e.static_model.std_rad > STATIC_AXIS_UNTOLD_RAD:
             line = line_from_dynamic_test(campaign, e.joint)
             if line is not None:
                 directions[e.joint], points[e.joint] = line
@@ -1679,64 +1678,3 @@ def starting_values(campaign, estimates):
         d_std=campaign.sensor.percussion_offset_std_m,
         windows={campaign.test(e.joint, "static").name: e.windows for e in estimates},
     )
-
-
-def identify_with_campaign_fit(campaign, options):
-    """Every tested joint's line from one fit of the whole campaign.
-
-    Per-joint ``direct`` fits (no lag search: the campaign fit estimates
-    the lag) start :func:`fit_campaign`; their static models, windows and
-    figures' inputs are kept, their lines and covariances replaced.
-
-    Parameters
-    ----------
-    campaign : Campaign
-    options : IdentifyOptions
-        ``options.campaign`` for the fit; the rest for the per-joint start.
-
-    Returns
-    -------
-    list of JointEstimate
-        In joint order, ``method="campaign"``; ``.campaign_fit`` holds the
-        whole :class:`CampaignFit`.
-    """
-    from identification.identify import identify_joint
-
-    t0 = time.perf_counter()
-    joints = campaign.joints_tested()
-    per_joint = dataclasses.replace(options, accel_delay_s=0.0)
-    first = [identify_joint(campaign, j, "direct", per_joint) for j in joints]
-    fit = fit_campaign(campaign, starting_values(campaign, first), options.campaign)
-    fit.warnings = fit_warnings(fit, options.campaign)
-    wall = (time.perf_counter() - t0) / max(1, len(first))
-    out = []
-    for e in first:
-        j = e.joint
-        centre = dataclasses.replace(
-            e.centre,
-            point=fit.points[j],
-            cov_point=fit.point_cov[j],
-            point_std_m=float(np.sqrt(np.trace(fit.point_cov[j]))),
-            offset=-fit.points[j],
-            percussion_offset_m=fit.percussion_offset_m,
-            percussion_offset_std_m=fit.percussion_offset_std_m,
-            bias_change=fit.bias_changes.get(campaign.test(j, "dynamic").name),
-            method="campaign",
-            delay_s=fit.lag_s,
-        )
-        est = dataclasses.replace(
-            e,
-            method="campaign",
-            direction=fit.directions[j],
-            direction_cov=fit.direction_cov[j],
-            direction_std_rad=float(np.sqrt(np.trace(fit.direction_cov[j]))),
-            point=fit.points[j],
-            point_cov=fit.point_cov[j],
-            point_std_m=float(np.sqrt(np.trace(fit.point_cov[j]))),
-            percussion_offset_m=fit.percussion_offset_m,
-            centre=centre,
-            wall_time_s=wall,
-            campaign_fit=fit,
-        )
-        out.append(est)
-    return out

@@ -4,7 +4,7 @@ A fit can end with lines and standard deviations that look fine and are not:
 when its Gauss-Newton rounds stopped before converging, or when the campaign
 hardly tells one of its unknowns and the answer leans on that unknown's
 prior. :func:`fit_warnings` says so, in words a user can act on;
-``identification.calibrate`` adds them to the report's warnings and the
+``triadcal.identification.calibrate`` adds them to the report's warnings and the
 command line prints them.
 """
 

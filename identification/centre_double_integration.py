@@ -50,10 +50,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import cumulative_trapezoid
 
-from identification.axis_direction import tangent_basis
-from identification.centre_fit import CentreFit, percussion_weights
-from identification.fixed_frame import fixed_frame_acceleration, rot2
-from identification.signal import (
+from triadcal.identification.axis_direction import tangent_basis
+from triadcal.identification.centre_fit import CentreFit, percussion_weights
+from triadcal.identification.fixed_frame import fixed_frame_acceleration, rot2
+from triadcal.identification.signal import (
     CUTOFF_HZ,
     FILTER_ORDER,
     correlation_inflation,
@@ -118,10 +118,10 @@ class DoubleIntegrationOptions:
         Departure from the first angle that marks the motion's start, rad.
     noise_covariance : bool
         Propagate the triad's white noise (std from
-        :func:`~identification.signal.white_noise_std` of ``a_hat``) to the
+        :func:`~triadcal.identification.signal.white_noise_std` of ``a_hat``) to the
         centre; the point's covariance is the larger (in trace) of that and
         the circle fit's residual covariance (inflated by
-        :func:`~identification.signal.correlation_inflation`). ``False``: the
+        :func:`~triadcal.identification.signal.correlation_inflation`). ``False``: the
         residual covariance only (cheaper, e.g. inside a lag search).
     """
 

@@ -24,10 +24,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import cumulative_trapezoid
 
-from identification.axis_direction import tangent_basis
-from identification.centre_fit import CentreFit, percussion_weights
-from identification.fixed_frame import fixed_frame_acceleration, rot2
-from identification.signal import (
+from triadcal.identification.axis_direction import tangent_basis
+from triadcal.identification.centre_fit import CentreFit, percussion_weights
+from triadcal.identification.fixed_frame import fixed_frame_acceleration, rot2
+from triadcal.identification.signal import (
     CUTOFF_HZ,
     FILTER_ORDER,
     correlation_inflation,
@@ -98,7 +98,7 @@ def fit_centre_encoder_velocity(
     CentreFit
         ``residual_std`` in m/s. ``cov_point``: the larger (in trace) of
         the triad's white noise (std from
-        :func:`~identification.signal.white_noise_std`)
+        :func:`~triadcal.identification.signal.white_noise_std`)
         propagated to the point and the fit's residual covariance inflated
         for the residuals' correlation.
     """

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from kinematics.transforms import rotation_about
+from triadcal.kinematics.transforms import rotation_about
 
 
 def chain_poses(directions, points, dq):

@@ -6,10 +6,10 @@ encoder angles) and a predictor of gravity + bias at any encoder angle; the
 dynamic test, after that prediction is subtracted, gives the centre of
 rotation by one of three methods:
 
-* ``"direct"``: :mod:`identification.centre_direct` (default);
-* ``"double-integration"``: :mod:`identification.centre_double_integration`
+* ``"direct"``: :mod:`triadcal.identification.centre_direct` (default);
+* ``"double-integration"``: :mod:`triadcal.identification.centre_double_integration`
   (paper method 1);
-* ``"encoder-velocity"``: :mod:`identification.centre_encoder_velocity`
+* ``"encoder-velocity"``: :mod:`triadcal.identification.centre_encoder_velocity`
   (paper method 2).
 
 The direct fit also estimates the lag of the triad's samples behind the
@@ -24,6 +24,7 @@ covariances, for the joint numbering 1..n of the campaign.
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 import warnings
 from dataclasses import dataclass
@@ -31,8 +32,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from formats.campaign_errors import CampaignWarning
-from identification.axis_direction import (
+from triadcal.formats.campaign_errors import CampaignWarning
+from triadcal.identification.axis_direction import (
     STATIC_AXIS_UNTOLD_RAD,
     AxisFit,
     GravityPredictor,
@@ -42,19 +43,23 @@ from identification.axis_direction import (
     fit_static_model,
     untold_static_model,
 )
-from identification.campaign_fit import CampaignFitOptions
-from identification.centre_direct import DirectOptions, centre_direct
-from identification.centre_double_integration import (
+from triadcal.identification.campaign_fit import CampaignFitOptions, fit_campaign, starting_values
+from triadcal.identification.campaign_fit_warnings import fit_warnings
+from triadcal.identification.centre_direct import DirectOptions, centre_direct
+from triadcal.identification.centre_double_integration import (
     DoubleIntegrationOptions,
     centre_double_integration,
 )
-from identification.centre_encoder_velocity import EncoderVelocityOptions, centre_encoder_velocity
-from identification.centre_fit import CentreFit
-from identification.joint_motion import prepare_dynamic
-from identification.still_windows import StillWindowOptions, still_windows_of_test
+from triadcal.identification.centre_encoder_velocity import (
+    EncoderVelocityOptions,
+    centre_encoder_velocity,
+)
+from triadcal.identification.centre_fit import CentreFit
+from triadcal.identification.joint_motion import prepare_dynamic
+from triadcal.identification.still_windows import StillWindowOptions, still_windows_of_test
 
 #: Centre-of-rotation methods; "campaign" fits every test at once
-#: (:mod:`identification.campaign_fit`), the others are per joint.
+#: (:mod:`triadcal.identification.campaign_fit`), the others are per joint.
 METHODS = ("campaign", "direct", "double-integration", "encoder-velocity")
 
 
@@ -74,14 +79,15 @@ class JointEstimate:
     direction_cov : ndarray, shape (3, 3)
         Covariance of the direction, rad^2 (rank 2, tangent plane).
     direction_std_rad : float
-        sqrt(trace(direction_cov)), rad.
+        sqrt(trace(direction_cov)), rad; NaN when withheld
+        (``std_withheld`` says why).
     point : ndarray, shape (3,)
         Point of the axis nearest the S0 origin, m in S0.
     point_cov : ndarray, shape (3, 3)
         Its covariance, m^2: the centre fit's plus the direction's
         uncertainty to first order (:func:`point_covariance`).
     point_std_m : float
-        sqrt(trace(point_cov)), m.
+        sqrt(trace(point_cov)), m; NaN when withheld.
     percussion_offset_m : float
         d used or estimated, m.
     static_model : StaticModel
@@ -97,6 +103,11 @@ class JointEstimate:
     campaign_fit : CampaignFit or None
         The whole-campaign fit this line came from (method ``campaign``),
         shared by every joint's estimate; None for the per-joint methods.
+    std_withheld : str
+        Why ``direction_std_rad`` and ``point_std_m`` are withheld (empty:
+        they are reported). The per-joint methods withhold them
+        (`PER_JOINT_STD_WITHHELD`); ``direction_cov`` and ``point_cov`` then
+        hold the fits' own (white-noise and residual) covariances only.
     """
 
     joint: int
@@ -115,12 +126,28 @@ class JointEstimate:
     windows: list
     wall_time_s: float
     campaign_fit: object = None
+    std_withheld: str = ""
 
     def as_line(self):
-        """The line as a :class:`kinematics.lines.Line` (S0, m)."""
-        from kinematics.lines import Line
+        """The line as a :class:`triadcal.kinematics.lines.Line` (S0, m)."""
+        from triadcal.kinematics.lines import Line
 
         return Line(self.direction, self.point)
+
+
+#: Why the per-joint methods report no std. Their axis is the rotation axis
+#: of the triad's raw readings in the static test, so the triad's own errors,
+#: which no per-joint fit estimates (gain and misalignment: QA700 residual
+#: scale factor 200 ppm, misalignment < 2 mrad, Canepa et al., Table 1; bias
+#: drift with temperature), tilt it by several times the fit's own std; the
+#: point carries that tilt over the lever to the triad, and each centre
+#: method's own residual model (docs/results.md, the paper study: too small
+#: a std for one, too large for another). The whole-campaign fit estimates
+#: the triad's errors and reports a std that holds.
+PER_JOINT_STD_WITHHELD = (
+    "std withheld for the per-joint methods: they leave out the triad's own errors (gain, "
+    "misalignment, bias drift), which dominate their error; use --method campaign for a std"
+)
 
 
 #: Search range of the triad-to-encoder lag, s (assumption: a few times the
@@ -144,10 +171,10 @@ class IdentifyOptions:
     """Options of :func:`identify_joint`, one object per stage.
 
     The direction is the static fit that also uses the encoder angles
-    (:func:`~identification.axis_direction.fit_static_model`; the paper's
+    (:func:`~triadcal.identification.axis_direction.fit_static_model`; the paper's
     unit-norm fit is kept beside it for comparison), and gravity + bias is
     subtracted from the dynamic test as the free ellipse
-    :class:`~identification.axis_direction.GravityPredictor` (it absorbs the
+    :class:`~triadcal.identification.axis_direction.GravityPredictor` (it absorbs the
     triad's linear distortions).
 
     Attributes
@@ -263,7 +290,7 @@ def _static_fits(campaign, joint, options):
         warnings.warn(
             f"{static.name}: the static test tells no axis of joint {joint} ({why}; its "
             f"still windows' readings span {1e3 * turn:.3g} mm/s^2 at most: is the axis "
-            f"along gravity?); the per-joint methods give it no direction (std pi rad), "
+            f"along gravity?); the per-joint methods give it no direction, "
             f"the campaign method takes it from the dynamic test",
             CampaignWarning,
             stacklevel=2,
@@ -337,7 +364,7 @@ def identify_joint(campaign, joint, method="direct", options=IdentifyOptions()):
             f"('campaign' fits all joints at once: identify_campaign)"
         )
     t0 = time.perf_counter()
-    windows, model, paper, gravity, (z, zcov, zstd) = _static_fits(campaign, joint, options)
+    windows, model, paper, gravity, (z, zcov, _) = _static_fits(campaign, joint, options)
     centre = _centre_of_rotation(campaign, joint, method, z, gravity, options)
     point_cov = point_covariance(centre.cov_point, centre.offset, z, zcov)
     return JointEstimate(
@@ -345,10 +372,10 @@ def identify_joint(campaign, joint, method="direct", options=IdentifyOptions()):
         method=method,
         direction=z,
         direction_cov=zcov,
-        direction_std_rad=zstd,
+        direction_std_rad=math.nan,
         point=centre.point,
         point_cov=point_cov,
-        point_std_m=float(np.sqrt(np.trace(point_cov))),
+        point_std_m=math.nan,
         percussion_offset_m=centre.percussion_offset_m,
         static_model=model,
         gravity=gravity,
@@ -356,6 +383,7 @@ def identify_joint(campaign, joint, method="direct", options=IdentifyOptions()):
         centre=centre,
         windows=windows,
         wall_time_s=time.perf_counter() - t0,
+        std_withheld=PER_JOINT_STD_WITHHELD,
     )
 
 
@@ -378,7 +406,65 @@ def identify_campaign(campaign, method="direct", options=IdentifyOptions()):
     if not joints:
         raise ValueError(f"{campaign.path}: no joint has both a static and a dynamic test")
     if method == "campaign":
-        from identification.campaign_fit import identify_with_campaign_fit
-
         return identify_with_campaign_fit(campaign, options)
     return [identify_joint(campaign, j, method, options) for j in joints]
+
+
+def identify_with_campaign_fit(campaign, options):
+    """Every tested joint's line from one fit of the whole campaign.
+
+    Per-joint ``direct`` fits (no lag search: the campaign fit estimates
+    the lag) start :func:`fit_campaign`; their static models, windows and
+    figures' inputs are kept, their lines and covariances replaced.
+
+    Parameters
+    ----------
+    campaign : Campaign
+    options : IdentifyOptions
+        ``options.campaign`` for the fit; the rest for the per-joint start.
+
+    Returns
+    -------
+    list of JointEstimate
+        In joint order, ``method="campaign"``; ``.campaign_fit`` holds the
+        whole :class:`CampaignFit`.
+    """
+    t0 = time.perf_counter()
+    joints = campaign.joints_tested()
+    per_joint = dataclasses.replace(options, accel_delay_s=0.0)
+    first = [identify_joint(campaign, j, "direct", per_joint) for j in joints]
+    fit = fit_campaign(campaign, starting_values(campaign, first), options.campaign)
+    fit.warnings = fit_warnings(fit, options.campaign)
+    wall = (time.perf_counter() - t0) / max(1, len(first))
+    out = []
+    for e in first:
+        j = e.joint
+        centre = dataclasses.replace(
+            e.centre,
+            point=fit.points[j],
+            cov_point=fit.point_cov[j],
+            point_std_m=float(np.sqrt(np.trace(fit.point_cov[j]))),
+            offset=-fit.points[j],
+            percussion_offset_m=fit.percussion_offset_m,
+            percussion_offset_std_m=fit.percussion_offset_std_m,
+            bias_change=fit.bias_changes.get(campaign.test(j, "dynamic").name),
+            method="campaign",
+            delay_s=fit.lag_s,
+        )
+        est = dataclasses.replace(
+            e,
+            method="campaign",
+            direction=fit.directions[j],
+            direction_cov=fit.direction_cov[j],
+            direction_std_rad=float(np.sqrt(np.trace(fit.direction_cov[j]))),
+            std_withheld="",
+            point=fit.points[j],
+            point_cov=fit.point_cov[j],
+            point_std_m=float(np.sqrt(np.trace(fit.point_cov[j]))),
+            percussion_offset_m=fit.percussion_offset_m,
+            centre=centre,
+            wall_time_s=wall,
+            campaign_fit=fit,
+        )
+        out.append(est)
+    return out

@@ -6,13 +6,13 @@ reference configuration q_ref): a unit direction, signed so that positive
 joint motion turns the distal links right-handedly about it, and the point of
 the line nearest the S0 origin (m); and the joint readings at q_ref (counts)
 with each joint's counts per revolution. Output: a standard-DH
-:class:`kinematics.dh.DHModel`
+:class:`triadcal.kinematics.dh.DHModel`
 
     A_i = Rot_z(theta_offset_i + q_i) Trans_z(d_i) Trans_x(a_i) Rot_x(alpha_i),
     T_0S(q) = A_1 ... A_n tool,      q_i = 2 pi counts_i / cpr_i,
 
 whose T(q_ref)^-1 T(q) is the motion the lines imply
-(:func:`kinematics.poe.relative_transform_from_lines`), to rounding for exact
+(:func:`triadcal.kinematics.poe.relative_transform_from_lines`), to rounding for exact
 lines.
 
 Conventions (all frames are built in S0 at q_ref)
@@ -60,9 +60,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from kinematics.dh import DHJoint, DHModel
-from kinematics.lines import Line, joint_lines_in_s0
-from kinematics.transforms import angle_between, dh_transform, inverse_transform, rotation_about
+from triadcal.kinematics.dh import DHJoint, DHModel
+from triadcal.kinematics.lines import Line, joint_lines_in_s0
+from triadcal.kinematics.transforms import (
+    angle_between,
+    dh_transform,
+    inverse_transform,
+    rotation_about,
+)
 
 #: Below this |sin| of the angle between neighbouring lines they are treated
 #: as parallel (d_i = 0 convention). Assumption: the approximation error is
@@ -371,7 +376,7 @@ def lines_to_dh(
 
     Parameters
     ----------
-    lines : sequence of kinematics.lines.Line, length n
+    lines : sequence of triadcal.kinematics.lines.Line, length n
         Line of joints 1..n in S0: unit direction (sign: positive joint motion
         turns the distal links right-handedly) and a point on it (m).
     reference_counts : array_like of int, shape (n,)

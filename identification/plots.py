@@ -24,7 +24,7 @@ Every figure has a function that returns the data it draws (SI units), so the
 values can be checked apart from the rendering. The campaign given with an
 estimate must be the one it was identified from (after a triad
 self-calibration, the corrected campaign of
-:func:`identification.triad_calibration.corrected_campaign`), since the
+:func:`triadcal.identification.triad_calibration.corrected_campaign`), since the
 estimate's still windows and gravity model refer to its readings. Figures are drawn on
 :class:`matplotlib.figure.Figure` with the Agg canvas (no pyplot, no global
 state), rendered to PNG bytes and written atomically.
@@ -35,7 +35,7 @@ Times in s, specific force in m/s^2 along the axes of the sensor frame S,
 joint angles in rad from the reference configuration q_ref (plotted in deg),
 lengths in m (plotted in mm where small). The joint frame of a joint is the
 plane of S0 perpendicular to its identified axis z, with the basis
-:func:`~identification.axis_direction.tangent_basis` (the paper's x_w, y_w)
+:func:`~triadcal.identification.axis_direction.tangent_basis` (the paper's x_w, y_w)
 and its origin at the origin of S0 (the sensor origin at q_ref).
 """
 
@@ -50,16 +50,16 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from scipy.signal import welch
 
-from formats.atomic import write_bytes_atomic
-from identification.axis_direction import tangent_basis
-from identification.centre_double_integration import (
+from triadcal.formats.atomic import write_bytes_atomic
+from triadcal.identification.axis_direction import tangent_basis
+from triadcal.identification.centre_double_integration import (
     DoubleIntegrationOptions,
     double_integration_path,
 )
-from identification.fixed_frame import rot2
-from identification.joint_motion import prepare_dynamic, smooth_joint_angle
-from identification.signal import CUTOFF_HZ, FILTER_ORDER, lowpass
-from kinematics.transforms import angle_between
+from triadcal.identification.fixed_frame import rot2
+from triadcal.identification.joint_motion import prepare_dynamic, smooth_joint_angle
+from triadcal.identification.signal import CUTOFF_HZ, FILTER_ORDER, lowpass
+from triadcal.kinematics.transforms import angle_between
 
 #: Size of every figure, inches (width, height).
 FIGURE_SIZE_IN = (8.0, 6.0)
@@ -599,7 +599,7 @@ TRAJECTORY_OPTIONS = DoubleIntegrationOptions(noise_covariance=False)
 def reconstructed_trajectory(campaign, estimate, options=TRAJECTORY_OPTIONS):
     """Data of Fig. 9: double integration of the dynamic test (paper method 1).
 
-    :func:`~identification.centre_double_integration.double_integration_path`,
+    :func:`~triadcal.identification.centre_double_integration.double_integration_path`,
     the integration that method 1 fits its circle to: the dynamic
     test with the estimate's gravity + bias removed (and its triad lag),
     zero-phase low-passed, percussion-corrected (eq. 9-10, iterated),
@@ -770,7 +770,7 @@ def encoder_velocity(campaign, joint, *, cutoff_hz=PAPER_FIGURE_CUTOFF_HZ, order
         d theta / dt of the filtered angle (central differences), rad/s.
     omega_smoothed : ndarray, shape (M',)
         The Savitzky-Golay rate the identification uses
-        (:func:`~identification.joint_motion.smooth_joint_angle`), rad/s,
+        (:func:`~triadcal.identification.joint_motion.smooth_joint_angle`), rad/s,
         on its own uniform grid ``t_smoothed``.
     t_smoothed : ndarray, shape (M',)
         s.
@@ -847,7 +847,8 @@ class JointErrors:
     axis_error_rad : ndarray, shape (n,)
         Angle between the identified and the true direction, rad.
     axis_std_rad : ndarray, shape (n,)
-        The estimator's one-sigma of the direction, rad.
+        The estimator's one-sigma of the direction, rad; NaN where withheld
+        (the per-joint methods).
     point_error_m : ndarray, shape (n,)
         Distance between the identified and the true axis point (each the
         point nearest the S0 origin), m.
@@ -892,7 +893,7 @@ def joint_errors(estimates, truth):
 def plot_joint_errors(estimates, truth, path):
     """Per-joint bars of the axis error (mrad) and the point error (mm) against the truth.
 
-    The estimators' own one-sigma is drawn as error bars.
+    The estimators' own one-sigma is drawn as error bars, where reported.
 
     Parameters
     ----------
@@ -915,9 +916,19 @@ def plot_joint_errors(estimates, truth, path):
         (ax[1, 0], 1e3 * d.point_error_m, 1e3 * d.point_std_m, "mm", "axis point error"),
     ):
         a.bar(x, err, color="tab:blue", width=0.6, label="|identified - true|")
-        a.errorbar(
-            x, err, yerr=std, fmt="none", ecolor="k", capsize=4, lw=1.0, label="estimator 1-sigma"
-        )
+        if np.isfinite(std).any():
+            a.errorbar(
+                x,
+                err,
+                yerr=np.nan_to_num(std),
+                fmt="none",
+                ecolor="k",
+                capsize=4,
+                lw=1.0,
+                label="estimator 1-sigma",
+            )
+        else:
+            a.set_title("estimator 1-sigma withheld", fontsize="small")
         a.set_xticks(x, labels)
         a.set_xlabel("joint")
         a.set_ylabel(f"{what} [{unit}]")
@@ -944,7 +955,7 @@ def plot_validation(result, path):
 
     Position error (mm) of the sensor origin in S0 over the validation's
     configurations, identified model and, when present, nominal model
-    (:class:`~identification.validation.ValidationResult`).
+    (:class:`~triadcal.identification.validation.ValidationResult`).
 
     Parameters
     ----------

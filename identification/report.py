@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from identification.validation import format_validation_table
+from triadcal.identification.validation import format_validation_table
 
 
 def joint_table(result, *, markdown=False) -> str:
@@ -28,14 +28,18 @@ def joint_table(result, *, markdown=False) -> str:
             str(e.joint),
             "(" + ", ".join(f"{x:+.5f}" for x in e.direction) + ")",
             "(" + ", ".join(f"{x * 1e3:+.2f}" for x in e.point) + ")",
-            f"{e.direction_std_rad * 1e3:.3f}",
-            f"{e.point_std_m * 1e3:.3f}",
+            "n/a" if e.std_withheld else f"{e.direction_std_rad * 1e3:.3f}",
+            "n/a" if e.std_withheld else f"{e.point_std_m * 1e3:.3f}",
         ]
         if errors:
             err = errors[e.joint]
             row += [f"{err.axis_error_rad * 1e3:.3f}", f"{err.point_error_m * 1e3:.3f}"]
         rows.append(row)
-    return _table(header, rows, markdown)
+    table = _table(header, rows, markdown)
+    withheld = list(dict.fromkeys(e.std_withheld for e in result.estimates if e.std_withheld))
+    if withheld:
+        table += "\n\n" + "\n".join(f"n/a: {reason}" for reason in withheld)
+    return table
 
 
 def dh_table(dh, *, markdown=True) -> str:

@@ -24,9 +24,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from formats.campaign import RobotInfo, SensorInfo, TestRecord
-from formats.truth import Truth, TruthJoint
-from kinematics.transforms import rotation_about, skew
+from triadcal.formats.campaign import RobotInfo, SensorInfo, TestRecord
+from triadcal.formats.truth import Truth, TruthJoint
+from triadcal.kinematics.transforms import rotation_about, skew
 
 
 def quintic_move(t, t0, duration, theta0, dtheta):

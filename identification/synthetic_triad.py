@@ -1,6 +1,6 @@
 """Closed-form campaigns read by a distorted triad (full gain, second order, bias, lag).
 
-Built on :mod:`identification.synthetic` (rigid rotation about one line at a
+Built on :mod:`triadcal.identification.synthetic` (rigid rotation about one line at a
 time, no simulator) with the whole specific-force vector at each
 accelerometer's point, so that a full gain matrix can mix the axes: for a
 rotation about the line (z, p) at angle theta, rate omega and acceleration
@@ -23,13 +23,13 @@ import dataclasses
 
 import numpy as np
 
-from identification.synthetic import (
+from triadcal.identification.synthetic import (
     SyntheticProtocol,
     cosine_move,
     static_motion,
     synthetic_campaign,
 )
-from kinematics.transforms import rotation_about, skew
+from triadcal.kinematics.transforms import rotation_about, skew
 
 
 def _motion(t, kind, protocol):

@@ -23,8 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from kinematics.dh import DHModel
-from kinematics.transforms import inverse_transform, rotation_angle
+from triadcal.kinematics.dh import DHModel
+from triadcal.kinematics.transforms import inverse_transform, rotation_angle
 
 #: Default number of random configurations.
 DEFAULT_CONFIGURATIONS = 1000

@@ -12,7 +12,7 @@ where frame 0 sits in the world (gravity along world -z); it does not enter
 
 Joint angle q_i (rad) = 2 pi counts_i / counts_per_revolution_i, measured
 from the joint's zero. Lengths in m, angles in rad. The model's YAML file
-(format ``triadcal-dh/1``) is read and written by ``formats.dh_model``.
+(format ``triadcal-dh/1``) is read and written by ``triadcal.formats.dh_model``.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from kinematics.transforms import dh_link_offset, rot_z
+from triadcal.kinematics.transforms import dh_link_offset, rot_z
 
 
 @dataclass(frozen=True)

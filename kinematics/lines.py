@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from kinematics.transforms import inverse_transform
+from triadcal.kinematics.transforms import inverse_transform
 
 # Below this sine of the angle between two directions they are treated as
 # parallel, and below this distance (m) two lines as intersecting

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from kinematics.transforms import rotation_about
+from triadcal.kinematics.transforms import rotation_about
 
 
 def line_exponential(line, angle) -> np.ndarray:

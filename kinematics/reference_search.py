@@ -35,7 +35,8 @@ import numpy as np
 MIN_VERTICAL_ANGLE_DEG = 30.0
 MIN_AXIS_DISTANCE_M = 0.3
 MIN_ROOM_DEG = 120.0
-#: Keep this far from the joint limits (deg); as diagrams.test_plan.
+#: Keep this far from the joint limits (deg); as
+#: triadcal.diagrams.motion_plans.RANGE_MARGIN_DEG.
 RANGE_MARGIN_DEG = 2.0
 
 

@@ -16,8 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from kinematics.dh import DHJoint, DHModel
-from kinematics.transforms import rot_x, rot_y, rot_z, rotation_about, trans
+from triadcal.kinematics.dh import DHJoint, DHModel
+from triadcal.kinematics.transforms import rot_x, rot_y, rot_z, rotation_about, trans
 
 _DEG = np.pi / 180.0
 
@@ -63,7 +63,7 @@ class SarcosArm(DHModel):
     handle_length_m: nominal flange-to-triad distance (m) along x7, the
     handle's design length; the tool transform holds the actual one (with a
     true robot's machining errors). The simulated plant sizes the handle's
-    mass from it (``systems.arm_plant.handle_mass_kg``).
+    mass from it (``triadcal.systems.arm_plant.handle_mass_kg``).
     """
 
     handle_length_m: float = HANDLE_LENGTH_M

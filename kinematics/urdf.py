@@ -33,8 +33,8 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from kinematics.dh import DHModel
-from kinematics.transforms import dh_link_offset, rot_x, rot_z
+from triadcal.kinematics.dh import DHModel
+from triadcal.kinematics.transforms import dh_link_offset, rot_x, rot_z
 
 #: Placeholder link mass (kg) when none is given.
 PLACEHOLDER_LINK_MASS_KG = 1.0

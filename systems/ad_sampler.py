@@ -35,7 +35,7 @@ from pydrake.systems.primitives import (
 )
 from scipy.signal import lfilter
 
-from systems.discrete_time import steps_per_period
+from triadcal.systems.discrete_time import steps_per_period
 
 
 @dc.dataclass

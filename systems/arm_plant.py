@@ -34,9 +34,9 @@ from pydrake.multibody.tree import (
     SpatialInertia,
 )
 
-from kinematics.dh import DHModel
-from kinematics.sarcos import HANDLE_LENGTH_M, SarcosArm
-from kinematics.transforms import dh_link_offset, inverse_transform, rot_z
+from triadcal.kinematics.dh import DHModel
+from triadcal.kinematics.sarcos import HANDLE_LENGTH_M, SarcosArm
+from triadcal.kinematics.transforms import dh_link_offset, inverse_transform, rot_z
 
 STANDARD_GRAVITY_M_S2 = 9.80665
 
@@ -49,7 +49,7 @@ LINK_MASSES_KG = (4.0, 3.0, 8.0, 3.0, 5.0, 1.5, 1.0)
 LINK_RADIUS_M = 0.06
 MIN_LINK_LENGTH_M = 0.12
 # Weights from Canepa et al., Section 3.1, divided by standard gravity; the
-# handle's is that of its 0.5 m handle (kinematics.sarcos.HANDLE_LENGTH_M).
+# handle's is that of its 0.5 m handle (triadcal.kinematics.sarcos.HANDLE_LENGTH_M).
 TRIAD_MASS_KG = 6.55 / STANDARD_GRAVITY_M_S2
 HANDLE_MASS_KG = 7.38 / STANDARD_GRAVITY_M_S2
 # Triad block edge (m), ASSUMPTION; handle radius (m), ASSUMPTION.
@@ -92,7 +92,7 @@ def handle_mass_kg(handle_length_m: float = HANDLE_LENGTH_M) -> float:
 
 def model_handle_mass_kg(model: DHModel) -> float:
     """The handle's mass (kg) for ``model``: from its nominal handle length
-    when it is a ``kinematics.sarcos.SarcosArm``, else the paper's handle."""
+    when it is a ``triadcal.kinematics.sarcos.SarcosArm``, else the paper's handle."""
     if isinstance(model, SarcosArm):
         return handle_mass_kg(model.handle_length_m)
     return HANDLE_MASS_KG
@@ -142,7 +142,7 @@ def build_arm_plant(
     gravity_m_s2: float = STANDARD_GRAVITY_M_S2,
     link_masses_kg=LINK_MASSES_KG,
     joint_damping=JOINT_DAMPING_N_M_S,
-    discrete_contact_approximation: str = "",
+    discrete_contact_approximation: str = "kLagged",
     with_scene_graph: bool = True,
 ) -> ArmPlant:
     """Add the arm of ``model`` to ``builder`` (a DiagramBuilder; when None a
@@ -155,7 +155,9 @@ def build_arm_plant(
     for the links and the handle, a box for the triad), to watch the arm in
     Meshcat; a plant without them is cheaper to simulate.
     The handle is a solid cylinder from the flange to the triad (S) of
-    ``model_handle_mass_kg(model)``.
+    ``model_handle_mass_kg(model)``. discrete_contact_approximation: a
+    ``DiscreteContactApproximation`` name, default SAP (``kLagged``), the
+    step the servo design is checked on; "" leaves Drake's default.
     """
     if model is None:
         raise ValueError("build_arm_plant needs a DHModel")
@@ -168,7 +170,7 @@ def build_arm_plant(
     else:
         plant, scene_graph = MultibodyPlant(time_step), None
     plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -gravity_m_s2])
-    if discrete_contact_approximation:
+    if discrete_contact_approximation and time_step > 0:
         plant.set_discrete_contact_approximation(
             DiscreteContactApproximation.__members__[discrete_contact_approximation]
         )

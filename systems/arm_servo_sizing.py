@@ -1,17 +1,16 @@
 """Servo sizing checked on the coupled closed loop of the whole arm.
 
-`systems.hydraulic_servo_params.servo_params_for_inertia` sizes each joint's
+`triadcal.systems.servo_sizing.servo_params_for_inertia` sizes each joint's
 servo from the inertia about its own axis, as if the other joints were
 rigid.  Two joints whose axes line up (joints 1 and 3 of the Sarcos-like arm
 at q2 = 0, 5 and 7 at q6 = 0) can also turn in opposition, against only the
 small inertia of the link between them: that coupled oil-column mode has a
-much higher frequency than either joint's own (about 340 Hz at q2 = 0 with
-the 0.5 m handle, against the designed 25 Hz), and a sampled loop at a 1 ms
-plant step need not hold it.
+much higher frequency than either joint's own designed one, and a sampled
+loop at a 1 ms plant step need not hold it.
 
 `servo_params_for_arm` sizes per joint first, then checks the linearised
 sampled loop of all servos and the arm together
-(`systems.hydraulic_servo.arm_loop_matrix`: the full mass matrix, gravity
+(`triadcal.systems.hydraulic_servo.arm_loop_matrix`: the full mass matrix, gravity
 stiffness, joint damping, the plant step) at every configuration it is
 given.  Where the slowest mode decays more slowly than the margin, it lowers
 the oil-column frequency of the joints that take part in that mode, a step
@@ -27,12 +26,9 @@ import dataclasses as dc
 import numpy as np
 from scipy.stats import qmc
 
-from systems.hydraulic_servo import arm_loop_decay_rate
-from systems.hydraulic_servo_params import (
-    HydraulicServoParams,
-    ServoSizing,
-    servo_params_for_inertia,
-)
+from triadcal.systems.hydraulic_servo import arm_loop_decay_rate
+from triadcal.systems.hydraulic_servo_params import HydraulicServoParams
+from triadcal.systems.servo_sizing import ServoSizing, servo_params_for_inertia
 
 
 @dc.dataclass(frozen=True)
@@ -45,8 +41,8 @@ class ArmLoopMargin:
         Every mode of the sampled loop must decay at least this fast (1/s):
         every eigenvalue z of the loop's transition matrix has
         |z| <= exp(-min_decay_rate_per_s h).  ASSUMPTION: 2 1/s, a time
-        constant of at most 0.5 s (the slowest modes of the shipped arm, its
-        position loops where gravity softens them, decay at about 5 1/s).
+        constant of at most 0.5 s (the slowest modes are the position loops
+        where gravity softens them, well within it on the shipped arm).
     frequency_step : float
         Factor (< 1) on the oil-column frequency of the joints in the
         slowest mode, per correction.  ASSUMPTION.
@@ -136,7 +132,7 @@ def arm_loops(plant, configurations) -> list[ArmLoop]:
 def slowest_decay(params: HydraulicServoParams, loops, time_step: float):
     """The slowest decay rate (1/s) of the sampled loop over ``loops``, the
     loop where it occurs, that mode's joint shares and its frequency (Hz)
-    (see `systems.hydraulic_servo.arm_loop_decay_rate`)."""
+    (see `triadcal.systems.hydraulic_servo.arm_loop_decay_rate`)."""
     worst = (np.inf, None, None, 0.0)
     for loop in loops:
         rate, share, frequency = arm_loop_decay_rate(
@@ -166,8 +162,10 @@ def servo_params_for_arm(
 
     Raises ValueError naming the configuration, the frequency and the
     joints of the mode when that needs an oil-column frequency below the
-    margin's floor (the plant step is then too long for this arm, or a
-    position loop too soft against gravity there).
+    margin's floor (the plant step is then too long for this arm), when the
+    slowest mode is slower than that floor (a position loop too soft against
+    gravity there, which a softer oil column cannot help), or when the loop
+    is not finite.
     """
     J = np.atleast_1d(np.asarray(inertia, dtype=float))
     n = J.size
@@ -185,14 +183,26 @@ def servo_params_for_arm(
         rate, loop, share, frequency = slowest_decay(params, loops, time_step)
         if rate >= margin.min_decay_rate_per_s:
             return params
+        where = f"at q = {np.round(np.degrees(loop.q), 1).tolist()} deg" if loop else ""
+        if not np.isfinite(rate) or not np.all(np.isfinite(share)):
+            raise ValueError(f"the arm's servo loop is not finite {where} (check the arm's masses)")
         joints = share >= margin.share
+        if frequency < floor.min():
+            # A slow mode (a position loop that gravity softens): a softer
+            # oil column would only slow it further.
+            names = ", ".join(str(j + 1) for j in np.flatnonzero(joints))
+            raise ValueError(
+                f"the arm's servo loop decays at only {rate:.3g} 1/s (needs "
+                f"{margin.min_decay_rate_per_s:g}) {where}, in a slow mode of joints {names} "
+                f"at {frequency:.3g} Hz: the position loops are too soft against gravity there "
+                "(raise the servo's bandwidth_hz)"
+            )
         lowered = np.where(joints, freq * margin.frequency_step, freq)
         if np.any(lowered[joints] < floor[joints]):
             names = ", ".join(str(j + 1) for j in np.flatnonzero(joints))
             raise ValueError(
                 f"the arm's servo loop decays at only {rate:.3g} 1/s (needs "
-                f"{margin.min_decay_rate_per_s:g}) at q = "
-                f"{np.round(np.degrees(loop.q), 1).tolist()} deg, in a mode of joints "
+                f"{margin.min_decay_rate_per_s:g}) {where}, in a mode of joints "
                 f"{names} at {frequency:.3g} Hz, even with their oil-column frequency lowered "
                 f"to {margin.min_frequency_ratio:g} x the position bandwidth; a shorter "
                 f"plant step than {time_step} s may hold it"

@@ -1,6 +1,6 @@
 """Valve-controlled hydraulic position servo, one per joint, as a Drake Diagram.
 
-Physics and parameters: `systems.hydraulic_servo_params`.  The servo is an
+Physics and parameters: `triadcal.systems.hydraulic_servo_params`.  The servo is an
 analog PD position loop on a servo valve driving a rotary actuator:
 
     u      = Kp (thd - th) + Kd (thd_dot - th_dot) [+ u_ff]
@@ -18,10 +18,12 @@ evaluated at every plant step, where a Python callback would cost a good
 share of the arm's own step.
 
 Coupling to a discrete MultibodyPlant is explicit (one torque per step from
-the servo's current state) and costs the oil-column mode damping, the more so
-when the plant's output ports are not sampled: `coupled_loop_poles` gives the
-sampled loop's poles, and `servo_params_for_inertia(..., time_step=h)`
-corrects the design for it.
+the servo's current state) and costs the oil-column mode damping:
+`coupled_loop_poles` gives one joint's sampled loop poles, which
+`triadcal.systems.servo_sizing.servo_params_for_inertia(..., time_step=h)`
+corrects the design for, and `arm_loop_matrix` the sampled loop of all the
+servos and the arm together, which `triadcal.systems.arm_servo_sizing`
+checks the design on.
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ import scipy.linalg
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import LinearSystem, MatrixGain, Multiplexer, Saturation
 
-from systems.hydraulic_servo_params import HydraulicServoParams
+from triadcal.systems.hydraulic_servo_params import HydraulicServoParams
 
 
 def continuous_servo_matrices(params: HydraulicServoParams):

@@ -24,7 +24,7 @@ discrete joint trajectory (symplectic Euler: q_n = q_(n-1) + h v_n, so
 (q_n - 2 q_(n-1) + q_(n-2)) / h^2 = (v_n - v_(n-1)) / h), carried through
 the forward kinematics to second order in h. The reading is the one at
 t_(n-1): the rig stamps it with that instant (see
-``diagrams.calibration_rig.simulate_rig``).
+``triadcal.diagrams.calibration_rig.simulate_rig``).
 
 The output is part of the discrete state, computed in the periodic update:
 one Python call per step. Seen from the rest of the diagram, a reading

@@ -6,7 +6,7 @@ Section 2.2 and Figure 4).  The specific force f(p_k) = R_SW (a_W(p_k) - g_W)
 in S at the three points comes from one of two ``KINEMATICS``, and
 accelerometer k keeps its m_k component:
 
-- ``second-difference`` (`systems.percussion_point_kinematics`): second
+- ``second-difference`` (`triadcal.systems.percussion_point_kinematics`): second
   differences of the points' sampled positions, every term at one instant;
 - ``drake-accelerometer``: three Drake ``sensors.Accelerometer``s fed with
   the pose held for one step, so that gravity and the tangential term
@@ -16,12 +16,12 @@ accelerometer k keeps its m_k component:
 Both describe the arm one plant step before the reading is sampled. The
 second costs one Python update a step, the first none, so the campaign
 runner uses the second only in dynamic tests.  The error model (`apply_sensor_errors`, parameters in
-`systems.triaxial_accelerometer_params`) acts on those ideal readings, before
-the conditioning filter of the A/D (`systems.ad_sampler`), as on the rig.
+`triadcal.systems.triaxial_accelerometer_params`) acts on those ideal readings, before
+the conditioning filter of the A/D (`triadcal.systems.ad_sampler`), as on the rig.
 
 The same models apply to a whole recorded motion at once, after a
 simulation (`sensor_readings`, `temperature_record`, `vibration_record`,
-`white_noise_std`; `diagrams.calibration_rig.sensors_after_run`), with the
+`white_noise_std`; `triadcal.diagrams.calibration_rig.sensors_after_run`), with the
 noise drawn by numpy instead of the ``RandomSource`` systems below.
 
 Implementation note (speed): the Diagram is evaluated once per 1 ms plant
@@ -62,9 +62,9 @@ from pydrake.systems.primitives import (
 from pydrake.systems.sensors import Accelerometer
 from scipy.signal import lfilter
 
-from systems.discrete_time import steps_per_period
-from systems.percussion_point_kinematics import PercussionPointSpecificForce
-from systems.triaxial_accelerometer_params import TriadParams
+from triadcal.systems.discrete_time import steps_per_period
+from triadcal.systems.percussion_point_kinematics import PercussionPointSpecificForce
+from triadcal.systems.triaxial_accelerometer_params import TriadParams
 
 _AXES = np.eye(3)
 
@@ -198,7 +198,7 @@ def apply_sensor_errors(
     Returns
     -------
     array (3,)
-        y_k (m/s^2), the model in `systems.triaxial_accelerometer_params`:
+        y_k (m/s^2), the model in `triadcal.systems.triaxial_accelerometer_params`:
         clip(scale_bias_nonlinearity(misalignment_matrix f, T,
         cross_axis_matrix f) + noise + vibration). With `ideal` parameters y_k = f(p_k)[k] exactly.
     """

@@ -5,7 +5,7 @@ along the nominal sensing axes).  Accelerometer k (k = x, y, z) senses along
 its axis m_k (e_k tilted by its misalignment) at its centre of percussion
 p_k = d e_k.  All accelerations in m/s^2, temperatures in degC.
 
-Error model of accelerometer k (``systems.triaxial_accelerometer.apply_sensor_errors``):
+Error model of accelerometer k (``triadcal.systems.triaxial_accelerometer.apply_sensor_errors``):
 
     a_k   = m_k . f(p_k)                       ideal reading, f = a - g in S
     c_k1  = e_(k+1) . f(p_k), c_k2 = e_(k+2) . f(p_k)   cross-axis components

@@ -8,8 +8,8 @@ import pytest
 @pytest.fixture(scope="session")
 def quick_campaign(tmp_path_factory):
     """The ``quick`` scenario simulated once per test session (seed 0)."""
-    from diagrams.campaign_runner import run_campaign
-    from diagrams.scenario import load_scenario
+    from triadcal.diagrams.campaign_runner import run_campaign
+    from triadcal.diagrams.scenario import load_scenario
 
     folder = tmp_path_factory.mktemp("campaigns") / "quick"
     run_campaign(load_scenario("quick"), str(folder), progress=False)

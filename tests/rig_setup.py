@@ -1,15 +1,15 @@
 """Building one test's calibration rig from a shipped scenario, for the rig
 tests."""
 
-from diagrams.calibration_rig import make_calibration_rig
-from diagrams.campaign_runner import (
+from triadcal.diagrams.calibration_rig import make_calibration_rig
+from triadcal.diagrams.campaign_runner import (
     plan_tests,
     scenario_reference_counts,
     scenario_true_model,
     servo_params_for_campaign,
     start_configuration,
 )
-from diagrams.scenario import load_scenario
+from triadcal.diagrams.scenario import load_scenario
 
 
 def scenario_test_rig(joint, kind, triad_params, options, scenario=None):

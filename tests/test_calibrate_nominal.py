@@ -4,11 +4,11 @@ for a campaign that says it was simulated on it, otherwise the one given."""
 import numpy as np
 import pytest
 
-from formats.campaign import EXACT_PRECISION, write_campaign
-from identification.calibrate import calibrate
-from identification.synthetic import SyntheticProtocol, synthetic_campaign
-from kinematics.sarcos import nominal_model
 from triadcal.cli import main
+from triadcal.formats.campaign import EXACT_PRECISION, write_campaign
+from triadcal.identification.calibrate import calibrate
+from triadcal.identification.synthetic import SyntheticProtocol, synthetic_campaign
+from triadcal.kinematics.sarcos import nominal_model
 
 G = 9.80665
 F0 = G * np.array([0.2, -0.3, 0.93]) / np.linalg.norm([0.2, -0.3, 0.93])

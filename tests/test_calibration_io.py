@@ -1,4 +1,4 @@
-"""calibration.json (format triadcal-calibration/1): written atomically, read
+"""calibration.json (formats triadcal-calibration/1 and /2): written atomically, read
 back exactly, exactly the format's keys, clear errors naming the key."""
 
 import json
@@ -7,15 +7,15 @@ import math
 import numpy as np
 import pytest
 
-from formats.calibration import (
+from triadcal.formats.calibration import (
     CalibrationFormatError,
     calibration_to_dict,
     read_calibration,
     write_calibration,
 )
-from identification.lines_to_dh import lines_to_dh
-from kinematics.lines import joint_lines_in_s0
-from kinematics.sarcos import reference_counts, true_robot
+from triadcal.identification.lines_to_dh import lines_to_dh
+from triadcal.kinematics.lines import joint_lines_in_s0
+from triadcal.kinematics.sarcos import reference_counts, true_robot
 
 # The example of the format's documentation, verbatim.
 DOCUMENTED_EXAMPLE = """
@@ -42,7 +42,8 @@ DOCUMENTED_EXAMPLE = """
 }
 """
 
-# The keys the format defines (transcribed from its documentation).
+# The keys the format defines (transcribed from its documentation); a file
+# that withholds a std has std_withheld too.
 TOP = {"format", "frame", "joints", "percussion_offset_m", "dh"}
 JOINT = {"joint", "axis_direction", "axis_point", "axis_direction_std_rad", "axis_point_std_m"}
 DH = {"convention", "joints", "tool"}
@@ -90,6 +91,7 @@ def test_file_has_exactly_the_format_keys(tmp_path):
     write_calibration(path, **fields())
     data = json.loads(path.read_text())
     assert set(data) == TOP
+    # Nothing withheld: version 1, which version-1 readers read.
     assert data["format"] == "triadcal-calibration/1" and data["frame"] == "S0"
     assert [set(j) for j in data["joints"]] == [JOINT] * 7
     assert [j["joint"] for j in data["joints"]] == list(range(1, 8))
@@ -124,7 +126,8 @@ def test_axis_point_is_written_as_the_point_nearest_the_s0_origin(tmp_path):
         (
             "axis_direction_std_rad",
             "nan",
-            r"joints\[2\]\.axis_direction_std_rad: expected a finite",
+            r"joints\[2\]\.axis_direction_std_rad: a withheld \(null\) standard deviation "
+            r"needs the reason in 'std_withheld'",
         ),
         (
             "axis_point_std_m",
@@ -173,7 +176,7 @@ def test_writer_checks_shapes_against_the_model():
             r"joints\[2\]\.joint: expected a joint number above 2",
         ),
         (lambda d: d.update(extra=1), r"unknown key 'extra'"),
-        (lambda d: d.update(format="triadcal-calibration/2"), r"key 'format'"),
+        (lambda d: d.update(format="triadcal-calibration/3"), r"key 'format'"),
         (lambda d: d.update(frame="S"), r"key 'frame'"),
         (
             lambda d: d["joints"][3].pop("axis_point_std_m"),
@@ -255,3 +258,30 @@ def test_a_full_calibration_keeps_joints_1_to_n_and_its_dh_table(tmp_path):
     assert not cal.is_partial and cal.joint_numbers == tuple(range(1, 8))
     with pytest.raises(CalibrationFormatError, match="has joints 1..model.n"):
         calibration_to_dict(**{**fields(), "joints": [1, 2, 3, 4, 5, 6, 8]})
+
+
+def test_a_withheld_std_is_null_with_its_reason_and_reads_back_as_nan(tmp_path):
+    f = fields()
+    f["axis_direction_std_rad"] = np.full(7, np.nan)
+    path = tmp_path / "calibration.json"
+    write_calibration(path, **f, std_withheld="not estimated by this method")
+    data = json.loads(path.read_text())
+    assert set(data) == TOP | {"std_withheld"}
+    assert data["format"] == "triadcal-calibration/2"
+    assert [j["axis_direction_std_rad"] for j in data["joints"]] == [None] * 7
+    cal = read_calibration(path)
+    assert np.all(np.isnan(cal.axis_direction_std_rad))
+    np.testing.assert_array_equal(cal.axis_point_std_m, f["axis_point_std_m"])
+    assert cal.std_withheld == "not estimated by this method"
+
+
+def test_a_version_1_file_is_read_and_may_not_withhold(tmp_path):
+    path = tmp_path / "calibration.json"
+    path.write_text(DOCUMENTED_EXAMPLE)
+    assert read_calibration(path).std_withheld == ""
+    data = json.loads(DOCUMENTED_EXAMPLE)
+    data["joints"][0]["axis_direction_std_rad"] = None
+    data["std_withheld"] = "why"
+    path.write_text(json.dumps(data))
+    with pytest.raises(CalibrationFormatError, match="std_withheld needs format"):
+        read_calibration(path)

@@ -6,8 +6,8 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from formats.campaign_checks import clipped_runs
-from formats.campaign_table import Table
+from triadcal.formats.campaign_checks import clipped_runs
+from triadcal.formats.campaign_table import Table
 
 
 def reference_clipped_run(x, run_length):

@@ -13,7 +13,7 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from formats.campaign import (
+from triadcal.formats.campaign import (
     EXACT_PRECISION,
     SIMULATOR_PRECISION,
     CampaignFormatError,
@@ -21,8 +21,8 @@ from formats.campaign import (
     read_campaign,
     write_campaign,
 )
-from formats.campaign_table import NUMBER_RE
-from identification.synthetic import SyntheticProtocol, synthetic_campaign
+from triadcal.formats.campaign_table import NUMBER_RE
+from triadcal.identification.synthetic import SyntheticProtocol, synthetic_campaign
 
 G = 9.80665
 F0 = G * np.array([0.2, -0.3, 0.93]) / np.linalg.norm([0.2, -0.3, 0.93])

@@ -10,15 +10,15 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from formats import campaign_checks
-from formats.campaign import (
+from triadcal.formats import campaign_checks
+from triadcal.formats.campaign import (
     EXACT_PRECISION,
     CampaignFormatError,
     CampaignWarning,
     read_campaign,
     write_campaign,
 )
-from identification.synthetic import SyntheticProtocol, synthetic_campaign
+from triadcal.identification.synthetic import SyntheticProtocol, synthetic_campaign
 
 G = 9.80665
 F0 = G * np.array([0.2, -0.3, 0.93]) / np.linalg.norm([0.2, -0.3, 0.93])

@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 import yaml
 
-from diagrams.campaign_runner import run_campaign
-from diagrams.scenario import ScenarioError, load_scenario, with_overrides
-from formats.truth import read_truth
-from kinematics.transforms import angle_between
 from triadcal.cli import main
+from triadcal.diagrams.campaign_runner import run_campaign
+from triadcal.diagrams.scenario import ScenarioError, load_scenario, with_overrides
+from triadcal.formats.truth import read_truth
+from triadcal.kinematics.transforms import angle_between
 
 
 def _files(folder):
@@ -138,7 +138,7 @@ def test_meshcat_run_shows_the_arm_and_writes_the_same_campaign(tmp_path):
 
 
 def test_scenario_yaml_nests_the_systems_own_parameters(tmp_path):
-    from systems.triaxial_accelerometer_params import TriadParams, TriadPreset, qa3000
+    from triadcal.systems.triaxial_accelerometer_params import TriadParams, TriadPreset, qa3000
 
     good = tmp_path / "good.yaml"
     good.write_text(

@@ -6,12 +6,12 @@ import os
 import numpy as np
 import pytest
 
-from formats.campaign import EXACT_PRECISION, write_campaign
-from formats.dh_model import save_model
-from identification.campaign_check import check_campaign
-from identification.synthetic import SyntheticProtocol, synthetic_campaign
-from kinematics.dh import DHJoint, DHModel
 from triadcal.cli import main
+from triadcal.formats.campaign import EXACT_PRECISION, write_campaign
+from triadcal.formats.dh_model import save_model
+from triadcal.identification.campaign_check import check_campaign
+from triadcal.identification.synthetic import SyntheticProtocol, synthetic_campaign
+from triadcal.kinematics.dh import DHJoint, DHModel
 
 G = 9.80665
 F0 = G * np.array([0.2, -0.3, 0.93]) / np.linalg.norm([0.2, -0.3, 0.93])

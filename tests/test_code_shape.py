@@ -1,5 +1,5 @@
-"""The code's shape, read with ``ast``: small public functions and one-way
-package dependencies.
+"""The code's shape, read with ``ast``: small public functions, one-way
+package dependencies and no import cycles.
 
 - No public function or method of the project's packages takes more than
   MAX_PARAMETERS parameters (self and cls not counted; keyword-only, *args and
@@ -9,6 +9,9 @@ package dependencies.
   kinematics, formats <- identification. identification runs on real data
   with no simulator, so it never imports systems or diagrams (nor they it);
   only triadcal joins them.
+- No module imports itself through others, function-level imports included
+  (an import inside a function hides a cycle from Python, not from this
+  test).
 """
 
 import ast
@@ -76,22 +79,84 @@ def line_count(node):
     return node.end_lineno - node.lineno + 1
 
 
-def imported_packages(tree):
-    """Top-level names of every absolute import in a module, function-level
-    imports included."""
+def _subpackage(module: str) -> str | None:
+    """The project package a dotted module name belongs to: ``triadcal.X``
+    for a top-level subpackage X, else ``triadcal`` (its command line);
+    None for a third-party module."""
+    parts = module.split(".")
+    if parts[0] != "triadcal":
+        return None
+    if len(parts) > 1 and parts[1] in PACKAGES:
+        return parts[1]
+    return "triadcal"
+
+
+def imported_modules(tree):
+    """Dotted names of every absolute import of the project in a module,
+    function-level imports included (``from a.b import c`` gives a.b, and
+    a.b.c too in case c is a module)."""
     out = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
-            out.update(alias.name.split(".")[0] for alias in node.names)
+            out.update(alias.name for alias in node.names if _subpackage(alias.name))
         elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-            out.add(node.module.split(".")[0])
+            if _subpackage(node.module):
+                out.add(node.module)
+                out.update(f"{node.module}.{alias.name}" for alias in node.names)
     return out
+
+
+def imported_packages(tree):
+    """The project packages a module imports (see `_subpackage`)."""
+    return {_subpackage(m) for m in imported_modules(tree)}
 
 
 def _modules():
     for package in PACKAGES:
         for path in sorted((ROOT / package).rglob("*.py")):
             yield package, path.relative_to(ROOT).as_posix(), ast.parse(path.read_text())
+
+
+def _module_name(rel: str) -> str:
+    """Dotted name of a project file, e.g. systems/servo.py -> triadcal.systems.servo."""
+    parts = rel[: -len(".py")].split("/")
+    if parts[-1] == "__init__":
+        parts = parts[:-1]
+    return ".".join(parts if parts[0] == "triadcal" else ["triadcal", *parts])
+
+
+def import_cycles(graph):
+    """Strongly connected components of more than one module, or a module
+    importing itself, of ``graph`` {module: imported modules} (Tarjan)."""
+    index, low, stack, on_stack, out = {}, {}, [], set(), []
+
+    def visit(v):
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in graph.get(v, ()):
+            if w not in graph:
+                continue
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1 or v in graph.get(v, ()):
+                out.append(sorted(component))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return out
 
 
 def test_the_measures_on_a_known_source():
@@ -117,8 +182,8 @@ def test_the_measures_on_a_known_source():
                 pass
 
             def g():
-                import formats.campaign
-                from identification import identify
+                import triadcal.formats.campaign
+                from triadcal.identification import identify
                 from . import sibling
             '''
         )
@@ -126,6 +191,29 @@ def test_the_measures_on_a_known_source():
     found = {name: (parameter_count(n), line_count(n)) for name, n in public_functions(tree)}
     assert found == {"f": (7, 3), "C.m": (1, 2), "C.k": (2, 2), "g": (0, 4)}
     assert imported_packages(tree) == {"formats", "identification"}
+    assert imported_modules(tree) == {
+        "triadcal.formats.campaign",
+        "triadcal.identification",
+        "triadcal.identification.identify",
+    }
+
+
+def test_the_cycle_finder_on_a_known_graph():
+    graph = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a", "d"}, "e": {"f"}, "f": set()}
+    assert sorted(import_cycles(graph)) == [["a", "b", "c"], ["d"]]
+
+
+def test_no_module_imports_itself_through_others():
+    graph = {}
+    for _, rel, tree in _modules():
+        graph[_module_name(rel)] = imported_modules(tree)
+    # A package's __init__ is imported with any of its modules: not an edge
+    # that a cycle may use unless the __init__ itself imports.
+    packages = {_module_name(rel) for _, rel, _ in _modules() if rel.endswith("__init__.py")}
+    for name, targets in graph.items():
+        graph[name] = {t for t in targets if t in graph} - (packages - {name})
+    cycles = import_cycles(graph)
+    assert not cycles, f"import cycles: {cycles}"
 
 
 def test_the_scan_sees_the_project():

@@ -15,10 +15,10 @@ import pytest
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
-from formats.calibration import read_calibration
-from formats.campaign import read_campaign
-from identification.calibrate import calibrate, write_calibration_folder
-from identification.identify import identify_campaign
+from triadcal.formats.calibration import read_calibration
+from triadcal.formats.campaign import read_campaign
+from triadcal.identification.calibrate import calibrate, write_calibration_folder
+from triadcal.identification.identify import identify_campaign
 
 G = 9.80665
 # Largest non-zero-mean error of a static measurement (Canepa et al., Sec. 4).
@@ -35,13 +35,13 @@ def quick_result(quick_campaign):
 
 def test_axes_within_noise_and_the_papers_bias_bound(quick_result):
     for est, err in zip(quick_result.estimates, quick_result.errors):
-        bound = 3.0 * est.direction_std_rad + P_MAX_M_S2 / G
+        bound = 3.0 * est.static_model.std_rad + P_MAX_M_S2 / G
         assert err.axis_error_rad < bound, (est.joint, err.axis_error_rad, bound)
 
 
 def test_centres_within_noise_and_the_papers_simulated_maximum(quick_result):
     for est, err in zip(quick_result.estimates, quick_result.errors):
-        bound = 3.0 * est.point_std_m + PAPER_COR_MAX_M
+        bound = 3.0 * np.sqrt(np.trace(est.point_cov)) + PAPER_COR_MAX_M
         assert err.point_error_m < bound, (est.joint, err.point_error_m, bound)
 
 
@@ -50,7 +50,7 @@ def test_paper_methods_within_noise_and_the_papers_simulated_maximum(quick_campa
     cam = read_campaign(quick_campaign)
     for est in identify_campaign(cam, method):
         err = np.linalg.norm(est.point - cam.truth.joint(est.joint).axis_point)
-        bound = 3.0 * est.point_std_m + PAPER_COR_MAX_M
+        bound = 3.0 * np.sqrt(np.trace(est.point_cov)) + PAPER_COR_MAX_M
         assert err < bound, (est.joint, err, bound)
 
 
@@ -69,8 +69,12 @@ def test_calibration_folder_is_complete_and_loads(quick_result, tmp_path):
     assert {"calibration.json", "calibrated.urdf", "report.md"} <= set(written)
     assert sorted(os.listdir(tmp_path)) == ["cal"]  # nothing half-written beside it
     data = json.loads((out / "calibration.json").read_text())
-    assert data["format"] == "triadcal-calibration/1" and data["frame"] == "S0"
+    assert data["format"] == "triadcal-calibration/2" and data["frame"] == "S0"
     assert len(data["joints"]) == 7 and data["dh"]["convention"] == "standard"
+    # The per-joint method withholds its std, and says why.
+    assert [j["axis_direction_std_rad"] for j in data["joints"]] == [None] * 7
+    assert [j["axis_point_std_m"] for j in data["joints"]] == [None] * 7
+    assert "withheld" in data["std_withheld"]
     calibration = read_calibration(out / "calibration.json")
     for line, est in zip(calibration.lines(), quick_result.estimates):
         np.testing.assert_allclose(line.direction, est.direction, atol=1e-12)
@@ -89,6 +93,7 @@ def test_calibration_folder_is_complete_and_loads(quick_result, tmp_path):
     assert np.abs(X - model.forward_kinematics(q)).max() < 1e-9
     report = (out / "report.md").read_text()
     assert "| joint |" in report and "Validation against the truth" in report
+    assert "n/a: std withheld for the per-joint methods" in report
 
 
 def test_identify_refuses_a_non_empty_folder_and_keeps_it(quick_result, tmp_path):

@@ -7,10 +7,10 @@ import re
 import numpy as np
 import pytest
 
-from formats.calibration import calibration_from_dict
-from formats.campaign import read_campaign_header
-from formats.dh_model import load_model
-from formats.truth import read_truth
+from triadcal.formats.calibration import calibration_from_dict
+from triadcal.formats.campaign import read_campaign_header
+from triadcal.formats.dh_model import load_model
+from triadcal.formats.truth import read_truth
 
 DOCS = os.path.join(os.path.dirname(__file__), "..", "docs", "formats")
 

@@ -8,14 +8,14 @@ import numpy as np
 import pytest
 import yaml
 
-from formats.campaign import (
+from triadcal.formats.campaign import (
     EXACT_PRECISION,
     CampaignFormatError,
     CampaignWarning,
     read_campaign,
     write_campaign,
 )
-from identification.synthetic import SyntheticProtocol, synthetic_campaign
+from triadcal.identification.synthetic import SyntheticProtocol, synthetic_campaign
 
 G = 9.80665
 F0 = G * np.array([0.2, -0.3, 0.93]) / np.linalg.norm([0.2, -0.3, 0.93])
@@ -205,8 +205,8 @@ def test_other_joint_moving(folder):
         r"joint1_dynamic\.joints\.csv",
         r"line 40, column 3 \('q2'\)",
         r"joint 2 must stay still",
-        r"its 0.1 s running median moved 51 counts, more than the 50 counts of lasting "
-        r"motion allowed",
+        r"its 0.1 s running median moved 51 counts from its first reading, more than the 50 "
+        r"counts of lasting motion allowed",
     )
 
 
@@ -231,7 +231,8 @@ def test_other_joint_ringing_is_tolerated_but_a_jump_is_not(folder):
         path,
         r"joint1_dynamic\.joints\.csv",
         r"line 80, column 3 \('q2'\)",
-        r"a reading moved 501 counts, more than the 500 counts allowed for any one reading",
+        r"a reading moved 501 counts from its first reading, more than the 500 counts allowed "
+        r"for any one reading",
     )
 
 

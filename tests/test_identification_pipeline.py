@@ -3,10 +3,15 @@
 import numpy as np
 import pytest
 
-from formats.campaign import EXACT_PRECISION, read_campaign, write_campaign
-from identification.identify import METHODS, IdentifyOptions, identify_campaign, identify_joint
-from identification.synthetic import SyntheticProtocol, synthetic_campaign
-from kinematics.transforms import angle_between
+from triadcal.formats.campaign import EXACT_PRECISION, read_campaign, write_campaign
+from triadcal.identification.identify import (
+    METHODS,
+    IdentifyOptions,
+    identify_campaign,
+    identify_joint,
+)
+from triadcal.identification.synthetic import SyntheticProtocol, synthetic_campaign
+from triadcal.kinematics.transforms import angle_between
 
 G = 9.80665
 F0 = G * np.array([0.15, -0.25, 1.0]) / np.linalg.norm([0.15, -0.25, 1.0])
@@ -112,7 +117,14 @@ def test_noisy_cosine_campaign_within_noise_bounds(tmp_path):
             jump = r * np.deg2rad(150.0) / 2 * (2 * np.pi * 0.5) ** 2
             tol = 1e-4 if method == "direct" else 3e-3 + 2 * (0.002 * jump / 2) * 2.0
             assert np.linalg.norm(e.point - tj.axis_point) < tol, (method, e.joint)
-            assert e.point_std_m > 0 and e.direction_std_rad > 0
+            # A per-joint method withholds its std, with the reason; the
+            # fits keep their own covariances.
+            assert np.trace(e.point_cov) > 0 and e.static_model.std_rad > 0
+            if method == "campaign":
+                assert e.direction_std_rad > 0 and e.point_std_m > 0 and not e.std_withheld
+            else:
+                assert np.isnan(e.direction_std_rad) and np.isnan(e.point_std_m)
+                assert "withheld" in e.std_withheld
 
 
 def test_direct_estimates_triad_lag(tmp_path):

@@ -6,19 +6,19 @@ import dataclasses
 import numpy as np
 import pytest
 
-from formats.dh_model import ModelFormatError, load_model, model_to_dict, save_model
-from kinematics.dh import DHModel
-from kinematics.lines import Line, common_normal, joint_lines_in_s0
-from kinematics.poe import relative_transform_from_lines
-from kinematics.sarcos import (
+from triadcal.formats.dh_model import ModelFormatError, load_model, model_to_dict, save_model
+from triadcal.kinematics.dh import DHModel
+from triadcal.kinematics.lines import Line, common_normal, joint_lines_in_s0
+from triadcal.kinematics.poe import relative_transform_from_lines
+from triadcal.kinematics.sarcos import (
     DHErrors,
     nominal_model,
     reference_configuration,
     reference_counts,
     true_robot,
 )
-from kinematics.transforms import angle_between, inverse_transform, rotation_angle
-from systems.arm_plant import build_arm_plant, sensor_pose_in_frame0
+from triadcal.kinematics.transforms import angle_between, inverse_transform, rotation_angle
+from triadcal.systems.arm_plant import build_arm_plant, sensor_pose_in_frame0
 
 
 def random_configurations(model, count, seed):
@@ -41,7 +41,7 @@ def test_numpy_fk_equals_drake_plant_sensor_pose():
 
 def test_fk_matches_hand_written_two_link_planar_arm():
     # Planar 2R arm: independent closed form x = l1 c1 + l2 c12, y = l1 s1 + l2 s12.
-    from kinematics.dh import DHJoint
+    from triadcal.kinematics.dh import DHJoint
 
     l1, l2 = 0.7, 0.4
     model = DHModel("planar", (DHJoint(l1, 0.0, 0.0, 0.0), DHJoint(l2, 0.0, 0.0, 0.0)))

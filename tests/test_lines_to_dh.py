@@ -5,7 +5,7 @@ neighbours) and the Sarcos-like true robots."""
 import numpy as np
 import pytest
 
-from identification.lines_to_dh import (
+from triadcal.identification.lines_to_dh import (
     INTERSECTING,
     LAST_SENSOR_NORMAL,
     LAST_SENSOR_ON_AXIS,
@@ -14,10 +14,10 @@ from identification.lines_to_dh import (
     isotropic_line_covariance,
     lines_to_dh,
 )
-from kinematics.dh import DHJoint, DHModel
-from kinematics.lines import Line, joint_lines_in_s0
-from kinematics.sarcos import nominal_model, reference_counts, true_robot
-from kinematics.transforms import (
+from triadcal.kinematics.dh import DHJoint, DHModel
+from triadcal.kinematics.lines import Line, joint_lines_in_s0
+from triadcal.kinematics.sarcos import nominal_model, reference_counts, true_robot
+from triadcal.kinematics.transforms import (
     inverse_transform,
     rot_x,
     rot_z,
@@ -317,7 +317,7 @@ def test_nearly_parallel_lines_with_a_far_common_normal_stay_bounded():
     # measurements of parallel axes give): the d = 0 choice keeps the table
     # small and still reproduces the motion the lines imply, computed here by
     # the product of exponentials.
-    from kinematics.poe import relative_transform_from_lines
+    from triadcal.kinematics.poe import relative_transform_from_lines
 
     angle = 1e-7
     u2 = np.array([0.0, -np.sin(angle), np.cos(angle)])

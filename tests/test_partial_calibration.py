@@ -8,10 +8,10 @@ import shutil
 import numpy as np
 import yaml
 
-from formats.calibration import read_calibration
-from formats.truth import read_truth
-from kinematics.transforms import angle_between
 from triadcal.cli import main
+from triadcal.formats.calibration import read_calibration
+from triadcal.formats.truth import read_truth
+from triadcal.kinematics.transforms import angle_between
 
 
 def test_identify_writes_the_lines_of_the_tested_joints_only(quick_campaign, tmp_path, capsys):
@@ -29,13 +29,14 @@ def test_identify_writes_the_lines_of_the_tested_joints_only(quick_campaign, tmp
     assert "partial calibration" in printed and "calibration.json" in printed
 
     data = json.loads((out / "calibration.json").read_text())
+    # The campaign method reports every std: version 1.
     assert data["format"] == "triadcal-calibration/1" and "dh" not in data
     assert [j["joint"] for j in data["joints"]] == [1, 2]
     assert not (out / "calibrated.urdf").exists()
     calibration = read_calibration(out / "calibration.json")
     assert calibration.is_partial and calibration.joint_numbers == (1, 2)
     # The simulator's truth (not computed by the identification): the quick
-    # campaign's lines are within 0.2 mrad and 1.1 mm (README), so 1 mrad / 3 mm.
+    # campaign's lines come within about 0.2 mrad and 1.1 mm of it, so 1 mrad / 3 mm.
     truth = read_truth(str(campaign / "truth.yaml"))
     for j in (1, 2):
         line, want = calibration.line(j), truth.joint(j)

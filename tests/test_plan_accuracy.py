@@ -8,9 +8,9 @@ knows only the protocol, the nominal line, gravity and the noise level.
 import numpy as np
 import pytest
 
-from formats.campaign import Campaign
-from identification.identify import identify_joint
-from identification.plan_accuracy import (
+from triadcal.formats.campaign import Campaign
+from triadcal.identification.identify import identify_joint
+from triadcal.identification.plan_accuracy import (
     DynamicMotion,
     JointGeometry,
     StillWindows,
@@ -18,10 +18,10 @@ from identification.plan_accuracy import (
     logged_joint_accuracy,
     predict_joint_accuracy,
 )
-from identification.synthetic import SyntheticProtocol, cosine_move, synthetic_campaign
-from kinematics.dh import DHJoint, DHModel
-from kinematics.lines import joint_lines_in_s0
-from kinematics.transforms import rot_x, rot_y, trans
+from triadcal.identification.synthetic import SyntheticProtocol, cosine_move, synthetic_campaign
+from triadcal.kinematics.dh import DHJoint, DHModel
+from triadcal.kinematics.lines import joint_lines_in_s0
+from triadcal.kinematics.transforms import rot_x, rot_y, trans
 
 # A generic line and gravity (assumptions: any axis well away from vertical).
 DIRECTION = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])

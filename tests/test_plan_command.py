@@ -9,14 +9,14 @@ import numpy as np
 import pytest
 import yaml
 
-from diagrams.plan_runner import motion_from_command
-from formats.campaign import read_campaign
-from formats.dh_model import save_model
-from formats.plan import PlanFormatError, command_path, read_command, read_plan
-from identification.identify import identify_joint
-from kinematics.lines import joint_lines_in_s0
-from kinematics.sarcos import nominal_model
 from triadcal.cli import main
+from triadcal.diagrams.plan_runner import motion_from_command
+from triadcal.formats.campaign import read_campaign
+from triadcal.formats.dh_model import save_model
+from triadcal.formats.plan import PlanFormatError, command_path, read_command, read_plan
+from triadcal.identification.identify import identify_joint
+from triadcal.kinematics.lines import joint_lines_in_s0
+from triadcal.kinematics.sarcos import nominal_model
 
 # A short plan (assumptions: enough for 4 still windows and one eq. 11 cycle).
 SHORT = [

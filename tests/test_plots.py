@@ -1,4 +1,4 @@
-"""Figures of a campaign (identification.plots): files, sizes, and the values they draw."""
+"""Figures of a campaign (triadcal.identification.plots): files, sizes, and the values they draw."""
 
 import dataclasses
 import os
@@ -8,20 +8,20 @@ import pytest
 from matplotlib.image import imread
 from trapezoid_bounds import trapezoid_bounds
 
-from formats.campaign import Campaign
-from identification import plots
-from identification.axis_direction import tangent_basis
-from identification.centre_double_integration import REST_GUARD_S
-from identification.identify import IdentifyOptions, identify_campaign
-from identification.still_windows import StillWindowOptions, still_windows_of_test
-from identification.synthetic import (
+from triadcal.formats.campaign import Campaign
+from triadcal.identification import plots
+from triadcal.identification.axis_direction import tangent_basis
+from triadcal.identification.centre_double_integration import REST_GUARD_S
+from triadcal.identification.identify import IdentifyOptions, identify_campaign
+from triadcal.identification.still_windows import StillWindowOptions, still_windows_of_test
+from triadcal.identification.synthetic import (
     SyntheticProtocol,
     cosine_move,
     quintic_move,
     synthetic_campaign,
 )
-from identification.validation import ValidationResult
-from kinematics.transforms import rotation_about
+from triadcal.identification.validation import ValidationResult
+from triadcal.kinematics.transforms import rotation_about
 
 G = 9.80665
 F0 = G * np.array([0.15, -0.25, 1.0]) / np.linalg.norm([0.15, -0.25, 1.0])

@@ -8,8 +8,8 @@ import numpy as np
 from rig_setup import scenario_test_rig
 from scipy.signal import lfilter, lfilter_zi
 
-from diagrams.calibration_rig import RigOptions, make_calibration_rig, simulate_rig
-from diagrams.campaign_runner import (
+from triadcal.diagrams.calibration_rig import RigOptions, make_calibration_rig, simulate_rig
+from triadcal.diagrams.campaign_runner import (
     TRIAD_KINEMATICS,
     plan_tests,
     scenario_reference_counts,
@@ -17,13 +17,13 @@ from diagrams.campaign_runner import (
     servo_params_for_campaign,
     start_configuration,
 )
-from diagrams.motion_plans import arm_trajectory
-from diagrams.scenario import load_scenario, with_overrides
-from kinematics.sarcos import reference_counts
-from systems.ad_sampler import lowpass_discrete
-from systems.arm_plant import STANDARD_GRAVITY_M_S2, build_arm_plant
-from systems.hydraulic_servo_params import DEFAULT_BANDWIDTH_HZ
-from systems.triaxial_accelerometer_params import ideal
+from triadcal.diagrams.motion_plans import arm_trajectory
+from triadcal.diagrams.scenario import load_scenario, with_overrides
+from triadcal.kinematics.sarcos import reference_counts
+from triadcal.systems.ad_sampler import lowpass_discrete
+from triadcal.systems.arm_plant import STANDARD_GRAVITY_M_S2, build_arm_plant
+from triadcal.systems.servo_sizing import DEFAULT_BANDWIDTH_HZ
+from triadcal.systems.triaxial_accelerometer_params import ideal
 
 
 def _simulate(joint, kind, triad_params, scenario=None):
@@ -87,7 +87,7 @@ def test_encoder_counts_are_the_floor_of_the_joint_angles_at_their_stamps():
     np.testing.assert_array_equal(logs.counts, want)
     # q_ref keeps its angle at every resolution: the start reads the
     # reference angles rounded to each joint's counts.
-    ref_deg = np.array([-43.0, -50.0, 89.0, 5.0, 25.0, 38.0, -24.0])  # kinematics.sarcos
+    ref_deg = np.array([-43.0, -50.0, 89.0, 5.0, 25.0, 38.0, -24.0])  # triadcal.kinematics.sarcos
     assert np.all(np.abs(logs.counts[0] * 360.0 / np.array(cpr) - ref_deg) <= 360.0 / np.array(cpr))
 
 
@@ -162,7 +162,7 @@ def test_held_joints_deflect_by_the_missing_coupling_torque_over_the_servo_stiff
     # The estimate: the coupling torque [M(q) qdd + C(q, qd) qd] of the
     # commanded motion from the plant, over the loop's static stiffness
     # K = Dm Kq Kp / (Kc + Ctl) (the PD command a position error needs to
-    # hold a torque in steady state, systems.hydraulic_servo_params).
+    # hold a torque in steady state, triadcal.systems.hydraulic_servo_params).
     a = servo.arrays()
     K = (
         a["displacement"]

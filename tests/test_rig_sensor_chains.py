@@ -10,14 +10,14 @@ import pytest
 from pydrake.trajectories import PiecewisePolynomial
 from rig_setup import scenario_test_rig
 
-from diagrams.calibration_rig import (
+from triadcal.diagrams.calibration_rig import (
     SETTLED_MOTION_RAD,
     RigOptions,
     simulate_rig,
     still_intervals,
 )
-from systems.triaxial_accelerometer import temperature_record
-from systems.triaxial_accelerometer_params import qa700, with_paper_vibration
+from triadcal.systems.triaxial_accelerometer import temperature_record
+from triadcal.systems.triaxial_accelerometer_params import qa700, with_paper_vibration
 
 
 def _rig(joint, kind, triad, options):

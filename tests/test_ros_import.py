@@ -9,11 +9,11 @@ from rosbags.rosbag2 import StoragePlugin
 from rosbags.rosbag2 import Writer as Ros2Writer
 from rosbags.typesys import Stores, get_typestore
 
-from formats.campaign import Campaign, TestEntry, read_campaign, write_campaign_yaml
-from formats.ros_bag import RosImportError, import_ros
-from identification.identify import identify_joint
-from identification.synthetic import SyntheticProtocol, synthetic_campaign
 from triadcal.cli import main
+from triadcal.formats.campaign import Campaign, TestEntry, read_campaign, write_campaign_yaml
+from triadcal.formats.ros_bag import RosImportError, import_ros
+from triadcal.identification.identify import identify_joint
+from triadcal.identification.synthetic import SyntheticProtocol, synthetic_campaign
 
 LINES = [(np.array([0.3, -0.5, 0.8]), np.array([-0.2, 0.4, -0.3]))]
 REST_FORCE = 9.81 * np.array([2.0, -3.0, 9.0]) / np.linalg.norm([2.0, -3.0, 9.0])
@@ -144,7 +144,7 @@ def test_ros2_bags_import_to_a_campaign_with_the_same_lines(tmp_path, campaign):
     assert np.allclose(again.point, original.point, atol=1e-9)
     true = campaign.truth.joint(1)
     assert np.linalg.norm(np.cross(again.direction, true.axis_direction)) < 5 * max(
-        again.direction_std_rad, 1e-4
+        again.static_model.std_rad, 1e-4
     )
 
 

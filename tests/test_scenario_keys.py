@@ -9,24 +9,29 @@ import numpy as np
 import pytest
 import yaml
 
-from diagrams.campaign_runner import (
+from triadcal.diagrams.campaign_runner import (
     run_campaign,
     scenario_reference_counts,
     scenario_true_model,
 )
-from diagrams.scenario import Scenario, ScenarioError, check_scenario, load_scenario
-from formats.campaign import EXACT_PRECISION, accel_csv_text, joints_csv_text, write_campaign
-from identification.calibrate import calibrate
-from identification.synthetic import SyntheticProtocol, synthetic_campaign
-from kinematics.sarcos import (
+from triadcal.diagrams.scenario import Scenario, ScenarioError, check_scenario, load_scenario
+from triadcal.formats.campaign import (
+    EXACT_PRECISION,
+    accel_csv_text,
+    joints_csv_text,
+    write_campaign,
+)
+from triadcal.identification.calibrate import calibrate
+from triadcal.identification.synthetic import SyntheticProtocol, synthetic_campaign
+from triadcal.kinematics.sarcos import (
     COUNTS_PER_REVOLUTION,
     REFERENCE_COUNTS,
     nominal_model,
     reference_counts,
 )
-from systems.arm_plant import build_arm_plant, sensor_pose_in_frame0
 from triadcal.study import StudyFolderError, prepare_study_folder
 from triadcal.study_spec import StudySpec, StudySpecError, plan_trials
+from triadcal.systems.arm_plant import build_arm_plant, sensor_pose_in_frame0
 
 # The paper's handle: 0.5 m, 7.38 N (Canepa et al., Section 3.1).
 PAPER_HANDLE_M = 0.5
@@ -224,14 +229,9 @@ def test_a_short_campaign_on_a_long_handle_records_it_and_its_truth_shows_it(tmp
     identification takes a 0.9 m nominal, and the true axis 7 passes about
     0.9 m from the triad (the handle is perpendicular to it)."""
     base = load_scenario("quick")
-    # At the default 1 ms plant step the servo-plant loop of a 0.9 m handle
-    # is unstable (README, "Studies"); 0.5 ms, as the design study runs it.
-    scenario = dataclasses.replace(
-        base,
-        handle_length_m=0.9,
-        plant_time_step_s=0.0005,
-        ad=dataclasses.replace(base.ad, filter_period=0.0005),
-    )
+    # At the default 1 ms plant step (the servos sized on the coupled loop,
+    # systems/arm_servo_sizing.py).
+    scenario = dataclasses.replace(base, handle_length_m=0.9)
     folder = tmp_path / "campaign"
     run_campaign(scenario, str(folder), joints=[7], jobs=1, progress=False)
     header = yaml.safe_load((folder / "campaign.yaml").read_text())
@@ -323,13 +323,13 @@ def test_half_millisecond_stamps_are_written_exactly_and_millisecond_ones_as_bef
 
 
 def test_the_arm_is_held_within_its_reference_count_and_truth_is_there(tmp_path):
-    from diagrams.campaign_runner import (
+    from triadcal.diagrams.campaign_runner import (
         campaign_truth,
         held_configuration,
         scenario_reference_counts,
         start_configuration,
     )
-    from systems.joint_sensor_quantizer import angles_to_counts
+    from triadcal.systems.joint_sensor_quantizer import angles_to_counts
 
     scenario = load_scenario("quick")
     model = scenario_true_model(scenario)
@@ -355,14 +355,14 @@ def test_the_arm_is_held_within_its_reference_count_and_truth_is_there(tmp_path)
     middle_kept = dataclasses.replace(scenario, held_within_count="middle")
     np.testing.assert_array_equal(held_configuration(middle_kept, model, ref), middle)
     # truth.yaml's S0 is the held pose.
-    from diagrams.campaign_runner import run_campaign as run
-    from formats.truth import read_truth
+    from triadcal.diagrams.campaign_runner import run_campaign as run
+    from triadcal.formats.truth import read_truth
 
     folder = tmp_path / "c"
     run(dataclasses.replace(scenario, seed=3), str(folder), joints=[7], jobs=1, progress=False)
     truth = read_truth(str(folder / "truth.yaml"))
     held = held_configuration(dataclasses.replace(scenario, seed=3), model, ref)
-    from systems.triaxial_accelerometer import sensor_frame_rotation
+    from triadcal.systems.triaxial_accelerometer import sensor_frame_rotation
 
     frame = sensor_frame_rotation(scenario.triad_params())
     expected = campaign_truth(model, held, 0.0182, frame)

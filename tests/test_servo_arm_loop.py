@@ -8,20 +8,20 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from diagrams.campaign_runner import (
+from triadcal.diagrams.campaign_runner import (
     held_configuration,
     plan_tests,
     scenario_reference_counts,
     scenario_true_model,
     servo_params_for_campaign,
 )
-from diagrams.scenario import load_scenario, with_overrides
-from systems.arm_plant import build_arm_plant
-from systems.arm_servo_sizing import arm_loops
-from systems.hydraulic_servo import HydraulicServo, arm_loop_matrix
+from triadcal.diagrams.scenario import load_scenario, with_overrides
+from triadcal.systems.arm_plant import build_arm_plant
+from triadcal.systems.arm_servo_sizing import arm_loops
+from triadcal.systems.hydraulic_servo import HydraulicServo, arm_loop_matrix
 
 DT = 1e-3
-# The design margin of systems.arm_servo_sizing.ArmLoopMargin is 2 1/s at the
+# The design margin of triadcal.systems.arm_servo_sizing.ArmLoopMargin is 2 1/s at the
 # configurations it checks; at configurations it never saw, every mode must
 # still decay at half of it.
 CHECKED_DECAY_PER_S = 1.0
@@ -60,8 +60,9 @@ def _drake_step_jacobian(model, params, q):
     n = model.n
     servo_state = servo._lin.GetMyContextFromRoot(base).get_discrete_state_vector()
     x0 = np.concatenate([servo_state.CopyToVector(), q, np.zeros(n)])
-    # Steps: a part in 1e6 of each state's scale (stroke, Pa, rad, rad/s).
-    scale = np.concatenate([np.full(n, 1.0), np.abs(x0[n : 2 * n]) + 1e3, np.ones(2 * n)])
+    # Each state's scale: a full stroke, the supply pressure (21 MPa, the
+    # sizing's), 1 rad, 1 rad/s; steps of a part in 1e6 of it.
+    scale = np.concatenate([np.ones(n), np.full(n, 21e6), np.ones(2 * n)])
 
     def step(x):
         context = base.Clone()
@@ -100,15 +101,25 @@ def test_loop_model_is_drakes_plant_step(q2_deg):
         gravity_stiffness=loop.gravity_stiffness,
         damping=loop.damping,
     )
-    # In the states' own scales, entries are O(1) or less; central
-    # differences of a smooth step at steps of 1e-6 are good to about 1e-6.
-    S = np.diag(scale)
-    Si = np.diag(1.0 / scale)
-    err = np.abs(Si @ (J - T) @ S)
-    assert err.max() < 1e-5 * max(1.0, np.abs(Si @ T @ S).max())
-    rho_model = np.abs(np.linalg.eigvals(T)).max()
-    rho_drake = np.abs(np.linalg.eigvals(Si @ J @ S)).max()
-    assert abs(rho_model - rho_drake) < 1e-4
+    # In the states' scales, block by block ([x_v, P, q, v] rows against
+    # columns): each block of the model within 1e-5 of its own largest entry
+    # (central differences of a smooth step at steps of 1e-6 are good to
+    # about 1e-10 here), so the small blocks, gravity and damping in the v
+    # rows (h M^-1 G, h M^-1 D), are checked on their own scale.
+    S, Si = np.diag(scale), np.diag(1.0 / scale)
+    A, B = Si @ J @ S, Si @ T @ S
+    n = model.n
+    for r in range(4):
+        for c in range(4):
+            rows, cols = slice(r * n, (r + 1) * n), slice(c * n, (c + 1) * n)
+            ref = np.abs(B[rows, cols]).max()
+            err = np.abs(A[rows, cols] - B[rows, cols]).max()
+            assert err <= 1e-5 * ref + 1e-9, (r, c, err, ref)
+    # The gravity and damping blocks are not empty: the check is not vacuous.
+    assert np.abs(B[3 * n :, 2 * n : 3 * n]).max() > 1e-4  # h M^-1 G
+    rho_model = np.abs(np.linalg.eigvals(B)).max()
+    rho_drake = np.abs(np.linalg.eigvals(A)).max()
+    assert abs(rho_model - rho_drake) < 1e-6
 
 
 @pytest.mark.parametrize("handle_length_m", [0.3, 0.5, 0.7, 1.0])
@@ -135,3 +146,37 @@ def test_campaign_servo_is_stable_over_the_joint_ranges(handle_length_m):
         )
         worst = max(worst, np.abs(np.linalg.eigvals(T)).max())
     assert worst <= bound, f"spectral radius {worst} > {bound}"
+
+
+def _two_joint_loop(small_inertia, gravity=0.0):
+    """Two joints whose axes line up: turned in opposition they move only
+    ``small_inertia`` (kg m^2), each alone about 1 kg m^2; ``gravity`` the
+    gravity stiffness d tau_g / dq of each joint (N m/rad, > 0 unstable)."""
+    from triadcal.systems.arm_servo_sizing import ArmLoop
+
+    big = 1.0
+    # M = [[a + b, b], [b, b]]: joint 1 moves a + b, joint 2 b, opposed a.
+    M = np.array([[small_inertia + big, big], [big, big]])
+    return ArmLoop(np.zeros(2), M, gravity * np.eye(2), np.zeros(2))
+
+
+def test_sizing_lowers_the_oil_column_of_a_coupled_mode_until_it_holds():
+    from triadcal.systems.arm_servo_sizing import servo_params_for_arm, slowest_decay
+    from triadcal.systems.servo_sizing import servo_params_for_inertia
+
+    loop = _two_joint_loop(0.01)
+    inertia = np.diag(loop.mass_matrix)
+    plain = servo_params_for_inertia(inertia, time_step=DT, plant_first=True)
+    assert slowest_decay(plain, [loop], DT)[0] < 0  # joint by joint, it runs away
+    sized = servo_params_for_arm(inertia, [loop], DT)
+    assert slowest_decay(sized, [loop], DT)[0] >= 2.0
+    # Softer oil columns (a larger volume) on both joints of the mode.
+    assert all(np.greater(sized.volume, plain.volume))
+
+
+def test_sizing_refuses_a_slow_mode_it_cannot_help_naming_it():
+    from triadcal.systems.arm_servo_sizing import servo_params_for_arm
+
+    loop = _two_joint_loop(0.5, gravity=2e4)  # gravity beats the position loop
+    with pytest.raises(ValueError, match=r"slow mode of joints .* too soft against gravity"):
+        servo_params_for_arm(np.diag(loop.mass_matrix), [loop], DT)

@@ -3,8 +3,8 @@
 
 import numpy as np
 
-from identification.axis_direction import fit_static_model
-from kinematics.transforms import angle_between, rotation_about
+from triadcal.identification.axis_direction import fit_static_model
+from triadcal.kinematics.transforms import angle_between, rotation_about
 
 
 def test_short_noisy_static_test_converges_and_is_consistent():

@@ -7,7 +7,6 @@ from typing import Literal
 import numpy as np
 import pytest
 
-from diagrams.scenario import Scenario
 from triadcal.dataclass_keys import (
     ScenarioKeyError,
     get_key,
@@ -17,6 +16,7 @@ from triadcal.dataclass_keys import (
     split_values,
     with_key,
 )
+from triadcal.diagrams.scenario import Scenario
 from triadcal.study import StudyFolderError, prepare_study_folder
 from triadcal.study_spec import StudySpec, StudySpecError, load_study_file, plan_trials
 

@@ -10,7 +10,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, Sine, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from systems.ad_sampler import ADChannelParams, ADSampler, ADSamplerParams, triad_ad_params
+from triadcal.systems.ad_sampler import ADChannelParams, ADSampler, ADSamplerParams, triad_ad_params
 
 
 def _one(cutoff, lo=-1.0, hi=1.0, bits=8):

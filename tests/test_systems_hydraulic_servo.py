@@ -13,14 +13,13 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from systems.hydraulic_servo import HydraulicServo, coupled_loop_poles
-from systems.hydraulic_servo_params import (
+from triadcal.systems.hydraulic_servo import HydraulicServo, coupled_loop_poles
+from triadcal.systems.hydraulic_servo_params import (
     HydraulicServoParams,
-    ServoSizing,
     oil_spring_frequency_hz,
-    servo_params_for_inertia,
     static_stiffness,
 )
+from triadcal.systems.servo_sizing import ServoSizing, servo_params_for_inertia
 
 DT = 1e-3
 
@@ -225,8 +224,8 @@ def test_measured_decay_matches_the_sampled_loop_model():
 
 
 def test_seven_joint_arm_steps_settle_without_blow_up():
-    sarcos = pytest.importorskip("kinematics.sarcos")
-    from systems.arm_plant import build_arm_plant
+    sarcos = pytest.importorskip("triadcal.kinematics.sarcos")
+    from triadcal.systems.arm_plant import build_arm_plant
 
     model = sarcos.nominal_model()
     q_ref = sarcos.reference_configuration()

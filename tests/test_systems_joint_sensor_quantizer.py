@@ -10,7 +10,11 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from systems.joint_sensor_quantizer import JointSensorParams, JointSensorQuantizer, angles_to_counts
+from triadcal.systems.joint_sensor_quantizer import (
+    JointSensorParams,
+    JointSensorQuantizer,
+    angles_to_counts,
+)
 
 
 def _counts_after_one_sample(quantizer, value):

@@ -16,14 +16,14 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
-from systems.triaxial_accelerometer import (
+from triadcal.systems.triaxial_accelerometer import (
     KINEMATICS,
     add_triaxial_accelerometer,
     apply_sensor_errors,
     misaligned_axes,
     vibration_basis,
 )
-from systems.triaxial_accelerometer_params import (
+from triadcal.systems.triaxial_accelerometer_params import (
     QA700_BIAS_MAX,
     QA700_TRIAD_MISALIGNMENT_MAX,
     TriadParams,
@@ -301,10 +301,10 @@ def test_qa700_at_rest_is_gravity_plus_bounded_errors():
 
 
 def test_on_the_arms_triad_body_at_rest():
-    sarcos = pytest.importorskip("kinematics.sarcos")
+    sarcos = pytest.importorskip("triadcal.kinematics.sarcos")
     from pydrake.systems.framework import DiagramBuilder as Builder
 
-    from systems.arm_plant import build_arm_plant
+    from triadcal.systems.arm_plant import build_arm_plant
 
     builder = Builder()
     arm = build_arm_plant(builder, sarcos.nominal_model(), time_step=DT)

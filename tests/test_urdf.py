@@ -8,11 +8,11 @@ import pytest
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
-from formats.atomic import write_text_atomic
-from kinematics.dh import DHJoint, DHModel
-from kinematics.sarcos import nominal_model, true_robot
-from kinematics.transforms import rot_x, rot_y, rot_z, rotation_angle, trans
-from kinematics.urdf import model_to_urdf, roll_pitch_yaw
+from triadcal.formats.atomic import write_text_atomic
+from triadcal.kinematics.dh import DHJoint, DHModel
+from triadcal.kinematics.sarcos import nominal_model, true_robot
+from triadcal.kinematics.transforms import rot_x, rot_y, rot_z, rotation_angle, trans
+from triadcal.kinematics.urdf import model_to_urdf, roll_pitch_yaw
 
 
 def load(text):

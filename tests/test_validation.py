@@ -7,17 +7,17 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from identification.lines_to_dh import lines_to_dh
-from identification.validation import (
+from triadcal.identification.lines_to_dh import lines_to_dh
+from triadcal.identification.validation import (
     ErrorSummary,
     format_validation_table,
     random_counts,
     validate,
 )
-from kinematics.dh import DHJoint, DHModel
-from kinematics.lines import joint_lines_in_s0
-from kinematics.sarcos import nominal_model, reference_counts, true_robot
-from kinematics.transforms import rot_x, trans
+from triadcal.kinematics.dh import DHJoint, DHModel
+from triadcal.kinematics.lines import joint_lines_in_s0
+from triadcal.kinematics.sarcos import nominal_model, reference_counts, true_robot
+from triadcal.kinematics.transforms import rot_x, trans
 
 DELTA = 1e-3  # rad: the known twist error
 

@@ -3,7 +3,7 @@ data, shared by the double-integration tests."""
 
 import numpy as np
 
-from kinematics.transforms import rotation_about
+from triadcal.kinematics.transforms import rotation_about
 
 
 def trapezoid_bounds(z, p, t, motion, fine=20):

@@ -2,10 +2,10 @@
 
 import sys
 
-from formats.campaign import CampaignFormatError
-from formats.dh_model import ModelFormatError
-from identification.campaign_check import check_campaign, format_check
-from identification.identify import METHODS
+from triadcal.formats.campaign import CampaignFormatError
+from triadcal.formats.dh_model import ModelFormatError
+from triadcal.identification.campaign_check import check_campaign, format_check
+from triadcal.identification.identify import METHODS
 
 
 def add_arguments(parser) -> None:

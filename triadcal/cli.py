@@ -11,6 +11,8 @@ import argparse
 import importlib
 import sys
 
+from triadcal import __version__
+
 # (name, module, one-line help)
 SUBCOMMANDS = (
     (
@@ -49,6 +51,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="triadcal",
         description="Kinematic calibration of a robot arm with a triaxial accelerometer.",
     )
+    parser.add_argument("--version", action="version", version=f"triadcal {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     for name, module_name, help_text in SUBCOMMANDS:
         module = importlib.import_module(module_name)

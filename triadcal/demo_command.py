@@ -5,10 +5,10 @@ where the report is."""
 import os
 import time
 
-from diagrams.campaign_runner import run_campaign
-from diagrams.scenario import load_scenario, scenario_names
-from identification.calibrate import calibrate, write_calibration_folder
-from identification.identify import METHODS
+from triadcal.diagrams.campaign_runner import run_campaign
+from triadcal.diagrams.scenario import load_scenario, scenario_names
+from triadcal.identification.calibrate import calibrate, write_calibration_folder
+from triadcal.identification.identify import METHODS
 from triadcal.identify_command import print_summary
 
 
@@ -45,7 +45,7 @@ def run(args) -> int:
     start = time.perf_counter()
     scenario = load_scenario(args.scenario)
     if args.seed is not None:
-        from diagrams.scenario import with_overrides
+        from triadcal.diagrams.scenario import with_overrides
 
         scenario = with_overrides(scenario, seed=args.seed)
     folder = fresh_folder(args.out)

@@ -2,13 +2,13 @@
 
 import sys
 
-from formats.atomic import OutputExistsError
-from formats.campaign import CampaignFormatError
-from formats.dh_model import ModelFormatError
-from identification.calibrate import calibrate, write_calibration_folder
-from identification.identify import METHODS
-from identification.report import joint_table
-from identification.validation import format_validation_table
+from triadcal.formats.atomic import OutputExistsError
+from triadcal.formats.campaign import CampaignFormatError
+from triadcal.formats.dh_model import ModelFormatError
+from triadcal.identification.calibrate import calibrate, write_calibration_folder
+from triadcal.identification.identify import METHODS
+from triadcal.identification.report import joint_table
+from triadcal.identification.validation import format_validation_table
 
 
 def add_arguments(parser) -> None:

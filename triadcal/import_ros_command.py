@@ -2,9 +2,9 @@
 
 import sys
 
-from formats.atomic import OutputExistsError
-from formats.campaign import CampaignFormatError
-from formats.ros_bag import RosImportError, import_ros
+from triadcal.formats.atomic import OutputExistsError
+from triadcal.formats.campaign import CampaignFormatError
+from triadcal.formats.ros_bag import RosImportError, import_ros
 
 
 def add_arguments(parser) -> None:

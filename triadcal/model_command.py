@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from formats.dh_model import load_model, save_model
-from kinematics.dh import DHModel
-from kinematics.sarcos import nominal_model, reference_counts, true_robot
+from triadcal.formats.dh_model import load_model, save_model
+from triadcal.kinematics.dh import DHModel
+from triadcal.kinematics.sarcos import nominal_model, reference_counts, true_robot
 
 
 def format_dh_table(model: DHModel) -> str:

@@ -13,10 +13,10 @@ import sys
 
 import numpy as np
 
-from diagrams.motion_plans import DynamicTestConfig, StaticTestConfig
-from formats.atomic import OutputExistsError
-from formats.dh_model import ModelFormatError, load_model
-from kinematics.sarcos import nominal_model
+from triadcal.diagrams.motion_plans import DynamicTestConfig, StaticTestConfig
+from triadcal.formats.atomic import OutputExistsError
+from triadcal.formats.dh_model import ModelFormatError, load_model
+from triadcal.kinematics.sarcos import nominal_model
 from triadcal.planning import PlanOptions, build_plan, format_plan, write_plan
 
 _DEFAULTS = PlanOptions()

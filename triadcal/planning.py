@@ -1,11 +1,11 @@
 """A calibration plan: q_ref, the commanded tests and their predicted accuracy.
 
 What ``triadcal plan`` builds and writes (docs/calibrating-your-arm.md): q_ref
-searched within the joint limits (``kinematics.reference_search``) or
+searched within the joint limits (``triadcal.kinematics.reference_search``) or
 given, the paper's static steps and eq. 11 motion for each tested joint
-(``diagrams.motion_plans``) sampled at the controller rate, and the
+(``triadcal.diagrams.motion_plans``) sampled at the controller rate, and the
 white-noise accuracy of each joint's line
-(``identification.plan_accuracy``). The folder's layout is
+(``triadcal.identification.plan_accuracy``). The folder's layout is
 ``formats/plan.py``'s. Angles in rad (deg where named), lengths in m, times
 in s.
 """
@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from diagrams.motion_plans import (
+from triadcal.diagrams.motion_plans import (
     DynamicTestConfig,
     JointMotion,
     StaticTestConfig,
@@ -27,16 +27,16 @@ from diagrams.motion_plans import (
     dynamic_motion,
     static_motion,
 )
-from formats.atomic import (
+from triadcal.formats.atomic import (
     check_output_folder,
     install_folder,
     temporary_folder_beside,
     write_text_atomic,
 )
-from formats.campaign import RobotInfo, SensorInfo, TestEntry, write_campaign_yaml
-from formats.dh_model import model_to_yaml
-from formats.plan import command_path, write_command
-from identification.plan_accuracy import (
+from triadcal.formats.campaign import RobotInfo, SensorInfo, TestEntry, write_campaign_yaml
+from triadcal.formats.dh_model import model_to_yaml
+from triadcal.formats.plan import command_path, write_command
+from triadcal.identification.plan_accuracy import (
     DynamicMotion,
     JointGeometry,
     PredictedAccuracy,
@@ -45,9 +45,9 @@ from identification.plan_accuracy import (
     predict_joint_accuracy,
     white_noise_std,
 )
-from kinematics.dh import DHModel
-from kinematics.lines import joint_lines_in_s0
-from kinematics.reference_search import (
+from triadcal.kinematics.dh import DHModel
+from triadcal.kinematics.lines import joint_lines_in_s0
+from triadcal.kinematics.reference_search import (
     MIN_AXIS_DISTANCE_M,
     MIN_ROOM_DEG,
     MIN_VERTICAL_ANGLE_DEG,
@@ -55,8 +55,8 @@ from kinematics.reference_search import (
     choose_reference,
     reference_margins,
 )
-from systems.arm_plant import STANDARD_GRAVITY_M_S2
-from systems.triaxial_accelerometer_params import (
+from triadcal.systems.arm_plant import STANDARD_GRAVITY_M_S2
+from triadcal.systems.triaxial_accelerometer_params import (
     PERCUSSION_OFFSET,
     PERCUSSION_OFFSET_STD,
     QA700_NOISE_DENSITY,

@@ -2,11 +2,11 @@
 
 import sys
 
-from diagrams.campaign_runner import run_campaign
-from diagrams.plan_runner import run_plan
-from diagrams.scenario import ScenarioError, load_scenario, scenario_names, with_overrides
-from formats.atomic import OutputExistsError
-from formats.plan import PlanFormatError
+from triadcal.diagrams.campaign_runner import run_campaign
+from triadcal.diagrams.plan_runner import run_plan
+from triadcal.diagrams.scenario import ScenarioError, load_scenario, scenario_names, with_overrides
+from triadcal.formats.atomic import OutputExistsError
+from triadcal.formats.plan import PlanFormatError
 
 
 def parse_joints(text: str) -> list:

@@ -1,8 +1,8 @@
 """Monte Carlo studies: many simulated calibration trials on Dask.
 
-A trial simulates one campaign (``diagrams.campaign_runner.run_campaign``,
+A trial simulates one campaign (``triadcal.diagrams.campaign_runner.run_campaign``,
 one process: the worker), identifies it with every requested method
-(``identification.calibrate``) and compares the lines and the end point
+(``triadcal.identification.calibrate``) and compares the lines and the end point
 with the simulated truth. Trials are Dask distributed tasks, on a
 ``LocalCluster`` of single-threaded worker processes or on an existing
 cluster (``scheduler``).
@@ -35,8 +35,8 @@ import time
 import traceback
 from dataclasses import dataclass
 
-from diagrams.scenario import Scenario
-from formats.atomic import write_text_atomic
+from triadcal.diagrams.scenario import Scenario
+from triadcal.formats.atomic import write_text_atomic
 from triadcal.study_results import (
     failed_trials,
     finished_trials,
@@ -125,7 +125,7 @@ def run_trial(
     task : TrialTask
         The trial (its scenario has the trial's seeds).
     methods : list of str
-        Centre-of-rotation methods of ``identification.identify``.
+        Centre-of-rotation methods of ``triadcal.identification.identify``.
     correct_triad : bool
         Self-calibrate the triad's gain and bias first.
     scratch_root : str
@@ -141,8 +141,8 @@ def run_trial(
         ``error`` text ("" when it worked), the measures (mm, mrad) and the
         wall times (s). A failure is a row, never an exception.
     """
-    from diagrams.campaign_runner import run_campaign
-    from identification.calibrate import calibrate
+    from triadcal.diagrams.campaign_runner import run_campaign
+    from triadcal.identification.calibrate import calibrate
 
     t0 = time.perf_counter()
     os.makedirs(scratch_root, exist_ok=True)

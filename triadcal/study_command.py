@@ -4,9 +4,9 @@ over a design grid of scenario keys, on Dask."""
 import signal
 import sys
 
-from diagrams.scenario import ScenarioError, scenario_names
-from identification.identify import METHODS
 from triadcal.dataclass_keys import ScenarioKeyError, split_values
+from triadcal.diagrams.scenario import ScenarioError, scenario_names
+from triadcal.identification.identify import METHODS
 from triadcal.study import StudyFolderError, run_study
 from triadcal.study_spec import (
     StudySpec,

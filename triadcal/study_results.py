@@ -18,7 +18,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from formats.atomic import write_bytes_atomic, write_text_atomic
+from triadcal.formats.atomic import write_bytes_atomic, write_text_atomic
 
 TRIALS_FOLDER = "trials"
 RESULTS_FILE = "results.parquet"

@@ -28,8 +28,6 @@ from dataclasses import dataclass, field
 import numpy as np
 import yaml
 
-from diagrams.scenario import Scenario, check_scenario, load_scenario
-from identification.identify import METHODS
 from triadcal.dataclass_keys import (
     ScenarioKeyError,
     parse_value,
@@ -37,6 +35,8 @@ from triadcal.dataclass_keys import (
     split_values,
     with_key,
 )
+from triadcal.diagrams.scenario import Scenario, check_scenario, load_scenario
+from triadcal.identification.identify import METHODS
 
 STUDIES_FOLDER = os.path.join(os.path.dirname(__file__), "studies")
 
@@ -69,7 +69,7 @@ class StudySpec:
     design point. methods: identification methods run on every trial
     (default: the identification's default). seed: the study seed.
     correct_triad: self-calibrate the triad first
-    (``identification.calibrate``).
+    (``triadcal.identification.calibrate``).
     """
 
     scenario: str = "default"
@@ -101,8 +101,8 @@ class TrialTask:
 
 def default_methods() -> list[str]:
     """The identification's default method (that of
-    ``identification.calibrate.calibrate``), as a one-item list."""
-    from identification.calibrate import calibrate
+    ``triadcal.identification.calibrate.calibrate``), as a one-item list."""
+    from triadcal.identification.calibrate import calibrate
 
     return [inspect.signature(calibrate).parameters["method"].default]
 

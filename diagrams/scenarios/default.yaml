@@ -1,7 +1,7 @@
 # The paper's protocol (Canepa et al., Section 5) on the Sarcos-like true
 # robot, with a rig harder than the paper's: a QA700 triad whose sensors keep
 # their own 1-2 mrad misalignment and cross-axis second-order terms
-# (systems.triaxial_accelerometer_params.qa700), and held joints fed 94 % of
+# (triadcal.systems.triaxial_accelerometer_params.qa700), and held joints fed 94 % of
 # their dynamic coupling torque, so they deflect by up to about 20 counts.
 # Static test in 1 degree steps over up to 150 degrees (3 s settle, 1 s
 # collect), dynamic test eq. 11 with f0 = 0.5 Hz and theta_s up to 150

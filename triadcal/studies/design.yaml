@@ -12,14 +12,11 @@
 # Plant step: the A/D period must be a whole number of plant steps and the
 # analog filter's step is the plant step, so every design point runs the
 # plant at 0.5 ms (an ASSUMPTION: half the default step, so both rates are
-# exact). 0.5 ms is also what the 0.9 m handle needs: at 1 ms the explicit
-# servo-plant coupling goes unstable where two joint axes nearly line up
-# (README, "Studies").
+# exact).
 #
 # Cost: 8 design points x 4 trials. A quick-hard trial, simulated at 0.5 ms
 # and identified by both methods, costs well under a minute of one core, so
-# the 32 trials take some 10-20 min on 2 workers (README, "Studies", has the
-# measured time): 4 trials a point keep the study well under 30 min on a
+# the 32 trials take some 10-20 min on 2 workers (an estimate): 4 trials a point keep the study well under 30 min on a
 # shared 2-core machine. The full-protocol version (the paper's 1 degree steps over 150 degrees, 3 s settle, 3
 # dynamic cycles: about 4,100 simulated s a trial, some 40 times the cost)
 # is the same study on the default scenario, e.g.
