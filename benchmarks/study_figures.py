@@ -113,6 +113,21 @@ def figures(study_dir: str):
         )
         for reason, count in reasons.items():
             notes.append(f"{' '.join(key)}: {count} failed: {reason}")
+        per_joint = []
+        for j in joints:
+            a = (
+                np.asarray(table[f"axis_error_mrad_j{j}"], float)[ok]
+                / np.asarray(table[f"axis_std_mrad_j{j}"], float)[ok]
+            )
+            p = (
+                np.asarray(table[f"point_error_mm_j{j}"], float)[ok]
+                / np.asarray(table[f"point_std_mm_j{j}"], float)[ok]
+            )
+            per_joint.append(f"{j}: {_ratio_cell(a, ok)} {_ratio_cell(p, ok)}")
+        if ok:
+            notes.append(
+                f"{' '.join(key)}: error/std per joint (axis, point): " + ", ".join(per_joint)
+            )
     return header, rows, notes, spec
 
 

@@ -141,9 +141,10 @@ class JointEstimate:
 #: scale factor 200 ppm, misalignment < 2 mrad, Canepa et al., Table 1; bias
 #: drift with temperature), tilt it by several times the fit's own std; the
 #: point carries that tilt over the lever to the triad, and each centre
-#: method's own residual model (docs/results.md, the paper study: too small
-#: a std for one, too large for another). The whole-campaign fit estimates
-#: the triad's errors and reports a std that holds.
+#: method's own residual model (docs/results.md, the paper study: the
+#: points' std off by up to a factor of 3, joint by joint). The
+#: whole-campaign fit estimates the triad's errors and reports a std that
+#: holds.
 PER_JOINT_STD_WITHHELD = (
     "std withheld for the per-joint methods: they leave out the triad's own errors (gain, "
     "misalignment, bias drift), which dominate their error; use --method campaign for a std"
