@@ -180,8 +180,8 @@ def test_three_parallel_lines_do_not_tell_the_gain_and_say_so():
 def test_a_vertical_axis_is_found_from_its_dynamic_test(tilt_rad):
     # Joint 1's line 0.5 mrad from gravity, or along it: its static test
     # sees gravity turn by 5 mm/s^2 at most, or not at all, and tells no
-    # axis (the per-joint fit's std is above STATIC_AXIS_UNTOLD_RAD; along
-    # gravity the static fit cannot converge, and says so); the campaign
+    # axis (its fit's std is above STATIC_AXIS_UNTOLD_RAD, or the fit does
+    # not converge: the same warning either way); the campaign
     # fit starts that joint from its dynamic test and finds every line
     # within its std.
     from triadcal.formats.campaign_errors import CampaignWarning
@@ -195,8 +195,7 @@ def test_a_vertical_axis_is_found_from_its_dynamic_test(tilt_rad):
     cam = _campaign(lines=[(vertical, LINES[0][1])] + LINES[1:])
 
     def identified(method):
-        if tilt_rad > 0.0:
-            return identify_campaign(cam, method)
+        # Either way the static test tells no axis, and says so.
         with pytest.warns(CampaignWarning, match="joint1_static: the static test tells no axis"):
             return identify_campaign(cam, method)
 
@@ -212,12 +211,11 @@ def test_a_vertical_axis_is_found_from_its_dynamic_test(tilt_rad):
         err = angle_between(e.direction, tj.axis_direction)
         assert err < 4 * e.direction_std_rad and err < 1e-3, (e.joint, err)
         assert np.linalg.norm(e.point - tj.axis_point) < 4 * e.point_std_m
-    if tilt_rad == 0.0:
-        # What `triadcal identify` reports: the warning, naming the test.
-        from triadcal.identification.calibrate import _identified
+    # What `triadcal identify` reports: the warning, naming the test.
+    from triadcal.identification.calibrate import _identified
 
-        _, notes = _identified(cam, "campaign")
-        assert any(n.startswith("joint1_static: the static test tells no axis") for n in notes)
+    _, notes = _identified(cam, "campaign")
+    assert any(n.startswith("joint1_static: the static test tells no axis") for n in notes)
 
 
 def test_a_fit_stopped_before_it_converged_says_so():
