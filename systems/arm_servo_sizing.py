@@ -26,7 +26,7 @@ import dataclasses as dc
 import numpy as np
 from scipy.stats import qmc
 
-from triadcal.systems.hydraulic_servo import arm_loop_decay_rate
+from triadcal.systems.hydraulic_servo import arm_loop_decay_rate, arm_loop_matrix
 from triadcal.systems.hydraulic_servo_params import HydraulicServoParams
 from triadcal.systems.servo_sizing import ServoSizing, servo_params_for_inertia
 
@@ -71,6 +71,19 @@ class ArmLoop:
     mass_matrix: np.ndarray
     gravity_stiffness: np.ndarray
     damping: np.ndarray
+
+    def transition_matrix(self, params: HydraulicServoParams, time_step: float) -> np.ndarray:
+        """The sampled loop's transition matrix with ``params`` at
+        ``time_step`` (s): `triadcal.systems.hydraulic_servo.arm_loop_matrix`,
+        the plant's state seen after its step (SAP), (4n, 4n)."""
+        return arm_loop_matrix(
+            params,
+            self.mass_matrix,
+            time_step,
+            gravity_stiffness=self.gravity_stiffness,
+            damping=self.damping,
+            plant_first=True,
+        )
 
 
 def range_configurations(q_min, q_max, count: int = 512, seed: int = 0) -> np.ndarray:

@@ -1,15 +1,5 @@
-"""Sizing of the per-joint hydraulic position servo
-(`triadcal.systems.hydraulic_servo_params`, model and units there).
-
-The model (per joint i, all quantities SI):
-
-    u      = Kp (thd - th) + Kd (thd_dot - th_dot) + u_ff        valve command (1)
-    tau_v dx_v/dt = -x_v + sat(u, -x_max, x_max)                   spool (1 = full stroke)
-    (V / 4 beta) dP/dt = Kq x_v - Kc P - Dm th_dot - Ctl P         load pressure (Pa)
-    torque = Dm P                                                  N m
-
-Units: Kp [1/rad], Kd [s/rad], tau_v [s], x_max [1], Kq [m^3/s per full
-stroke], Kc and Ctl [m^3/(s Pa)], Dm [m^3/rad], V [m^3], beta [Pa].
+"""Sizing of the per-joint hydraulic position servo (the model, its
+parameters and their units: `triadcal.systems.hydraulic_servo_params`).
 
 No data sheet of the real arm's servos was available: every number here is an
 assumption, chosen so that the closed loop has the behaviour the reference

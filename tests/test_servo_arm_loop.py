@@ -18,7 +18,7 @@ from triadcal.diagrams.campaign_runner import (
 from triadcal.diagrams.scenario import load_scenario, with_overrides
 from triadcal.systems.arm_plant import build_arm_plant
 from triadcal.systems.arm_servo_sizing import arm_loops
-from triadcal.systems.hydraulic_servo import HydraulicServo, arm_loop_matrix
+from triadcal.systems.hydraulic_servo import HydraulicServo
 
 DT = 1e-3
 # The design margin of triadcal.systems.arm_servo_sizing.ArmLoopMargin is 2 1/s at the
@@ -94,13 +94,7 @@ def test_loop_model_is_drakes_plant_step(q2_deg):
     q[1] = np.radians(q2_deg)
     J, scale = _drake_step_jacobian(model, params, q)
     (loop,) = arm_loops(build_arm_plant(None, model, time_step=DT).plant, [q])
-    T = arm_loop_matrix(
-        params,
-        loop.mass_matrix,
-        DT,
-        gravity_stiffness=loop.gravity_stiffness,
-        damping=loop.damping,
-    )
+    T = loop.transition_matrix(params, DT)
     # In the states' scales, block by block ([x_v, P, q, v] rows against
     # columns): each block of the model within 1e-5 of its own largest entry
     # (central differences of a smooth step at steps of 1e-6 are good to
@@ -137,14 +131,7 @@ def test_campaign_servo_is_stable_over_the_joint_ranges(handle_length_m):
     bound = np.exp(-CHECKED_DECAY_PER_S * DT)
     worst = 0.0
     for loop in arm_loops(plant, Q):
-        T = arm_loop_matrix(
-            params,
-            loop.mass_matrix,
-            DT,
-            gravity_stiffness=loop.gravity_stiffness,
-            damping=loop.damping,
-        )
-        worst = max(worst, np.abs(np.linalg.eigvals(T)).max())
+        worst = max(worst, np.abs(np.linalg.eigvals(loop.transition_matrix(params, DT))).max())
     assert worst <= bound, f"spectral radius {worst} > {bound}"
 
 
