@@ -190,8 +190,6 @@ class CampaignFitOptions:
         Rounds of noise re-estimation (variance components).
     smoothing_window_s : float
         Savitzky-Golay window for the encoder angles, s.
-    initial_lag_s : float or None
-        Starting lag, s; None: the per-joint direct fits' lag.
     response_curvature : bool
         Estimate kappa (s^2), the curvature of the triad channel's
         amplitude response 1 - kappa omega^2 at the motion's angular
@@ -247,7 +245,6 @@ class CampaignFitOptions:
     max_iterations: int = 12
     weighting_rounds: int = 2
     smoothing_window_s: float = 0.1
-    initial_lag_s: float | None = None
     response_curvature: bool = True
     # Assumption: 2e-6 s^2 is T^2 / 2 of a first-order channel of 80 Hz
     # (T = 2 ms), ten times the paper's 250 Hz conditioning filter's

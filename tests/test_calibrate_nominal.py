@@ -3,6 +3,7 @@ for a campaign that says it was simulated on it, otherwise the one given."""
 
 import numpy as np
 import pytest
+from support import G
 
 from triadcal.cli import main
 from triadcal.formats.campaign import EXACT_PRECISION, write_campaign
@@ -10,7 +11,6 @@ from triadcal.identification.calibrate import calibrate
 from triadcal.identification.synthetic import SyntheticProtocol, synthetic_campaign
 from triadcal.kinematics.sarcos import nominal_model
 
-G = 9.80665
 F0 = G * np.array([0.2, -0.3, 0.93]) / np.linalg.norm([0.2, -0.3, 0.93])
 # Seven lines, the shipped nominal's joint count, so that only the
 # campaign's own statement can decide (assumed geometry: two alternating

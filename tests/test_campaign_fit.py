@@ -5,6 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 from scipy.signal import lfilter, lfilter_zi
+from support import G
 
 from triadcal.formats.campaign import Campaign
 from triadcal.identification.campaign_fit import CampaignFitOptions
@@ -14,7 +15,6 @@ from triadcal.identification.synthetic import SyntheticProtocol, synthetic_campa
 from triadcal.identification.synthetic_triad import distorted_campaign
 from triadcal.kinematics.transforms import angle_between
 
-G = 9.80665
 F0 = G * np.array([0.2, -0.3, 0.93]) / np.linalg.norm([0.2, -0.3, 0.93])
 LINES = [
     (np.array([0.9, 0.3, 0.3]), np.array([0.1, -0.4, -0.5])),

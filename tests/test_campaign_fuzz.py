@@ -12,6 +12,7 @@ import pytest
 import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from support import G
 
 from triadcal.formats.campaign import (
     EXACT_PRECISION,
@@ -24,7 +25,6 @@ from triadcal.formats.campaign import (
 from triadcal.formats.campaign_table import NUMBER_RE
 from triadcal.identification.synthetic import SyntheticProtocol, synthetic_campaign
 
-G = 9.80665
 F0 = G * np.array([0.2, -0.3, 0.93]) / np.linalg.norm([0.2, -0.3, 0.93])
 LINES = [(np.array([1.0, 0.2, 0.1]), np.array([0.0, 0.3, -0.2]))]
 PROTOCOL = SyntheticProtocol(

@@ -9,6 +9,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
+from support import G
 
 from triadcal.formats import campaign_checks
 from triadcal.formats.campaign import (
@@ -20,7 +21,6 @@ from triadcal.formats.campaign import (
 )
 from triadcal.identification.synthetic import SyntheticProtocol, synthetic_campaign
 
-G = 9.80665
 F0 = G * np.array([0.2, -0.3, 0.93]) / np.linalg.norm([0.2, -0.3, 0.93])
 LINES = [(np.array([1.0, 0.2, 0.1]), np.array([0.0, 0.3, -0.2]))]
 # One joint; 4 static positions 1 deg apart (1.2 s each), a 0.5 s dynamic

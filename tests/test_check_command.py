@@ -5,6 +5,7 @@ import os
 
 import numpy as np
 import pytest
+from support import G
 
 from triadcal.cli import main
 from triadcal.formats.campaign import EXACT_PRECISION, write_campaign
@@ -13,7 +14,6 @@ from triadcal.identification.campaign_check import check_campaign
 from triadcal.identification.synthetic import SyntheticProtocol, synthetic_campaign
 from triadcal.kinematics.dh import DHJoint, DHModel
 
-G = 9.80665
 F0 = G * np.array([0.2, -0.3, 0.93]) / np.linalg.norm([0.2, -0.3, 0.93])
 LINES = [
     (np.array([1.0, 0.2, 0.1]), np.array([0.0, 0.3, -0.2])),

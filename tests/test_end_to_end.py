@@ -14,13 +14,13 @@ import numpy as np
 import pytest
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
+from support import G
 
 from triadcal.formats.calibration import read_calibration
 from triadcal.formats.campaign import read_campaign
 from triadcal.identification.calibrate import calibrate, write_calibration_folder
 from triadcal.identification.identify import identify_campaign
 
-G = 9.80665
 # Largest non-zero-mean error of a static measurement (Canepa et al., Sec. 4).
 P_MAX_M_S2 = 5e-3
 # Paper-methods' allowance for the quick scenario's single cycle: the

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from support import G
 
 from triadcal.formats.campaign import RobotInfo
 from triadcal.identification.axis_direction import (
@@ -12,8 +13,6 @@ from triadcal.identification.axis_direction import (
 from triadcal.identification.still_windows import find_plateaus, find_still_windows
 from triadcal.identification.synthetic import SyntheticProtocol, joint_tests, static_motion
 from triadcal.kinematics.transforms import angle_between, rotation_about
-
-G = 9.80665
 
 
 def _unit(v):

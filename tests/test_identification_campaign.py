@@ -7,6 +7,7 @@ import warnings
 import numpy as np
 import pytest
 import yaml
+from support import G
 
 from triadcal.formats.campaign import (
     EXACT_PRECISION,
@@ -17,7 +18,6 @@ from triadcal.formats.campaign import (
 )
 from triadcal.identification.synthetic import SyntheticProtocol, synthetic_campaign
 
-G = 9.80665
 F0 = G * np.array([0.2, -0.3, 0.93]) / np.linalg.norm([0.2, -0.3, 0.93])
 # Two joints, horizontal-ish axes, small tests so files stay tiny.
 LINES = [

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from support import G
 
 from triadcal.formats.campaign import EXACT_PRECISION, read_campaign, write_campaign
 from triadcal.identification.identify import (
@@ -13,7 +14,6 @@ from triadcal.identification.identify import (
 from triadcal.identification.synthetic import SyntheticProtocol, synthetic_campaign
 from triadcal.kinematics.transforms import angle_between
 
-G = 9.80665
 F0 = G * np.array([0.15, -0.25, 1.0]) / np.linalg.norm([0.15, -0.25, 1.0])
 LINES = [
     (np.array([1.0, 0.1, 0.05]), np.array([0.0, 0.45, -0.1])),

@@ -6,6 +6,7 @@ import os
 import numpy as np
 import pytest
 from matplotlib.image import imread
+from support import G
 from trapezoid_bounds import trapezoid_bounds
 
 from triadcal.formats.campaign import Campaign
@@ -23,7 +24,6 @@ from triadcal.identification.synthetic import (
 from triadcal.identification.validation import ValidationResult
 from triadcal.kinematics.transforms import rotation_about
 
-G = 9.80665
 F0 = G * np.array([0.15, -0.25, 1.0]) / np.linalg.norm([0.15, -0.25, 1.0])
 LINES = [
     (np.array([1.0, 0.1, 0.05]), np.array([0.0, 0.45, -0.1])),

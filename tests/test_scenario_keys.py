@@ -8,6 +8,7 @@ import json
 import numpy as np
 import pytest
 import yaml
+from support import G
 
 from triadcal.diagrams.campaign_runner import (
     run_campaign,
@@ -36,7 +37,6 @@ from triadcal.systems.arm_plant import build_arm_plant, sensor_pose_in_frame0
 # The paper's handle: 0.5 m, 7.38 N (Canepa et al., Section 3.1).
 PAPER_HANDLE_M = 0.5
 PAPER_HANDLE_N = 7.38
-G = 9.80665
 
 
 def _dh(theta, d, a, alpha):
