@@ -26,7 +26,7 @@ from triadcal.formats.calibration import write_calibration
 from triadcal.formats.campaign import CampaignWarning, read_campaign, read_campaign_header
 from triadcal.formats.dh_model import load_model
 from triadcal.identification.campaign_fit import MODELLED_HELD_JOINT_MOTION_RAD
-from triadcal.identification.identify import identify_campaign
+from triadcal.identification.identify import IdentifyOptions, identify_campaign
 from triadcal.identification.lines_to_dh import DHFromLines, isotropic_line_covariance, lines_to_dh
 from triadcal.identification.report import report_markdown
 from triadcal.identification.triad_calibration import (
@@ -159,12 +159,16 @@ def held_joint_checks(folder, method) -> dict:
     }
 
 
-def _identified(campaign, method):
+def _identified(campaign, method, fit_options=None):
     """Every tested joint's estimate and what the identification warned of
-    (its CampaignWarnings, the whole-campaign fit's warnings)."""
+    (its CampaignWarnings, the whole-campaign fit's warnings); ``fit_options``
+    (CampaignFitOptions) for method ``campaign``, None: its defaults."""
+    if fit_options is not None and method != "campaign":
+        raise ValueError(f"fit options apply to the campaign method, not to {method!r}")
+    options = IdentifyOptions() if fit_options is None else IdentifyOptions(campaign=fit_options)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", CampaignWarning)
-        estimates = identify_campaign(campaign, method)
+        estimates = identify_campaign(campaign, method, options)
     notes = [str(w.message) for w in caught]
     if estimates and estimates[0].campaign_fit is not None:
         notes += estimates[0].campaign_fit.warnings
@@ -212,6 +216,7 @@ def calibrate(
     correct_triad=False,
     validation_count=VALIDATION_CONFIGURATIONS,
     seed=0,
+    fit_options=None,
 ) -> CalibrationResult:
     """Read and identify ``campaign_folder``.
 
@@ -221,6 +226,7 @@ def calibrate(
     unless the campaign says it was simulated on the shipped Sarcos-like arm
     (:func:`shipped_nominal`). correct_triad:
     self-calibrate the triad's gain and bias from the still windows first.
+    fit_options: the campaign method's CampaignFitOptions (None: defaults).
     """
     t0 = time.perf_counter()
     with warnings.catch_warnings(record=True) as caught:
@@ -242,7 +248,7 @@ def calibrate(
         # Identify, report and plot the corrected readings alike.
         campaign = corrected_campaign(campaign, triad_correction_from_campaign(campaign))
         notes.append("triad gain and bias self-calibrated from the still windows (--correct-triad)")
-    estimates, identify_notes = _identified(campaign, method)
+    estimates, identify_notes = _identified(campaign, method, fit_options)
     notes += identify_notes
     t_identify = time.perf_counter() - t1
 

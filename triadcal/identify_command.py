@@ -2,6 +2,7 @@
 
 import sys
 
+from triadcal.fit_options import campaign_fit_options
 from triadcal.formats.atomic import OutputExistsError
 from triadcal.formats.campaign import CampaignFormatError
 from triadcal.formats.dh_model import ModelFormatError
@@ -27,17 +28,35 @@ def add_arguments(parser) -> None:
         action="store_true",
         help="first self-calibrate the triad's gain and bias from the still windows",
     )
+    parser.add_argument(
+        "--fit-options",
+        metavar="FILE",
+        help="YAML file of the campaign method's fit options (CampaignFitOptions fields)",
+    )
+    parser.add_argument(
+        "--set",
+        metavar="KEY=VALUE",
+        action="append",
+        default=[],
+        help="one fit option, e.g. held_joints=response (after --fit-options; repeatable)",
+    )
     parser.add_argument("--no-plots", action="store_true", help="skip the figures")
     parser.add_argument("--force", action="store_true", help="replace a non-empty --out folder")
 
 
 def run(args) -> int:
     try:
+        fit_options = (
+            campaign_fit_options(args.fit_options, args.set)
+            if args.fit_options or args.set
+            else None
+        )
         result = calibrate(
             args.campaign,
             method=args.method,
             nominal=args.nominal,
             correct_triad=args.correct_triad,
+            fit_options=fit_options,
         )
         written = write_calibration_folder(
             result, args.out, force=args.force, plots=not args.no_plots
