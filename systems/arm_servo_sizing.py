@@ -26,7 +26,7 @@ import dataclasses as dc
 import numpy as np
 from scipy.stats import qmc
 
-from triadcal.systems.hydraulic_servo import arm_loop_decay_rate, arm_loop_matrix
+from triadcal.systems.hydraulic_servo import arm_loop_matrix
 from triadcal.systems.hydraulic_servo_params import HydraulicServoParams
 from triadcal.systems.servo_sizing import ServoSizing, servo_params_for_inertia
 
@@ -83,6 +83,21 @@ class ArmLoop:
             gravity_stiffness=self.gravity_stiffness,
             damping=self.damping,
             plant_first=True,
+        )
+
+    def slowest_mode(self, params: HydraulicServoParams, time_step: float):
+        """The slowest mode of `transition_matrix`: its decay rate -log|z|/h
+        (1/s; negative: the loop is unstable), its joint-rate shares
+        |v_i| sqrt(M_ii), scaled to a largest of 1 (n,), and its frequency
+        |arg z| / (2 pi h) (Hz)."""
+        z, vectors = np.linalg.eig(self.transition_matrix(params, time_step))
+        i = int(np.argmax(np.abs(z)))
+        n = len(self.q)
+        share = np.abs(vectors[3 * n :, i]) * np.sqrt(np.diag(self.mass_matrix))
+        return (
+            float(-np.log(np.abs(z[i])) / time_step),
+            share / max(share.max(), 1e-300),
+            float(abs(np.angle(z[i])) / (2 * np.pi * time_step)),
         )
 
 
@@ -145,17 +160,10 @@ def arm_loops(plant, configurations) -> list[ArmLoop]:
 def slowest_decay(params: HydraulicServoParams, loops, time_step: float):
     """The slowest decay rate (1/s) of the sampled loop over ``loops``, the
     loop where it occurs, that mode's joint shares and its frequency (Hz)
-    (see `triadcal.systems.hydraulic_servo.arm_loop_decay_rate`)."""
+    (`ArmLoop.slowest_mode`)."""
     worst = (np.inf, None, None, 0.0)
     for loop in loops:
-        rate, share, frequency = arm_loop_decay_rate(
-            params,
-            loop.mass_matrix,
-            time_step,
-            gravity_stiffness=loop.gravity_stiffness,
-            damping=loop.damping,
-            plant_first=True,
-        )
+        rate, share, frequency = loop.slowest_mode(params, time_step)
         if rate < worst[0]:
             worst = (rate, loop, share, frequency)
     return worst

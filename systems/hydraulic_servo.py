@@ -163,23 +163,6 @@ def arm_loop_matrix(
     return T
 
 
-def arm_loop_decay_rate(params: HydraulicServoParams, mass_matrix, time_step: float, **kw):
-    """Slowest decay rate -log|z|/h (1/s) of `arm_loop_matrix` (keywords
-    passed on), that mode's joint-rate share |v_i| sqrt(M_ii), scaled to a
-    largest share of 1 (n,), and its frequency |arg z| / (2 pi h) (Hz).
-    A negative rate: the sampled loop is unstable."""
-    T = arm_loop_matrix(params, mass_matrix, time_step, **kw)
-    z, vectors = np.linalg.eig(T)
-    i = int(np.argmax(np.abs(z)))
-    n = params.num_joints
-    share = np.abs(vectors[3 * n :, i]) * np.sqrt(np.diag(np.asarray(mass_matrix, float)))
-    return (
-        float(-np.log(np.abs(z[i])) / time_step),
-        share / max(share.max(), 1e-300),
-        float(abs(np.angle(z[i])) / (2 * np.pi * time_step)),
-    )
-
-
 def coupled_loop_poles(
     params: HydraulicServoParams, inertia, time_step: float, *, plant_first: bool = False
 ) -> np.ndarray:
