@@ -24,7 +24,7 @@ import numpy as np
 
 from triadcal.formats.campaign import EXACT_PRECISION, read_campaign, write_campaign
 from triadcal.identification.identify import METHODS, IdentifyOptions, identify_campaign
-from triadcal.identification.triad_calibration import (
+from triadcal.identification.static.triad_calibration import (
     corrected_campaign,
     triad_correction_from_campaign,
 )
@@ -33,7 +33,7 @@ from triadcal.kinematics.transforms import angle_between
 
 def write_synthetic(folder, seed=0, steps=60, force=False):
     """A 7-joint closed-form campaign (QA700-like white noise, eq. 11 motion)."""
-    from triadcal.identification.synthetic import SyntheticProtocol, synthetic_campaign
+    from triadcal.identification.testing.synthetic import SyntheticProtocol, synthetic_campaign
 
     rng = np.random.default_rng(seed)
     g = 9.80665

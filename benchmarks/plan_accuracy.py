@@ -2,11 +2,11 @@
 
     python -m benchmarks.plan_accuracy [--trials 200] [--noise 0.005] [--method direct]
 
-Closed-form synthetic campaigns (identification/synthetic.py) of one joint
+Closed-form synthetic campaigns (identification/testing/synthetic.py) of one joint
 with seeded white noise, the short protocol of tests/test_plan_accuracy.py
 (8 steps of 10 deg, one eq. 11 cycle of 120 deg), identified by the
 pipeline; prints the RMS axis and point errors against the generator's
-line, the prediction of identification/plan_accuracy.py, their ratio, and
+line, the prediction of triadcal/plan_accuracy.py, their ratio, and
 the identification's own mean reported standard deviations.
 """
 
@@ -18,17 +18,17 @@ import numpy as np
 
 from triadcal.formats.campaign import Campaign
 from triadcal.identification.identify import identify_joint
-from triadcal.identification.plan_accuracy import (
+from triadcal.identification.testing.synthetic import (
+    SyntheticProtocol,
+    cosine_move,
+    synthetic_campaign,
+)
+from triadcal.plan_accuracy import (
     DynamicMotion,
     JointGeometry,
     StillWindows,
     dynamic_fit_samples,
     predict_joint_accuracy,
-)
-from triadcal.identification.synthetic import (
-    SyntheticProtocol,
-    cosine_move,
-    synthetic_campaign,
 )
 
 # The test's geometry and protocol (assumptions: a generic line and gravity).

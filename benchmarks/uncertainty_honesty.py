@@ -8,7 +8,7 @@ Usage::
     python -m benchmarks.uncertainty_honesty --study STUDY_DIR      # a triadcal study
     python -m benchmarks.uncertainty_honesty --campaigns STUDY_DIR/campaigns  # identified again
 
-``--synthetic N`` runs N closed-form campaigns (identification/synthetic_triad.py:
+``--synthetic N`` runs N closed-form campaigns (identification/testing/synthetic_triad.py:
 rigid rotation about one line at a time, no simulator) of four (``--joints``) random joint
 lines, each read by a triad drawn within QA700-like tolerances (Canepa et
 al., Table 1: bias 80 mm/s^2, residual scale 200 ppm, second order
@@ -38,8 +38,8 @@ import numpy as np
 
 from triadcal.formats.campaign import Campaign
 from triadcal.identification.identify import identify_campaign
-from triadcal.identification.synthetic import SyntheticProtocol
-from triadcal.identification.synthetic_triad import distorted_campaign
+from triadcal.identification.testing.synthetic import SyntheticProtocol
+from triadcal.identification.testing.synthetic_triad import distorted_campaign
 from triadcal.kinematics.transforms import angle_between
 
 G = 9.80665

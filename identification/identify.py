@@ -6,10 +6,10 @@ encoder angles) and a predictor of gravity + bias at any encoder angle; the
 dynamic test, after that prediction is subtracted, gives the centre of
 rotation by one of three methods:
 
-* ``"direct"``: :mod:`triadcal.identification.centre_direct` (default);
-* ``"double-integration"``: :mod:`triadcal.identification.centre_double_integration`
+* ``"direct"``: :mod:`triadcal.identification.per_joint.centre_direct` (default);
+* ``"double-integration"``: :mod:`triadcal.identification.per_joint.centre_double_integration`
   (paper method 1);
-* ``"encoder-velocity"``: :mod:`triadcal.identification.centre_encoder_velocity`
+* ``"encoder-velocity"``: :mod:`triadcal.identification.per_joint.centre_encoder_velocity`
   (paper method 2).
 
 The direct fit also estimates the lag of the triad's samples behind the
@@ -33,7 +33,20 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from triadcal.formats.campaign_errors import CampaignWarning
-from triadcal.identification.axis_direction import (
+from triadcal.identification.campaign.fit import CampaignFitOptions, fit_campaign, starting_values
+from triadcal.identification.campaign.warnings import fit_warnings
+from triadcal.identification.motion.joint_motion import prepare_dynamic
+from triadcal.identification.per_joint.centre_direct import DirectOptions, centre_direct
+from triadcal.identification.per_joint.centre_double_integration import (
+    DoubleIntegrationOptions,
+    centre_double_integration,
+)
+from triadcal.identification.per_joint.centre_encoder_velocity import (
+    EncoderVelocityOptions,
+    centre_encoder_velocity,
+)
+from triadcal.identification.per_joint.centre_fit import CentreFit
+from triadcal.identification.static.axis_direction import (
     STATIC_AXIS_UNTOLD_RAD,
     AxisFit,
     GravityPredictor,
@@ -43,23 +56,10 @@ from triadcal.identification.axis_direction import (
     fit_static_model,
     untold_static_model,
 )
-from triadcal.identification.campaign_fit import CampaignFitOptions, fit_campaign, starting_values
-from triadcal.identification.campaign_fit_warnings import fit_warnings
-from triadcal.identification.centre_direct import DirectOptions, centre_direct
-from triadcal.identification.centre_double_integration import (
-    DoubleIntegrationOptions,
-    centre_double_integration,
-)
-from triadcal.identification.centre_encoder_velocity import (
-    EncoderVelocityOptions,
-    centre_encoder_velocity,
-)
-from triadcal.identification.centre_fit import CentreFit
-from triadcal.identification.joint_motion import prepare_dynamic
-from triadcal.identification.still_windows import StillWindowOptions, still_windows_of_test
+from triadcal.identification.static.still_windows import StillWindowOptions, still_windows_of_test
 
 #: Centre-of-rotation methods; "campaign" fits every test at once
-#: (:mod:`triadcal.identification.campaign_fit`), the others are per joint.
+#: (:mod:`triadcal.identification.campaign.fit`), the others are per joint.
 METHODS = ("campaign", "direct", "double-integration", "encoder-velocity")
 
 
@@ -172,10 +172,10 @@ class IdentifyOptions:
     """Options of :func:`identify_joint`, one object per stage.
 
     The direction is the static fit that also uses the encoder angles
-    (:func:`~triadcal.identification.axis_direction.fit_static_model`; the paper's
+    (:func:`~triadcal.identification.static.axis_direction.fit_static_model`; the paper's
     unit-norm fit is kept beside it for comparison), and gravity + bias is
     subtracted from the dynamic test as the free ellipse
-    :class:`~triadcal.identification.axis_direction.GravityPredictor` (it absorbs the
+    :class:`~triadcal.identification.static.axis_direction.GravityPredictor` (it absorbs the
     triad's linear distortions).
 
     Attributes

@@ -8,7 +8,7 @@ from support import G
 from triadcal.cli import main
 from triadcal.formats.campaign import EXACT_PRECISION, write_campaign
 from triadcal.identification.calibrate import calibrate
-from triadcal.identification.synthetic import SyntheticProtocol, synthetic_campaign
+from triadcal.identification.testing.synthetic import SyntheticProtocol, synthetic_campaign
 from triadcal.kinematics.sarcos import nominal_model
 
 F0 = G * np.array([0.2, -0.3, 0.93]) / np.linalg.norm([0.2, -0.3, 0.93])

@@ -23,7 +23,7 @@ from triadcal.formats.campaign import (
     write_campaign,
 )
 from triadcal.formats.campaign_table import NUMBER_RE
-from triadcal.identification.synthetic import SyntheticProtocol, synthetic_campaign
+from triadcal.identification.testing.synthetic import SyntheticProtocol, synthetic_campaign
 
 F0 = G * np.array([0.2, -0.3, 0.93]) / np.linalg.norm([0.2, -0.3, 0.93])
 LINES = [(np.array([1.0, 0.2, 0.1]), np.array([0.0, 0.3, -0.2]))]

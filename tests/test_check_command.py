@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 from support import G
 
+from triadcal.campaign_check import check_campaign
 from triadcal.cli import main
 from triadcal.formats.campaign import EXACT_PRECISION, write_campaign
 from triadcal.formats.dh_model import save_model
-from triadcal.identification.campaign_check import check_campaign
-from triadcal.identification.synthetic import SyntheticProtocol, synthetic_campaign
+from triadcal.identification.testing.synthetic import SyntheticProtocol, synthetic_campaign
 from triadcal.kinematics.dh import DHJoint, DHModel
 
 F0 = G * np.array([0.2, -0.3, 0.93]) / np.linalg.norm([0.2, -0.3, 0.93])
@@ -51,7 +51,7 @@ def test_check_reports_what_the_data_holds(campaign, capsys):
     out = capsys.readouterr().out
     assert "identify would accept it" in out and "white noise only" in out
     check = check_campaign(folder, nominal=nominal)
-    # The accuracy column (identification/plan_accuracy.py, tested there);
+    # The accuracy column (triadcal/plan_accuracy.py, tested there);
     # this nominal's joint 1 is vertical, so its accuracy is infinite.
     assert check.ok and set(check.accuracy) == {1, 2}
     assert check.accuracy[1] == (np.inf, np.inf)

@@ -1,15 +1,15 @@
-"""Still-window means of quantised readings (triadcal.identification.dequantize),
+"""Still-window means of quantised readings (triadcal.identification.static.dequantize),
 against windows drawn with a known reading, noise and converter."""
 
 import numpy as np
 
-from triadcal.identification.campaign_fit import _dynamic_white_std, flat_top_lags
-from triadcal.identification.dequantize import (
+from triadcal.identification.campaign.fit import _dynamic_white_std, flat_top_lags
+from triadcal.identification.motion.signal import white_noise_std
+from triadcal.identification.static.dequantize import (
     dequantized_window_means,
     quantisation_std,
     reading_lsb,
 )
-from triadcal.identification.signal import white_noise_std
 
 #: A 16-bit converter over +-50 m/s^2 (the default scenario's A/D).
 LSB = 100.0 / 2**16

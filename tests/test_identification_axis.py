@@ -5,13 +5,13 @@ import pytest
 from support import G
 
 from triadcal.formats.campaign import RobotInfo
-from triadcal.identification.axis_direction import (
+from triadcal.identification.static.axis_direction import (
     eigen_axis,
     fit_axis_unit_norm,
     fit_static_model,
 )
-from triadcal.identification.still_windows import find_plateaus, find_still_windows
-from triadcal.identification.synthetic import SyntheticProtocol, joint_tests, static_motion
+from triadcal.identification.static.still_windows import find_plateaus, find_still_windows
+from triadcal.identification.testing.synthetic import SyntheticProtocol, joint_tests, static_motion
 from triadcal.kinematics.transforms import angle_between, rotation_about
 
 
@@ -161,7 +161,7 @@ def test_gravity_predictor_absorbs_linear_triad_distortion():
     # A triad with 1 mrad misalignments and 300 ppm scale errors (QA700:
     # misalignment < 2 mrad, Table 1) sees gravity on an ellipse: the free
     # ellipse predicts it exactly, the rotation model only to ~1e-3 g.
-    from triadcal.identification.axis_direction import fit_gravity_predictor
+    from triadcal.identification.static.axis_direction import fit_gravity_predictor
 
     m = np.array([[1.0003, 0.001, -0.0008], [0.0005, 0.9998, 0.001], [0.0, -0.0007, 1.0002]])
     theta = np.deg2rad(np.arange(0.0, 90.0, 3.0))
@@ -180,7 +180,7 @@ def test_triad_self_calibration_recovers_symmetric_gain_and_bias():
     # Gravity seen at many orientations by a triad y = L f + b. Magnitudes fix
     # only the symmetric part of K = L^-1, so K L must come out a rotation, and
     # the bias exactly; with exact data both to rounding (1e-9 is far above it).
-    from triadcal.identification.triad_calibration import fit_triad_correction
+    from triadcal.identification.static.triad_calibration import fit_triad_correction
 
     rng = np.random.default_rng(8)
     f = rng.standard_normal((80, 3))

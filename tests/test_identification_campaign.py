@@ -16,7 +16,7 @@ from triadcal.formats.campaign import (
     read_campaign,
     write_campaign,
 )
-from triadcal.identification.synthetic import SyntheticProtocol, synthetic_campaign
+from triadcal.identification.testing.synthetic import SyntheticProtocol, synthetic_campaign
 
 F0 = G * np.array([0.2, -0.3, 0.93]) / np.linalg.norm([0.2, -0.3, 0.93])
 # Two joints, horizontal-ish axes, small tests so files stay tiny.

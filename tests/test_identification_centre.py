@@ -4,14 +4,18 @@ import numpy as np
 import pytest
 from trapezoid_bounds import trapezoid_bounds
 
-from triadcal.identification.centre_direct import DirectOptions, fit_centre_direct
-from triadcal.identification.centre_double_integration import DoubleIntegrationOptions as DI
-from triadcal.identification.centre_double_integration import fit_centre_double_integration
-from triadcal.identification.centre_encoder_velocity import (
+from triadcal.identification.per_joint.centre_direct import DirectOptions, fit_centre_direct
+from triadcal.identification.per_joint.centre_double_integration import (
+    DoubleIntegrationOptions as DI,
+)
+from triadcal.identification.per_joint.centre_double_integration import (
+    fit_centre_double_integration,
+)
+from triadcal.identification.per_joint.centre_encoder_velocity import (
     EncoderVelocityOptions,
     fit_centre_encoder_velocity,
 )
-from triadcal.identification.synthetic import cosine_move, quintic_move, triad_reading
+from triadcal.identification.testing.synthetic import cosine_move, quintic_move, triad_reading
 
 D = 0.0182  # percussion offset, m (Canepa et al., sec. 3.1: 18.2 +- 0.25 mm)
 
@@ -186,8 +190,8 @@ def test_point_covariance_includes_the_direction_uncertainty():
     # The direct fit made with directions drawn around the true one (1 mrad
     # per tangent axis) on exact data: the points' sample covariance against
     # the first-order formula.
-    from triadcal.identification.axis_direction import tangent_basis
     from triadcal.identification.identify import point_covariance
+    from triadcal.identification.static.axis_direction import tangent_basis
 
     z, p = LINES[1]
     t = np.arange(1501) / 500.0

@@ -11,7 +11,7 @@ from triadcal.identification.identify import (
     identify_campaign,
     identify_joint,
 )
-from triadcal.identification.synthetic import SyntheticProtocol, synthetic_campaign
+from triadcal.identification.testing.synthetic import SyntheticProtocol, synthetic_campaign
 from triadcal.kinematics.transforms import angle_between
 
 F0 = G * np.array([0.15, -0.25, 1.0]) / np.linalg.norm([0.15, -0.25, 1.0])

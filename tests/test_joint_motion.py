@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from triadcal.identification.joint_motion import JointMotion, smooth_joint_angle
+from triadcal.identification.motion.joint_motion import JointMotion, smooth_joint_angle
 
 EPS = np.finfo(float).eps
 
@@ -71,7 +71,7 @@ def test_a_held_joints_deflection_is_read_through_its_response_to_the_tested_joi
     # a stiff servo of 8 Hz and damping 0.3, deflects in response to the
     # tested joint's acceleration by a few counts (the truth: the servo's
     # equation integrated at 0.1 ms, its acceleration from that equation).
-    from triadcal.identification.joint_motion import held_joint_motion
+    from triadcal.identification.motion.joint_motion import held_joint_motion
 
     res = 2 * np.pi / 400_000  # rad a count
     h, fine = 1e-3, 10

@@ -1,4 +1,4 @@
-"""The predicted accuracy (identification/plan_accuracy.py) against a Monte
+"""The predicted accuracy (triadcal/plan_accuracy.py) against a Monte
 Carlo of seeded closed-form synthetic campaigns identified by the pipeline.
 
 The truth is the line the synthetic generator was given; the prediction
@@ -10,7 +10,15 @@ import pytest
 
 from triadcal.formats.campaign import Campaign
 from triadcal.identification.identify import identify_joint
-from triadcal.identification.plan_accuracy import (
+from triadcal.identification.testing.synthetic import (
+    SyntheticProtocol,
+    cosine_move,
+    synthetic_campaign,
+)
+from triadcal.kinematics.dh import DHJoint, DHModel
+from triadcal.kinematics.lines import joint_lines_in_s0
+from triadcal.kinematics.transforms import rot_x, rot_y, trans
+from triadcal.plan_accuracy import (
     DynamicMotion,
     JointGeometry,
     StillWindows,
@@ -18,10 +26,6 @@ from triadcal.identification.plan_accuracy import (
     logged_joint_accuracy,
     predict_joint_accuracy,
 )
-from triadcal.identification.synthetic import SyntheticProtocol, cosine_move, synthetic_campaign
-from triadcal.kinematics.dh import DHJoint, DHModel
-from triadcal.kinematics.lines import joint_lines_in_s0
-from triadcal.kinematics.transforms import rot_x, rot_y, trans
 
 # A generic line and gravity (assumptions: any axis well away from vertical).
 DIRECTION = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])

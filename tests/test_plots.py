@@ -1,4 +1,5 @@
-"""Figures of a campaign (triadcal.identification.plots): files, sizes, and the values they draw."""
+"""Figures of a campaign (triadcal.identification.report.plots): files, sizes,
+and the values they draw."""
 
 import dataclasses
 import os
@@ -10,12 +11,12 @@ from support import G
 from trapezoid_bounds import trapezoid_bounds
 
 from triadcal.formats.campaign import Campaign
-from triadcal.identification import plots
-from triadcal.identification.axis_direction import tangent_basis
-from triadcal.identification.centre_double_integration import REST_GUARD_S
 from triadcal.identification.identify import IdentifyOptions, identify_campaign
-from triadcal.identification.still_windows import StillWindowOptions, still_windows_of_test
-from triadcal.identification.synthetic import (
+from triadcal.identification.per_joint.centre_double_integration import REST_GUARD_S
+from triadcal.identification.report import plots
+from triadcal.identification.static.axis_direction import tangent_basis
+from triadcal.identification.static.still_windows import StillWindowOptions, still_windows_of_test
+from triadcal.identification.testing.synthetic import (
     SyntheticProtocol,
     cosine_move,
     quintic_move,

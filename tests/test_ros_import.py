@@ -13,7 +13,7 @@ from triadcal.cli import main
 from triadcal.formats.campaign import Campaign, TestEntry, read_campaign, write_campaign_yaml
 from triadcal.formats.ros_bag import RosImportError, import_ros
 from triadcal.identification.identify import identify_joint
-from triadcal.identification.synthetic import SyntheticProtocol, synthetic_campaign
+from triadcal.identification.testing.synthetic import SyntheticProtocol, synthetic_campaign
 
 LINES = [(np.array([0.3, -0.5, 0.8]), np.array([-0.2, 0.4, -0.3]))]
 REST_FORCE = 9.81 * np.array([2.0, -3.0, 9.0]) / np.linalg.norm([2.0, -3.0, 9.0])

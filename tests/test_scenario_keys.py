@@ -23,7 +23,7 @@ from triadcal.formats.campaign import (
     write_campaign,
 )
 from triadcal.identification.calibrate import calibrate
-from triadcal.identification.synthetic import SyntheticProtocol, synthetic_campaign
+from triadcal.identification.testing.synthetic import SyntheticProtocol, synthetic_campaign
 from triadcal.kinematics.sarcos import (
     COUNTS_PER_REVOLUTION,
     REFERENCE_COUNTS,

@@ -3,7 +3,7 @@
 
 import numpy as np
 
-from triadcal.identification.axis_direction import fit_static_model
+from triadcal.identification.static.axis_direction import fit_static_model
 from triadcal.kinematics.transforms import angle_between, rotation_about
 
 

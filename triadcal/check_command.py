@@ -2,9 +2,9 @@
 
 import sys
 
+from triadcal.campaign_check import check_campaign, format_check
 from triadcal.formats.campaign import CampaignFormatError
 from triadcal.formats.dh_model import ModelFormatError
-from triadcal.identification.campaign_check import check_campaign, format_check
 from triadcal.identification.identify import METHODS
 
 

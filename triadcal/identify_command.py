@@ -8,7 +8,7 @@ from triadcal.formats.campaign import CampaignFormatError
 from triadcal.formats.dh_model import ModelFormatError
 from triadcal.identification.calibrate import calibrate, write_calibration_folder
 from triadcal.identification.identify import METHODS
-from triadcal.identification.report import joint_table
+from triadcal.identification.report.markdown import joint_table
 from triadcal.identification.validation import format_validation_table
 
 

@@ -5,7 +5,7 @@ searched within the joint limits (``triadcal.kinematics.reference_search``) or
 given, the paper's static steps and eq. 11 motion for each tested joint
 (``triadcal.diagrams.motion_plans``) sampled at the controller rate, and the
 white-noise accuracy of each joint's line
-(``triadcal.identification.plan_accuracy``). The folder's layout is
+(``triadcal.plan_accuracy``). The folder's layout is
 ``formats/plan.py``'s. Angles in rad (deg where named), lengths in m, times
 in s.
 """
@@ -36,15 +36,6 @@ from triadcal.formats.atomic import (
 from triadcal.formats.campaign import RobotInfo, SensorInfo, TestEntry, write_campaign_yaml
 from triadcal.formats.dh_model import model_to_yaml
 from triadcal.formats.plan import command_path, write_command
-from triadcal.identification.plan_accuracy import (
-    DynamicMotion,
-    JointGeometry,
-    PredictedAccuracy,
-    StillWindows,
-    dynamic_fit_samples,
-    predict_joint_accuracy,
-    white_noise_std,
-)
 from triadcal.kinematics.dh import DHModel
 from triadcal.kinematics.lines import joint_lines_in_s0
 from triadcal.kinematics.reference_search import (
@@ -54,6 +45,15 @@ from triadcal.kinematics.reference_search import (
     ReferenceMargins,
     choose_reference,
     reference_margins,
+)
+from triadcal.plan_accuracy import (
+    DynamicMotion,
+    JointGeometry,
+    PredictedAccuracy,
+    StillWindows,
+    dynamic_fit_samples,
+    predict_joint_accuracy,
+    white_noise_std,
 )
 from triadcal.systems.arm_plant import STANDARD_GRAVITY_M_S2
 from triadcal.systems.triaxial_accelerometer_params import (
@@ -259,7 +259,7 @@ def plan_block(plan: Plan) -> dict:
         },
         "prediction": {
             "assumptions": (
-                "white noise only (identification/plan_accuracy.py); still windows counted "
+                "white noise only (triadcal/plan_accuracy.py); still windows counted "
                 "as the collection time"
             ),
             "noise_density_m_s2_per_sqrt_hz": plan.options.noise_density,

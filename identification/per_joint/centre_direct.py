@@ -30,8 +30,8 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.solvers import MathematicalProgram, Solve
 
-from triadcal.identification.axis_direction import tangent_basis
-from triadcal.identification.centre_fit import CentreFit, percussion_weights
+from triadcal.identification.per_joint.centre_fit import CentreFit, percussion_weights
+from triadcal.identification.static.axis_direction import tangent_basis
 from triadcal.kinematics.transforms import skew
 
 
@@ -153,7 +153,7 @@ def centre_direct(data, z, *, percussion_offset_m, options=DirectOptions()):
     Parameters
     ----------
     data : DynamicData
-        From :func:`triadcal.identification.joint_motion.prepare_dynamic`; the samples
+        From :func:`triadcal.identification.motion.joint_motion.prepare_dynamic`; the samples
         in ``[data.start, data.stop)`` where ``data.smooth`` holds are used.
     z : ndarray, shape (3,)
         Unit axis in S0.

@@ -1,7 +1,7 @@
 """The fixed frame of Canepa et al.'s two methods (sec. 2.1-2.2, eq. 6).
 
 The plane of S0 perpendicular to a joint's unit axis z, with the basis
-:func:`~triadcal.identification.axis_direction.tangent_basis` (the paper's x_w,
+:func:`~triadcal.identification.static.axis_direction.tangent_basis` (the paper's x_w,
 y_w). At joint angle theta (rad from q_ref) the sensor frame S is S0 turned
 by theta about z, so in-plane vectors measured in S are brought into the
 fixed frame by the planar rotation Rot(theta).
@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from triadcal.identification.axis_direction import tangent_basis
+from triadcal.identification.static.axis_direction import tangent_basis
 
 
 def rot2(theta):

@@ -13,8 +13,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.signal import butter, sosfiltfilt
 
-from triadcal.identification.axis_direction import tangent_basis
-from triadcal.identification.fixed_frame import rot2
+from triadcal.identification.motion.fixed_frame import rot2
+from triadcal.identification.static.axis_direction import tangent_basis
 
 #: Low-pass corner, Hz (Canepa et al., sec. 5: 10 Hz bandwidth chosen from
 #: the spectrum, 20 Hz Butterworth in their Fig. 8).

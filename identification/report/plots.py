@@ -24,7 +24,7 @@ Every figure has a function that returns the data it draws (SI units), so the
 values can be checked apart from the rendering. The campaign given with an
 estimate must be the one it was identified from (after a triad
 self-calibration, the corrected campaign of
-:func:`triadcal.identification.triad_calibration.corrected_campaign`), since the
+:func:`triadcal.identification.static.triad_calibration.corrected_campaign`), since the
 estimate's still windows and gravity model refer to its readings. Figures are drawn on
 :class:`matplotlib.figure.Figure` with the Agg canvas (no pyplot, no global
 state), rendered to PNG bytes and written atomically.
@@ -35,7 +35,7 @@ Times in s, specific force in m/s^2 along the axes of the sensor frame S,
 joint angles in rad from the reference configuration q_ref (plotted in deg),
 lengths in m (plotted in mm where small). The joint frame of a joint is the
 plane of S0 perpendicular to its identified axis z, with the basis
-:func:`~triadcal.identification.axis_direction.tangent_basis` (the paper's x_w, y_w)
+:func:`~triadcal.identification.static.axis_direction.tangent_basis` (the paper's x_w, y_w)
 and its origin at the origin of S0 (the sensor origin at q_ref).
 """
 
@@ -51,14 +51,14 @@ from matplotlib.figure import Figure
 from scipy.signal import welch
 
 from triadcal.formats.atomic import write_bytes_atomic
-from triadcal.identification.axis_direction import tangent_basis
-from triadcal.identification.centre_double_integration import (
+from triadcal.identification.motion.fixed_frame import rot2
+from triadcal.identification.motion.joint_motion import prepare_dynamic, smooth_joint_angle
+from triadcal.identification.motion.signal import CUTOFF_HZ, FILTER_ORDER, lowpass
+from triadcal.identification.per_joint.centre_double_integration import (
     DoubleIntegrationOptions,
     double_integration_path,
 )
-from triadcal.identification.fixed_frame import rot2
-from triadcal.identification.joint_motion import prepare_dynamic, smooth_joint_angle
-from triadcal.identification.signal import CUTOFF_HZ, FILTER_ORDER, lowpass
+from triadcal.identification.static.axis_direction import tangent_basis
 from triadcal.kinematics.transforms import angle_between
 
 #: Size of every figure, inches (width, height).
@@ -599,7 +599,7 @@ TRAJECTORY_OPTIONS = DoubleIntegrationOptions(noise_covariance=False)
 def reconstructed_trajectory(campaign, estimate, options=TRAJECTORY_OPTIONS):
     """Data of Fig. 9: double integration of the dynamic test (paper method 1).
 
-    :func:`~triadcal.identification.centre_double_integration.double_integration_path`,
+    :func:`~triadcal.identification.per_joint.centre_double_integration.double_integration_path`,
     the integration that method 1 fits its circle to: the dynamic
     test with the estimate's gravity + bias removed (and its triad lag),
     zero-phase low-passed, percussion-corrected (eq. 9-10, iterated),
@@ -770,7 +770,7 @@ def encoder_velocity(campaign, joint, *, cutoff_hz=PAPER_FIGURE_CUTOFF_HZ, order
         d theta / dt of the filtered angle (central differences), rad/s.
     omega_smoothed : ndarray, shape (M',)
         The Savitzky-Golay rate the identification uses
-        (:func:`~triadcal.identification.joint_motion.smooth_joint_angle`), rad/s,
+        (:func:`~triadcal.identification.motion.joint_motion.smooth_joint_angle`), rad/s,
         on its own uniform grid ``t_smoothed``.
     t_smoothed : ndarray, shape (M',)
         s.

@@ -50,10 +50,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import cumulative_trapezoid
 
-from triadcal.identification.axis_direction import tangent_basis
-from triadcal.identification.centre_fit import CentreFit, percussion_weights
-from triadcal.identification.fixed_frame import fixed_frame_acceleration, rot2
-from triadcal.identification.signal import (
+from triadcal.identification.motion.fixed_frame import fixed_frame_acceleration, rot2
+from triadcal.identification.motion.signal import (
     CUTOFF_HZ,
     FILTER_ORDER,
     correlation_inflation,
@@ -62,6 +60,8 @@ from triadcal.identification.signal import (
     white_noise_covariance,
     white_noise_std,
 )
+from triadcal.identification.per_joint.centre_fit import CentreFit, percussion_weights
+from triadcal.identification.static.axis_direction import tangent_basis
 
 #: Most percussion-correction passes. Canepa et al. (sec. 4) saw no gain
 #: after two; with omega taken from |v| / radius the fixed point is
@@ -118,10 +118,10 @@ class DoubleIntegrationOptions:
         Departure from the first angle that marks the motion's start, rad.
     noise_covariance : bool
         Propagate the triad's white noise (std from
-        :func:`~triadcal.identification.signal.white_noise_std` of ``a_hat``) to the
+        :func:`~triadcal.identification.motion.signal.white_noise_std` of ``a_hat``) to the
         centre; the point's covariance is the larger (in trace) of that and
         the circle fit's residual covariance (inflated by
-        :func:`~triadcal.identification.signal.correlation_inflation`). ``False``: the
+        :func:`~triadcal.identification.motion.signal.correlation_inflation`). ``False``: the
         residual covariance only (cheaper, e.g. inside a lag search).
     """
 

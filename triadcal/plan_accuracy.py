@@ -2,8 +2,8 @@
 
 A Cramer-Rao (Fisher-information) computation: the triad's white noise is
 propagated through the linearised measurement models that the
-identification fits (:mod:`triadcal.identification.axis_direction`,
-:mod:`triadcal.identification.centre_direct`), evaluated at the nominal line, the
+identification fits (:mod:`triadcal.identification.static.axis_direction`,
+:mod:`triadcal.identification.per_joint.centre_direct`), evaluated at the nominal line, the
 nominal gravity and the planned motion. It needs no data, so it can judge a
 plan before the arm moves; given the still angles and the motion found in a
 log it judges that log.
@@ -27,7 +27,7 @@ Models (frames: S, equal to S0 at theta = 0; units m, rad, s, m/s^2):
 
 The window means' errors reach the direction z and the gravity + bias
 predictor (c + cos(theta) a + sin(theta) b, fitted to the same windows by
-:func:`triadcal.identification.axis_direction.fit_gravity_predictor`) jointly; the
+:func:`triadcal.identification.static.axis_direction.fit_gravity_predictor`) jointly; the
 dynamic fit, made with that z and after that prediction is subtracted, adds
 its own noise. The point's (-r's) covariance is the dynamic fit's plus the
 static errors carried through the fit's sensitivity to z and to the
@@ -51,30 +51,30 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from triadcal.identification.axis_direction import tangent_basis
-from triadcal.identification.centre_direct import direct_regressors
-from triadcal.identification.centre_fit import percussion_weights
-from triadcal.identification.joint_motion import (
+from triadcal.identification.motion.joint_motion import (
     REST_MARGIN_S,
     SMOOTHING_WINDOW_S,
     motion_range,
     smooth_joint_angle,
 )
-from triadcal.identification.still_windows import still_windows_of_test
+from triadcal.identification.per_joint.centre_direct import direct_regressors
+from triadcal.identification.per_joint.centre_fit import percussion_weights
+from triadcal.identification.static.axis_direction import tangent_basis
+from triadcal.identification.static.still_windows import still_windows_of_test
 from triadcal.kinematics.lines import joint_lines_in_s0
 from triadcal.kinematics.transforms import skew
 
 #: The identification drops the samples near a jump of the joint's
 #: acceleration (e.g. where eq. 11 starts and stops), where the smoothed
 #: encoder misses the motion: within about one and a half smoothing windows
-#: (:func:`triadcal.identification.joint_motion.smooth_joint_angle` flags the misfit
+#: (:func:`triadcal.identification.motion.joint_motion.smooth_joint_angle` flags the misfit
 #: and dilates it by a window; measured on eq. 11 motions: 0.14 s each side).
 JUMP_GUARD_S = 1.5 * SMOOTHING_WINDOW_S
 
 
 def dynamic_fit_samples(t, motion_start_s, motion_end_s, jump_times_s=None):
     """Which triad samples the direct fit uses: the motion plus the rest
-    margins of :data:`triadcal.identification.joint_motion.REST_MARGIN_S`, minus
+    margins of :data:`triadcal.identification.motion.joint_motion.REST_MARGIN_S`, minus
     :data:`JUMP_GUARD_S` about each jump of the acceleration.
 
     Parameters
@@ -124,7 +124,7 @@ def static_jacobian(direction, rest_force, angles_rad):
     -------
     ndarray, shape (3K, 7)
         With respect to (z tangent (2) in the basis
-        :func:`~triadcal.identification.axis_direction.tangent_basis`, c (3), u
+        :func:`~triadcal.identification.static.axis_direction.tangent_basis`, c (3), u
         tangent coordinates (2)); m/s^2 per unit.
     """
     z = _unit(direction)
@@ -268,7 +268,7 @@ def dynamic_information(
     -------
     ndarray, shape (p, p)
         In the parameters (r in the basis
-        :func:`~triadcal.identification.axis_direction.tangent_basis` of z (2), then
+        :func:`~triadcal.identification.static.axis_direction.tangent_basis` of z (2), then
         b (3), then tau), 1 / units^2.
     """
     z = _unit(direction)

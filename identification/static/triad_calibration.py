@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from triadcal.identification.still_windows import StillWindowOptions, still_windows_of_test
+from triadcal.identification.static.still_windows import StillWindowOptions, still_windows_of_test
 
 _SYM = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)]
 
@@ -134,7 +134,8 @@ def triad_correction_from_campaign(campaign, window_options=StillWindowOptions()
     ----------
     campaign : Campaign
     window_options : StillWindowOptions
-        Still-window detection (:func:`triadcal.identification.still_windows.find_still_windows`).
+        Still-window detection
+        (:func:`triadcal.identification.static.still_windows.find_still_windows`).
 
     Returns
     -------

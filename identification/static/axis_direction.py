@@ -318,7 +318,7 @@ class StaticModel:
 
 #: A static fit whose axis std exceeds this tells no axis (assumption:
 #: 50 mrad, about the error of the dynamic test's own estimate,
-#: triadcal.identification.dynamic_axis; a static test that sees gravity turn gives
+#: triadcal.identification.per_joint.dynamic_axis; a static test that sees gravity turn gives
 #: hundredths of a mrad). Such a test is given `untold_static_model`.
 STATIC_AXIS_UNTOLD_RAD = 0.05
 

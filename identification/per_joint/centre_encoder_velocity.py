@@ -24,10 +24,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import cumulative_trapezoid
 
-from triadcal.identification.axis_direction import tangent_basis
-from triadcal.identification.centre_fit import CentreFit, percussion_weights
-from triadcal.identification.fixed_frame import fixed_frame_acceleration, rot2
-from triadcal.identification.signal import (
+from triadcal.identification.motion.fixed_frame import fixed_frame_acceleration, rot2
+from triadcal.identification.motion.signal import (
     CUTOFF_HZ,
     FILTER_ORDER,
     correlation_inflation,
@@ -36,6 +34,8 @@ from triadcal.identification.signal import (
     white_noise_covariance,
     white_noise_std,
 )
+from triadcal.identification.per_joint.centre_fit import CentreFit, percussion_weights
+from triadcal.identification.static.axis_direction import tangent_basis
 
 #: Samples with |omega| below this fraction of the peak are not used
 #: (assumption; the paper keeps the samples "where v is different from zero").
@@ -98,7 +98,7 @@ def fit_centre_encoder_velocity(
     CentreFit
         ``residual_std`` in m/s. ``cov_point``: the larger (in trace) of
         the triad's white noise (std from
-        :func:`~triadcal.identification.signal.white_noise_std`)
+        :func:`~triadcal.identification.motion.signal.white_noise_std`)
         propagated to the point and the fit's residual covariance inflated
         for the residuals' correlation.
     """

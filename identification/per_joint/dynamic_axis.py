@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from triadcal.identification.joint_motion import smooth_joint_angle
+from triadcal.identification.motion.joint_motion import smooth_joint_angle
 
 #: A dynamic test whose lever |r| comes out shorter than this tells no axis
 #: (assumption: a few cm against the 0.3 m or more a plan keeps).

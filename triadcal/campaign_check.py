@@ -24,15 +24,15 @@ from triadcal.formats.campaign import CampaignWarning, read_campaign
 from triadcal.formats.campaign_checks import clipped_runs
 from triadcal.formats.dh_model import load_model
 from triadcal.identification.calibrate import held_joint_checks, shipped_nominal  # identify's own
-from triadcal.identification.joint_motion import smooth_joint_angle
-from triadcal.identification.plan_accuracy import logged_joint_accuracy
-from triadcal.identification.signal import white_noise_std
-from triadcal.identification.still_windows import still_windows_of_test
+from triadcal.identification.motion.joint_motion import smooth_joint_angle
+from triadcal.identification.motion.signal import white_noise_std
+from triadcal.identification.static.still_windows import still_windows_of_test
+from triadcal.plan_accuracy import logged_joint_accuracy
 
 #: The accuracy each joint can reach: a callable ``(campaign, joint,
 #: nominal) -> (axis_std_rad, point_std_m)`` predicting the one-standard-
 #: deviation white-noise accuracy of the joint's line from its tests
-#: (triadcal.identification.plan_accuracy.logged_joint_accuracy: the nominal's line,
+#: (triadcal.plan_accuracy.logged_joint_accuracy: the nominal's line,
 #: the still windows, the encoder's motion and the measured noise; no fit).
 ACCURACY_MODEL = logged_joint_accuracy
 
@@ -72,7 +72,7 @@ class TestSummary:
         it: in a static test the median over the still windows of each
         window's sample standard deviation (the static fit's weights); in a
         dynamic test the white noise of the whole record, 1.4826 MAD of the
-        second differences / sqrt(6) (``triadcal.identification.signal.white_noise_std``).
+        second differences / sqrt(6) (``triadcal.identification.motion.signal.white_noise_std``).
     problems : list of str
         Why identify would refuse this test.
     """
@@ -273,7 +273,7 @@ def format_check(check: CampaignCheck) -> str:
     if check.accuracy is None:
         rows.append("(no accuracy without a nominal model and a campaign identify accepts)")
     else:
-        rows.append("(white noise only: identification/plan_accuracy.py)")
+        rows.append("(white noise only: triadcal/plan_accuracy.py)")
     for w in check.warnings:
         rows.append(f"warning: {w}")
     for p in check.problems:

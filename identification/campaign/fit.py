@@ -4,7 +4,7 @@ Every test of a campaign sees the same triad, the same percussion offset d
 and the same chain of joint lines, so they are estimated together, from
 every still window of every static test and every sample of every dynamic
 test, each modelled through the chain of all joints
-(:mod:`triadcal.identification.chain_model`; held joints that deflect are part of
+(:mod:`triadcal.identification.campaign.chain_model`; held joints that deflect are part of
 the model through their own lines). Accelerometer k reads
 
     y_k = b_k + db_k(test) + cb_k dT + u_k + sum_{i<=j} Q_kij u_i u_j,
@@ -55,7 +55,7 @@ left out of a test's rows where they enter only through held joints'
 deflections), and the chart removes the constraints.
 
 A static test's still windows are reduced to the maximum-likelihood reading
-of their quantised samples (:mod:`triadcal.identification.dequantize`: a poorly
+of their quantised samples (:mod:`triadcal.identification.static.dequantize`: a poorly
 dithered A/D leaves a periodic error in a plain mean).
 
 Dynamic tests are compared after one linear low-pass filter applied alike to
@@ -97,13 +97,17 @@ from scipy.ndimage import maximum_filter1d
 from scipy.signal import butter, fftconvolve, sosfiltfilt
 from scipy.stats import chi2
 
-from triadcal.identification.axis_direction import STATIC_AXIS_UNTOLD_RAD
-from triadcal.identification.chain_model import acceleration_terms, accelerations_at, chain_poses
-from triadcal.identification.dequantize import dequantized_window_means, quantisation_std
-from triadcal.identification.dynamic_axis import line_from_dynamic_test
-from triadcal.identification.joint_motion import held_joint_motion, smooth_joint_angle
-from triadcal.identification.signal import white_noise_std
-from triadcal.identification.still_windows import still_windows_of_test
+from triadcal.identification.campaign.chain_model import (
+    acceleration_terms,
+    accelerations_at,
+    chain_poses,
+)
+from triadcal.identification.motion.joint_motion import held_joint_motion, smooth_joint_angle
+from triadcal.identification.motion.signal import white_noise_std
+from triadcal.identification.per_joint.dynamic_axis import line_from_dynamic_test
+from triadcal.identification.static.axis_direction import STATIC_AXIS_UNTOLD_RAD
+from triadcal.identification.static.dequantize import dequantized_window_means, quantisation_std
+from triadcal.identification.static.still_windows import still_windows_of_test
 
 #: Rate at which dynamic tests are modelled, Hz (assumption: well above the
 #: low-pass below and the encoder smoothing's bandwidth, so nothing aliases).
@@ -204,7 +208,7 @@ class CampaignFitOptions:
     held_joints : {"readings", "response"}
         A held joint's motion in a dynamic test: its readings smoothed and
         differentiated (default), or its response to the tested joint's
-        motion (:func:`triadcal.identification.joint_motion.held_joint_motion`).
+        motion (:func:`triadcal.identification.motion.joint_motion.held_joint_motion`).
     local_noise_window_s : float or None
         A dynamic test's noise is taken as a stationary noise times a local
         level, the residuals' root mean square over this window about each
@@ -351,7 +355,7 @@ class CampaignFit:
         Whether the last Gauss-Newton round converged within
         ``CampaignFitOptions.max_iterations`` steps (when not, neither the
         lines nor their covariance are to be trusted:
-        :func:`triadcal.identification.campaign_fit_warnings.fit_warnings`).
+        :func:`triadcal.identification.campaign.warnings.fit_warnings`).
     warnings : list of str
         What the user must be told about this fit (set by
         :func:`triadcal.identification.identify.identify_with_campaign_fit`; empty
@@ -400,7 +404,7 @@ class CampaignFit:
 def _chain_state(directions, points, dq, qd=None, qdd=None):
     """What the specific force takes from the chain, for every sample: S's
     rotation (N, 3, 3) and origin (N, 3, m) in S0, and the last link's
-    acceleration terms (:func:`triadcal.identification.chain_model.acceleration_terms`;
+    acceleration terms (:func:`triadcal.identification.campaign.chain_model.acceleration_terms`;
     None at rest). The joints at ``dq`` (N, n) rad from q_ref with rates
     ``qd`` (rad/s) and accelerations ``qdd`` (rad/s^2)."""
     rot, org, w, c = chain_poses(directions, points, dq)
@@ -413,7 +417,7 @@ def _state_force(state, f0, sensing_points):
     """Specific force (N, 3, 3), m/s^2 in S, at each accelerometer's centre
     of percussion (row k of ``sensing_points``, m in S; not needed at rest)
     with the chain in ``state`` (:func:`_chain_state`) and ``f0`` (3,) m/s^2
-    in S0; as :func:`triadcal.identification.chain_model.triad_specific_force`, with
+    in S0; as :func:`triadcal.identification.campaign.chain_model.triad_specific_force`, with
     the three points given."""
     rot, org, terms = state
     gravity_s = np.einsum("nji,j->ni", rot, np.asarray(f0, dtype=float))  # R^T f0
@@ -1649,7 +1653,7 @@ def starting_values(campaign, estimates):
     estimates : list of JointEstimate
         Per-joint lines (``triadcal.identification.identify``), S0; where a static
         fit tells no axis (its static model's std above STATIC_AXIS_UNTOLD_RAD), the joint's
-        line from its dynamic test (:mod:`triadcal.identification.dynamic_axis`).
+        line from its dynamic test (:mod:`triadcal.identification.per_joint.dynamic_axis`).
 
     Returns
     -------

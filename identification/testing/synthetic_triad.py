@@ -1,6 +1,6 @@
 """Closed-form campaigns read by a distorted triad (full gain, second order, bias, lag).
 
-Built on :mod:`triadcal.identification.synthetic` (rigid rotation about one line at a
+Built on :mod:`triadcal.identification.testing.synthetic` (rigid rotation about one line at a
 time, no simulator) with the whole specific-force vector at each
 accelerometer's point, so that a full gain matrix can mix the axes: for a
 rotation about the line (z, p) at angle theta, rate omega and acceleration
@@ -23,7 +23,7 @@ import dataclasses
 
 import numpy as np
 
-from triadcal.identification.synthetic import (
+from triadcal.identification.testing.synthetic import (
     SyntheticProtocol,
     cosine_move,
     static_motion,
