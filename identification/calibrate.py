@@ -25,7 +25,7 @@ from triadcal.formats.atomic import (
 from triadcal.formats.calibration import write_calibration
 from triadcal.formats.campaign import CampaignWarning, read_campaign, read_campaign_header
 from triadcal.formats.dh_model import load_model
-from triadcal.identification.campaign.fit import MODELLED_HELD_JOINT_MOTION_RAD
+from triadcal.identification.campaign.options import MODELLED_HELD_JOINT_MOTION_RAD
 from triadcal.identification.identify import IdentifyOptions, identify_campaign
 from triadcal.identification.lines_to_dh import DHFromLines, isotropic_line_covariance, lines_to_dh
 from triadcal.identification.report.markdown import report_markdown
@@ -144,7 +144,7 @@ def held_joint_checks(folder, method) -> dict:
     """The reader's held-joint tolerance: the ``campaign`` fit models the
     motion of held joints through their own lines, so a campaign that tests
     every joint may let them stray up to
-    :data:`~triadcal.identification.campaign.fit.MODELLED_HELD_JOINT_MOTION_RAD`;
+    :data:`~triadcal.identification.campaign.options.MODELLED_HELD_JOINT_MOTION_RAD`;
     the per-joint methods, and joints without tests, keep the reader's own."""
     if method != "campaign":
         return {}

@@ -33,7 +33,8 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from triadcal.formats.campaign_errors import CampaignWarning
-from triadcal.identification.campaign.fit import CampaignFitOptions, fit_campaign, starting_values
+from triadcal.identification.campaign.fit import fit_campaign, starting_values
+from triadcal.identification.campaign.options import CampaignFitOptions
 from triadcal.identification.campaign.warnings import fit_warnings
 from triadcal.identification.motion.joint_motion import prepare_dynamic
 from triadcal.identification.per_joint.centre_direct import DirectOptions, centre_direct
@@ -435,7 +436,7 @@ def identify_with_campaign_fit(campaign, options):
     per_joint = dataclasses.replace(options, accel_delay_s=0.0)
     first = [identify_joint(campaign, j, "direct", per_joint) for j in joints]
     fit = fit_campaign(campaign, starting_values(campaign, first), options.campaign)
-    fit.warnings = fit_warnings(fit, options.campaign)
+    fit = dataclasses.replace(fit, warnings=fit_warnings(fit, options.campaign))
     wall = (time.perf_counter() - t0) / max(1, len(first))
     out = []
     for e in first:

@@ -9,7 +9,7 @@ from support import G
 
 from triadcal.formats.campaign import Campaign
 from triadcal.identification.campaign.chain_model import chain_poses, triad_specific_force
-from triadcal.identification.campaign.fit import CampaignFitOptions
+from triadcal.identification.campaign.options import CampaignFitOptions
 from triadcal.identification.identify import IdentifyOptions, identify_campaign
 from triadcal.identification.testing.synthetic import SyntheticProtocol, synthetic_campaign
 from triadcal.identification.testing.synthetic_triad import distorted_campaign
@@ -185,8 +185,8 @@ def test_a_vertical_axis_is_found_from_its_dynamic_test(tilt_rad):
     # fit starts that joint from its dynamic test and finds every line
     # within its std.
     from triadcal.formats.campaign_errors import CampaignWarning
-    from triadcal.identification.campaign.fit import STATIC_AXIS_UNTOLD_RAD
     from triadcal.identification.per_joint.dynamic_axis import line_from_dynamic_test
+    from triadcal.identification.static.axis_direction import STATIC_AXIS_UNTOLD_RAD
 
     up = F0 / np.linalg.norm(F0)
     side = np.cross(up, [1.0, 0.0, 0.0])
@@ -354,7 +354,7 @@ def test_long_run_covariance_of_correlated_rows_matches_its_theory():
     # axis 0, white elsewhere. Long-run / plain variance of an AR(1) is
     # (1 + phi) / (1 - phi) = 3; the flat-top taper keeps all of it (phi^25
     # ~ 3e-8 where it starts to fall).
-    from triadcal.identification.campaign.fit import ResidualBlock, long_run_meats
+    from triadcal.identification.campaign.covariance import ResidualBlock, long_run_meats
 
     rng = np.random.default_rng(5)
     n, phi, lags = 200_000, 0.5, 50
@@ -385,7 +385,7 @@ def test_sandwich_of_a_short_correlated_record_matches_the_spread_of_estimates(r
     # match the spread of the estimates over 800 seeded records (the
     # residuals' own correlation, uncorrected for what the fit takes from
     # it, reports a third less at 60 rows and 15 lags).
-    from triadcal.identification.campaign.fit import ResidualBlock, long_run_meats
+    from triadcal.identification.campaign.covariance import ResidualBlock, long_run_meats
 
     rng = np.random.default_rng(11)
     phi, trials = 0.5, 800
@@ -422,7 +422,7 @@ def test_sandwich_with_a_local_noise_scale_matches_the_spread_of_estimates(bump)
     # the bump's period). The reported variances must match the spread of
     # the estimates over 400 seeded records; with the growing noise a
     # stationary meat reports less than 0.6 of the slope's.
-    from triadcal.identification.campaign.fit import (
+    from triadcal.identification.campaign.covariance import (
         ResidualBlock,
         local_noise_scale,
         long_run_meats,
@@ -470,7 +470,7 @@ def test_gauss_newton_at_its_minimum_ends_after_one_try():
     # iteration, not by damping a step the noise refuses a dozen times.
     from types import SimpleNamespace
 
-    from triadcal.identification.campaign.fit import _gauss_newton
+    from triadcal.identification.campaign.solver import gauss_newton
 
     rng = np.random.default_rng(3)
     a = rng.standard_normal((200, 3, 2))
@@ -486,7 +486,7 @@ def test_gauss_newton_at_its_minimum_ends_after_one_try():
     group = SimpleNamespace(test="t")
     sigma = {"t": np.full((200, 3), 0.01)}
     robust = {"t": np.ones((200, 3))}
-    x, iterations, converged = _gauss_newton(prob, [group], np.zeros(2), sigma, robust, 12)
+    x, iterations, converged = gauss_newton(prob, [group], np.zeros(2), sigma, robust, 12)
     flat = a.transpose(1, 0, 2).reshape(-1, 2)
     exact = np.linalg.lstsq(flat, y.T.reshape(-1), rcond=None)[0]
     std = 0.01 / np.sqrt(np.diag(flat.T @ flat))
@@ -528,7 +528,7 @@ def test_pendulous_second_order_holds_cross_axis_terms(cross_axis_campaign):
 
 
 def test_rows_where_a_held_joints_ringing_escapes_the_smoothing_are_left_out(distorted_fit):
-    from triadcal.identification.campaign.fit import _prepare_dynamic
+    from triadcal.identification.campaign.groups import prepare_dynamic
 
     cam, _ = distorted_fit
     rec = cam.test(1, "dynamic")
@@ -540,8 +540,8 @@ def test_rows_where_a_held_joints_ringing_escapes_the_smoothing_are_left_out(dis
     burst = np.abs(rec.t_joints - t_mid) < 0.05  # 40 Hz, 30 counts: far beyond a 0.1 s fit
     counts[burst, 1] += np.round(30 * np.sin(2 * np.pi * 40 * rec.t_joints[burst])).astype(int)
     ringing = dataclasses.replace(rec, counts=counts)
-    plain = _prepare_dynamic(rec, ref, cpr, options)
-    rung = _prepare_dynamic(ringing, ref, cpr, options)
+    plain = prepare_dynamic(rec, ref, cpr, options)
+    rung = prepare_dynamic(ringing, ref, cpr, options)
     at = np.argmin(np.abs(plain.t - t_mid))
     assert plain.keep[at] and not rung.keep[at]
     # Elsewhere the same instants are kept.

@@ -3,7 +3,8 @@ against windows drawn with a known reading, noise and converter."""
 
 import numpy as np
 
-from triadcal.identification.campaign.fit import _dynamic_white_std, flat_top_lags
+from triadcal.identification.campaign.covariance import flat_top_lags
+from triadcal.identification.campaign.groups import dynamic_white_std
 from triadcal.identification.motion.signal import white_noise_std
 from triadcal.identification.static.dequantize import (
     dequantized_window_means,
@@ -61,7 +62,7 @@ def test_a_quiet_axis_of_a_dynamic_test_keeps_its_rounding_noise():
     )
     readings = np.round(np.floor(0.5 + (analog + 50.0) / LSB) * LSB - 50.0, 6)
     assert white_noise_std(readings)[2] == 0.0
-    floor = _dynamic_white_std(readings)
+    floor = dynamic_white_std(readings)
     np.testing.assert_allclose(floor[[0, 2]], LSB / np.sqrt(12.0), rtol=1e-4)
     assert floor[1] >= white_noise_std(readings)[1] > 0.0
 

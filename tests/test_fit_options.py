@@ -8,7 +8,7 @@ import pytest
 from triadcal.cli import main
 from triadcal.fit_options import FitOptionsError, campaign_fit_options
 from triadcal.identification.calibrate import calibrate
-from triadcal.identification.campaign.fit import CampaignFitOptions
+from triadcal.identification.campaign.options import CampaignFitOptions
 
 
 def test_a_file_then_settings_set_typed_values(tmp_path):

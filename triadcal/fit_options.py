@@ -19,7 +19,7 @@ from __future__ import annotations
 import yaml
 
 from triadcal.dataclass_keys import ScenarioKeyError, leaf_keys, parse_value, with_key
-from triadcal.identification.campaign.fit import CampaignFitOptions
+from triadcal.identification.campaign.options import CampaignFitOptions
 
 
 class FitOptionsError(ValueError):
