@@ -1,5 +1,6 @@
-"""Figures of a campaign (triadcal.identification.report.plots): files, sizes,
-and the values they draw."""
+"""Figures of a campaign (triadcal.identification.report: plots and the
+static, dynamic and calibration figures' modules): files, sizes, and the
+values they draw."""
 
 import dataclasses
 import os
@@ -12,8 +13,15 @@ from trapezoid_bounds import trapezoid_bounds
 
 from triadcal.formats.campaign import Campaign
 from triadcal.identification.identify import IdentifyOptions, identify_campaign
+from triadcal.identification.motion.fixed_frame import rot2
 from triadcal.identification.per_joint.centre_double_integration import REST_GUARD_S
-from triadcal.identification.report import plots
+from triadcal.identification.report import (
+    calibration_plots,
+    dynamic_plots,
+    plot_common,
+    plots,
+    static_plots,
+)
 from triadcal.identification.static.axis_direction import tangent_basis
 from triadcal.identification.static.still_windows import StillWindowOptions, still_windows_of_test
 from triadcal.identification.testing.synthetic import (
@@ -45,7 +53,10 @@ VIB_HZ, VIB_M_S2 = 30.0, 0.3
 # estimator used differ from a fresh default detection.
 WINDOW_OPTIONS = StillWindowOptions(quiet_factor=3.0)
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
-SHAPE = (round(plots.FIGURE_SIZE_IN[1] * plots.DPI), round(plots.FIGURE_SIZE_IN[0] * plots.DPI))
+SHAPE = (
+    round(plot_common.FIGURE_SIZE_IN[1] * plot_common.DPI),
+    round(plot_common.FIGURE_SIZE_IN[0] * plot_common.DPI),
+)
 
 
 def _campaign(protocol, lines, noise=0.0, seed=None):
@@ -121,7 +132,7 @@ def test_static_plot_marks_the_windows_the_estimator_used(cosine):
     cam, est, _ = cosine
     for e in est:
         rec = cam.test(e.joint, "static")
-        d = plots.static_output(cam, e)
+        d = static_plots.static_output(cam, e)
         np.testing.assert_array_equal(d.windows, [[w.t_start, w.t_end] for w in e.windows])
         # The estimator's own options changed the windows: a default detection
         # would mark others.
@@ -142,7 +153,7 @@ def test_static_plot_marks_the_windows_the_estimator_used(cosine):
             inside = (rec.t_accel >= ta) & (rec.t_accel <= tb)
             assert np.all(rec.accel[inside].std(axis=0) < 5e-3)
         # The long series is decimated for drawing but keeps its extremes.
-        assert len(d.t) <= plots.MAX_PLOT_POINTS
+        assert len(d.t) <= plot_common.MAX_PLOT_POINTS
         np.testing.assert_array_equal(d.accel.max(axis=0), rec.accel.max(axis=0))
         np.testing.assert_array_equal(d.accel.min(axis=0), rec.accel.min(axis=0))
 
@@ -151,12 +162,12 @@ def test_decimate_minmax_keeps_envelope_and_short_series():
     t = np.arange(100001) * 1e-3
     y = np.column_stack([np.sin(t), np.cos(3 * t)])
     y[54321, 0] = 7.0
-    td, yd = plots.decimate_minmax(t, y, max_points=1000)
+    td, yd = plot_common.decimate_minmax(t, y, max_points=1000)
     assert len(td) <= 1000 and yd.shape == (len(td), 2)
     assert yd[:, 0].max() == 7.0 and abs(td[np.argmax(yd[:, 0])] - t[54321]) < 0.11
     np.testing.assert_array_equal(yd.min(axis=0), y.min(axis=0))
     assert np.all(np.diff(td) >= 0)
-    ts, ys = plots.decimate_minmax(t[:500], y[:500, 0], max_points=1000)
+    ts, ys = plot_common.decimate_minmax(t[:500], y[:500, 0], max_points=1000)
     np.testing.assert_array_equal(ys, y[:500, 0])
 
 
@@ -164,18 +175,18 @@ def test_motion_fundamental_of_eq_11(cosine):
     cam, _, _ = cosine
     for j in (1, 2):
         rec = cam.test(j, "dynamic")
-        f0 = plots.motion_fundamental_hz(
+        f0 = dynamic_plots.motion_fundamental_hz(
             rec.t_joints, cam.robot.counts_to_angles(rec.counts[:, j - 1], joint=j)
         )
         # Half-span crossings interpolated between 1 ms samples of a 2 s period.
         assert f0 == pytest.approx(COSINE.f0_hz, rel=1e-5)
     t = np.linspace(0.0, 2.0, 2001)
-    assert plots.motion_fundamental_hz(t, quintic_move(t, 0.0, 2.0, 0.0, 1.0)[0]) is None
+    assert dynamic_plots.motion_fundamental_hz(t, quintic_move(t, 0.0, 2.0, 0.0, 1.0)[0]) is None
 
 
 def test_spectrum_shows_the_vibration_with_its_power(cosine):
     cam, _, _ = cosine
-    d = plots.dynamic_spectrum(cam, 1)
+    d = dynamic_plots.dynamic_spectrum(cam, 1)
     assert d.f0_hz == pytest.approx(COSINE.f0_hz, rel=1e-5)
     assert d.cutoff_hz == 20.0
     assert d.psd.shape == (len(d.frequency), 3)
@@ -193,8 +204,8 @@ def test_spectrum_shows_the_vibration_with_its_power(cosine):
 
 def test_dynamic_output_filter_gain(cosine):
     cam, _, clean = cosine
-    t, filtered = plots.dynamic_output(cam, 1)
-    t2, filtered_clean = plots.dynamic_output(
+    t, filtered = dynamic_plots.dynamic_output(cam, 1)
+    t2, filtered_clean = dynamic_plots.dynamic_output(
         dataclasses.replace(
             cam,
             tests=[
@@ -214,7 +225,7 @@ def test_dynamic_output_filter_gain(cosine):
 
 def test_encoder_velocity_against_eq_11(cosine):
     cam, _, _ = cosine
-    t, om, om_sg, t_sg = plots.encoder_velocity(cam, 1)
+    t, om, om_sg, t_sg = dynamic_plots.encoder_velocity(cam, 1)
     _, om_true, _ = cosine_move(t, COSINE.rest_s, COSINE.f0_hz, 0.0, np.deg2rad(COSINE.theta_s_deg))
     w0 = 2 * np.pi * COSINE.f0_hz
     jump = (
@@ -246,8 +257,8 @@ def test_encoder_velocity_filter_gain(cosine):
     counts = rec.counts.copy()
     counts[:, 0] += ripple
     rippled = dataclasses.replace(cam, tests=[dataclasses.replace(rec, counts=counts)])
-    t, om, _, _ = plots.encoder_velocity(cam, 1)
-    _, om_r, _, _ = plots.encoder_velocity(rippled, 1)
+    t, om, _, _ = dynamic_plots.encoder_velocity(cam, 1)
+    _, om_r, _, _ = dynamic_plots.encoder_velocity(rippled, 1)
     # Filter then differentiate, both linear: a 30 Hz angle ripple of A rad
     # leaves a rate ripple of A 2 pi f times the zero-phase 4th-order
     # Butterworth gain 1 / (1 + (f / fc)^8) at the paper's 20 Hz.
@@ -259,7 +270,7 @@ def test_encoder_velocity_filter_gain(cosine):
 def test_trajectory_is_the_double_integration_estimate(cosine):
     cam, est, _ = cosine
     for e in est:
-        d = plots.reconstructed_trajectory(cam, e)
+        d = dynamic_plots.reconstructed_trajectory(cam, e)
         # Same steps as the estimator: its centre is the circle's centre.
         np.testing.assert_allclose(d.identified_centre, d.circle_centre, rtol=0, atol=1e-9)
         # Unit vectors and points within 1 m: equal but for a few roundings
@@ -301,7 +312,7 @@ def test_reconstructed_trajectory_against_the_known_circle():
     # The move starts at once: no rest to re-zero on, integrated as the paper.
     with pytest.warns(RuntimeWarning, match="rest before the motion"):
         (e,) = identify_campaign(cam, "double-integration")
-        d = plots.reconstructed_trajectory(cam, e)
+        d = dynamic_plots.reconstructed_trajectory(cam, e)
     tj = cam.truth.joint(1)
     radius = np.linalg.norm(tj.axis_point)  # the axis point is the one nearest the S0 origin
     centre = d.basis.T @ tj.axis_point
@@ -314,13 +325,13 @@ def test_reconstructed_trajectory_against_the_known_circle():
     assert np.linalg.norm(d.circle_centre - centre) <= 4 * ex + 1e-4
     # Pointwise against the true path A + Rot(theta) (-A): integration error
     # plus the anchoring of the path by the fitted centre (twice its error).
-    truth = centre + np.einsum("nij,j->ni", plots.rot2(th), -centre)
+    truth = centre + np.einsum("nij,j->ni", rot2(th), -centre)
     assert np.max(np.linalg.norm(d.path - truth, axis=1)) <= 9 * ex + 3e-4
     # The percussion correction matters at this level: without it the path
     # is off by far more (d omega^2 ~ 0.1 m/s^2 integrated twice).
     e0 = dataclasses.replace(e, percussion_offset_m=0.0)
     with pytest.warns(RuntimeWarning, match="rest before the motion"):
-        d0 = plots.reconstructed_trajectory(cam, e0)
+        d0 = dynamic_plots.reconstructed_trajectory(cam, e0)
     assert np.max(np.linalg.norm(d0.path - truth, axis=1)) > 10 * (9 * ex + 3e-4)
 
 
@@ -341,15 +352,15 @@ def test_joint_errors_against_known_perturbation(cosine, tmp_path):
                 point_std_m=2e-3,
             )
         )
-    d = plots.joint_errors(perturbed, cam.truth)
+    d = calibration_plots.joint_errors(perturbed, cam.truth)
     np.testing.assert_array_equal(d.joints, [1, 2])
     np.testing.assert_allclose(d.axis_error_rad, [2e-3, 0.5e-3], rtol=1e-9)
     np.testing.assert_allclose(d.point_error_m, [3e-3, 7e-3], rtol=1e-9)
     np.testing.assert_allclose(d.axis_std_rad, [1e-3, 1e-3])
     np.testing.assert_allclose(d.point_std_m, [2e-3, 2e-3])
-    _check_png(plots.plot_joint_errors(perturbed, cam.truth, str(tmp_path / "e.png")))
+    _check_png(calibration_plots.plot_joint_errors(perturbed, cam.truth, str(tmp_path / "e.png")))
 
 
 @pytest.mark.parametrize("nominal", [True, False])
 def test_plot_validation(tmp_path, nominal):
-    _check_png(plots.plot_validation(_validation(nominal), str(tmp_path / "v.png")))
+    _check_png(calibration_plots.plot_validation(_validation(nominal), str(tmp_path / "v.png")))
