@@ -22,7 +22,8 @@ import time
 
 import numpy as np
 
-from triadcal.formats.campaign import EXACT_PRECISION, read_campaign, write_campaign
+from triadcal.formats.campaign import read_campaign, write_campaign
+from triadcal.formats.campaign_csv import EXACT_PRECISION
 from triadcal.identification.identify import METHODS, IdentifyOptions, identify_campaign
 from triadcal.identification.static.triad_calibration import (
     corrected_campaign,

@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from triadcal.formats.campaign import Campaign
+from triadcal.formats.campaign_data import Campaign
 from triadcal.identification.identify import identify_joint
 from triadcal.identification.testing.synthetic import (
     SyntheticProtocol,

@@ -36,7 +36,7 @@ import time
 
 import numpy as np
 
-from triadcal.formats.campaign import Campaign
+from triadcal.formats.campaign_data import Campaign
 from triadcal.identification.identify import identify_campaign
 from triadcal.identification.testing.synthetic import SyntheticProtocol
 from triadcal.identification.testing.synthetic_triad import distorted_campaign

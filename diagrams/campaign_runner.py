@@ -24,13 +24,8 @@ from triadcal.diagrams.calibration_rig import RigOptions, make_calibration_rig, 
 from triadcal.diagrams.motion_plans import JointMotion, dynamic_motion, static_motion
 from triadcal.diagrams.scenario import Scenario, ScenarioError, check_reference
 from triadcal.formats.atomic import check_output_folder, install_folder, temporary_folder_beside
-from triadcal.formats.campaign import (
-    RobotInfo,
-    SensorInfo,
-    TestRecord,
-    write_campaign_yaml,
-    write_test_files,
-)
+from triadcal.formats.campaign import write_campaign_yaml, write_test_files
+from triadcal.formats.campaign_data import RobotInfo, SensorInfo, TestRecord
 from triadcal.formats.dh_model import load_model
 from triadcal.formats.truth import TRUTH_FILE, Truth, TruthJoint, write_truth
 from triadcal.kinematics.lines import joint_lines_in_s0

@@ -37,7 +37,8 @@ from triadcal.diagrams.campaign_runner import (
 from triadcal.diagrams.motion_plans import JointMotion
 from triadcal.diagrams.scenario import Scenario, ScenarioError
 from triadcal.formats.atomic import check_output_folder, install_folder, temporary_folder_beside
-from triadcal.formats.campaign import TestEntry, TestRecord, write_campaign_yaml, write_test_files
+from triadcal.formats.campaign import write_campaign_yaml, write_test_files
+from triadcal.formats.campaign_data import TestEntry, TestRecord
 from triadcal.formats.plan import command_path, read_command, read_plan
 from triadcal.formats.truth import TRUTH_FILE, write_truth
 from triadcal.systems.triaxial_accelerometer import sensor_frame_rotation

@@ -4,8 +4,11 @@ Documented in ``docs/formats/campaign.md``. The one path by which simulated
 and real data enter the identification: ``campaign.yaml``, then for every
 test ``<test>.accel.csv`` and ``<test>.joints.csv`` (or ``.parquet`` files
 with the same columns), and an optional ``truth.yaml`` (``triadcal.formats.truth``).
-Tables are read by ``triadcal.formats.campaign_table``; the data checks and their
-thresholds are in ``triadcal.formats.campaign_checks``.
+The campaign in memory is ``triadcal.formats.campaign_data``'s; tables are read
+by ``triadcal.formats.campaign_table`` and written as CSV text by
+``triadcal.formats.campaign_csv``; the data checks and their thresholds are in
+``triadcal.formats.campaign_checks``; the error and the warning in
+``triadcal.formats.campaign_errors``.
 
 Units and frames
 ----------------
@@ -31,7 +34,6 @@ import os
 import shutil
 import warnings
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -43,10 +45,18 @@ from triadcal.formats.atomic import (
     temporary_folder_beside,
     write_text_atomic,
 )
-from triadcal.formats.campaign_errors import CampaignFormatError
-from triadcal.formats.campaign_errors import CampaignWarning as CampaignWarning  # part of this API
+from triadcal.formats.campaign_csv import SIMULATOR_PRECISION, accel_csv_text, joints_csv_text
+from triadcal.formats.campaign_data import (
+    Campaign,
+    CampaignHeader,
+    RobotInfo,
+    SensorInfo,
+    TestEntry,
+    TestRecord,
+)
+from triadcal.formats.campaign_errors import CampaignFormatError, CampaignWarning
 from triadcal.formats.campaign_table import read_table
-from triadcal.formats.truth import TRUTH_FILE, Truth, TruthFormatError, write_truth
+from triadcal.formats.truth import TRUTH_FILE, TruthFormatError, write_truth
 from triadcal.formats.truth import read_truth as read_truth_file
 
 FORMAT = "triadcal-campaign/1"
@@ -61,156 +71,6 @@ AXES = ("ax", "ay", "az")
 #: parsed by pyarrow in one thread: on few cores one thread a test costs less
 #: CPU than pyarrow's own threads inside each file.
 READ_THREADS = 4
-
-
-@dataclass
-class RobotInfo:
-    """The ``robot`` block of ``campaign.yaml``.
-
-    Attributes
-    ----------
-    name : str
-    joints : int
-        Number of joints n.
-    counts_per_revolution : ndarray, shape (n,), int64
-        Encoder counts per joint revolution.
-    reference_counts : ndarray, shape (n,), int64
-        Joint readings at the reference configuration q_ref (counts).
-    """
-
-    name: str
-    joints: int
-    counts_per_revolution: np.ndarray
-    reference_counts: np.ndarray
-
-    def counts_to_angles(self, counts, joint=None):
-        """Joint angle relative to q_ref, in rad.
-
-        Parameters
-        ----------
-        counts : array_like, int
-            Shape (..., n) readings of all joints, or (...) readings of
-            ``joint`` alone.
-        joint : int, optional
-            1-based joint number when ``counts`` holds one joint only.
-        """
-        counts = np.asarray(counts, dtype=np.int64)
-        if joint is None:
-            delta = counts - self.reference_counts
-            return 2.0 * np.pi * delta / self.counts_per_revolution
-        i = joint - 1
-        delta = counts - self.reference_counts[i]
-        return 2.0 * np.pi * delta / float(self.counts_per_revolution[i])
-
-
-@dataclass
-class SensorInfo:
-    """The ``sensor`` block of ``campaign.yaml``.
-
-    Attributes
-    ----------
-    name : str
-    percussion_offset_m : float
-        Nominal distance d (m) from the axes' meeting point (origin of S) to
-        each accelerometer's center of percussion, along its sensing axis.
-    percussion_offset_std_m : float
-        One standard deviation of d (m).
-    local_gravity_m_s2 : float
-        Magnitude of gravity (m/s^2) where the data was taken.
-    range_m_s2 : float or None
-        Full scale (m/s^2) of the triad and its A/D, when the campaign states
-        it: no reading can be larger in magnitude.
-    """
-
-    name: str
-    percussion_offset_m: float
-    percussion_offset_std_m: float
-    local_gravity_m_s2: float
-    range_m_s2: float | None = None
-
-
-@dataclass
-class TestRecord:
-    """One test: the triad's and the joint sensors' samples.
-
-    Attributes
-    ----------
-    name : str
-        File stem.
-    joint : int
-        1-based number of the joint that moves.
-    kind : str
-        ``"static"`` or ``"dynamic"``.
-    t_accel : ndarray, shape (N,)
-        Triad sample times (s), strictly increasing.
-    accel : ndarray, shape (N, 3)
-        Specific force (m/s^2) along the axes of S.
-    temperature : ndarray, shape (N,) or None
-        Triad internal temperature (deg C) when the file has that column.
-    t_joints : ndarray, shape (M,)
-        Joint sample times (s) on the same clock, strictly increasing.
-    counts : ndarray, shape (M, n), int64
-        Joint readings (counts) of all joints.
-    gaps : list of triadcal.formats.campaign_checks.Gap
-        Stretches without samples found in either file (empty for data
-        written here).
-    """
-
-    __test__ = False  # not a pytest test class
-
-    name: str
-    joint: int
-    kind: str
-    t_accel: np.ndarray
-    accel: np.ndarray
-    temperature: np.ndarray | None
-    t_joints: np.ndarray
-    counts: np.ndarray
-    gaps: list = field(default_factory=list)
-
-
-@dataclass
-class Campaign:
-    """A campaign folder read into memory.
-
-    Attributes
-    ----------
-    path : str
-        Folder that was read.
-    robot : RobotInfo
-    sensor : SensorInfo
-    tests : list of TestRecord
-    truth : Truth or None
-    raw : dict
-        The whole ``campaign.yaml`` document (extra keys are kept).
-    """
-
-    path: str
-    robot: RobotInfo
-    sensor: SensorInfo
-    tests: list
-    truth: Truth | None
-    raw: dict
-
-    def test(self, joint, kind):
-        """The first test of ``kind`` (``"static"``/``"dynamic"``) on ``joint``.
-
-        Raises
-        ------
-        KeyError
-            If the campaign has no such test.
-        """
-        for rec in self.tests:
-            if rec.joint == joint and rec.kind == kind:
-                return rec
-        raise KeyError(f"campaign has no {kind} test of joint {joint}")
-
-    def joints_tested(self):
-        """Sorted 1-based numbers of the joints that have a static and a dynamic test."""
-        static = {r.joint for r in self.tests if r.kind == "static"}
-        dynamic = {r.joint for r in self.tests if r.kind == "dynamic"}
-        return sorted(static & dynamic)
-
 
 #: The thresholds read_test and read_campaign accept, with their defaults.
 CHECK_DEFAULTS = {
@@ -380,46 +240,6 @@ def read_test(folder, name, joint, kind, robot, sensor=None, **checks_options):
     for note in notes:
         warnings.warn(note, CampaignWarning, stacklevel=2)
     return record
-
-
-@dataclass
-class TestEntry:
-    """One entry of ``campaign.yaml``'s ``tests`` list.
-
-    Attributes
-    ----------
-    name : str
-        File stem of the test's two files.
-    joint : int
-        1-based joint under test.
-    kind : str
-        ``"static"`` or ``"dynamic"``.
-    """
-
-    __test__ = False  # not a pytest test class
-
-    name: str
-    joint: int
-    kind: str
-
-
-@dataclass
-class CampaignHeader:
-    """``campaign.yaml`` read and checked, without the tests' data files.
-
-    Attributes
-    ----------
-    robot : RobotInfo
-    sensor : SensorInfo
-    tests : list of TestEntry
-    raw : dict
-        The whole document (extra keys are kept).
-    """
-
-    robot: RobotInfo
-    sensor: SensorInfo
-    tests: list
-    raw: dict
 
 
 def read_campaign_header(folder) -> CampaignHeader:
@@ -631,115 +451,6 @@ def read_campaign(folder, *, read_truth=True, **test_checks):
 # --------------------------------------------------------------------------
 # Writing
 # --------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class CsvPrecision:
-    """Decimals written per column of the CSV files.
-
-    Attributes
-    ----------
-    time_decimals : int or None
-        Decimals of the time columns (s).
-    accel_decimals : int or None
-        Decimals of the specific force (m/s^2).
-    temperature_decimals : int or None
-        Decimals of the temperature (deg C).
-
-    None writes 17 significant digits: every float64 reads back bit for bit.
-    """
-
-    time_decimals: int | None
-    accel_decimals: int | None
-    temperature_decimals: int | None
-
-
-#: What the simulator writes (the default): times to 1 ms, the resolution of
-#: its sample stamps (1 kHz encoders, 500 Hz triad); specific force to
-#: 1 um/s^2, far below a 16-bit A/D step over +-50 m/s^2 (1.5 mm/s^2);
-#: temperature to 0.1 mdeg C.
-SIMULATOR_PRECISION = CsvPrecision(time_decimals=3, accel_decimals=6, temperature_decimals=4)
-#: Every value read back exactly (synthetic campaigns with sub-millisecond
-#: stamps, conversions of other logs).
-EXACT_PRECISION = CsvPrecision(time_decimals=None, accel_decimals=None, temperature_decimals=None)
-
-
-def _column_format(decimals) -> str:
-    """printf format of a column: fixed ``decimals``, or 17 significant
-    digits (every float64 read back exactly) when ``decimals`` is None."""
-    return "%.17g" if decimals is None else f"%.{int(decimals)}f"
-
-
-#: Most decimals a time column gets to write its stamps exactly.
-MAX_TIME_DECIMALS = 9
-
-
-def _time_format(t, decimals) -> str:
-    """printf format of a time column: ``decimals`` (None: 17 significant
-    digits), or more when that many would move a stamp, e.g. 4 for the
-    0.5 ms stamps of a simulation at a 0.5 ms plant step (3 would round
-    them to a non-uniform millisecond grid), at most ``MAX_TIME_DECIMALS``;
-    a stamp within 1 ns of the written value counts as exact."""
-    if decimals is None:
-        return _column_format(None)
-    t = np.asarray(t, dtype=float)
-    d = int(decimals)
-    while d < MAX_TIME_DECIMALS and t.size and np.max(np.abs(np.round(t, d) - t)) > 1e-9:
-        d += 1
-    return _column_format(d)
-
-
-def accel_csv_text(t, accel, temperature=None, *, precision=SIMULATOR_PRECISION) -> str:
-    """CSV text of a triad log.
-
-    Parameters
-    ----------
-    t : array_like, shape (N,)
-        Sample times (s): the instant each sample describes.
-    accel : array_like, shape (N, 3)
-        Specific force (m/s^2) along the axes of S.
-    temperature : array_like, shape (N,), optional
-        Triad temperature (deg C); adds the ``temperature`` column.
-    precision : CsvPrecision
-        Decimals per column; the time column gets more when its stamps need
-        them to be written exactly (up to ``MAX_TIME_DECIMALS``).
-    """
-    t = np.asarray(t, dtype=float)
-    accel = np.asarray(accel, dtype=float)
-    ft = _time_format(t, precision.time_decimals)
-    fa = _column_format(precision.accel_decimals)
-    if temperature is None:
-        header, fmt = "t,ax,ay,az\n", f"{ft},{fa},{fa},{fa}\n"
-        rows = np.column_stack([t, accel])
-    else:
-        fc = _column_format(precision.temperature_decimals)
-        header, fmt = "t,ax,ay,az,temperature\n", f"{ft},{fa},{fa},{fa},{fc}\n"
-        rows = np.column_stack([t, accel, np.asarray(temperature, dtype=float)])
-    return header + "".join([fmt % tuple(r) for r in rows.tolist()])
-
-
-def joints_csv_text(t, counts, *, precision=SIMULATOR_PRECISION) -> str:
-    """CSV text of a joint-sensor log: t (s), then q1..qn as integer counts.
-
-    Parameters
-    ----------
-    t : array_like, shape (M,)
-        Sample times (s): the instant each reading describes.
-    counts : array_like of int, shape (M, n)
-        Encoder readings (counts) of all joints.
-    precision : CsvPrecision
-        Its ``time_decimals`` are used (more where needed, see
-        ``accel_csv_text``).
-    """
-    counts = np.asarray(counts)
-    if not np.issubdtype(counts.dtype, np.integer):
-        raise TypeError("joint counts must be integers")
-    n = counts.shape[1]
-    header = "t," + ",".join(f"q{i}" for i in range(1, n + 1)) + "\n"
-    fmt = _time_format(t, precision.time_decimals) + ",%d" * n + "\n"
-    return header + "".join(
-        [fmt % (a, *r) for a, r in zip(np.asarray(t, float).tolist(), counts.tolist())]
-    )
 
 
 def write_test_files(folder, record, *, precision=SIMULATOR_PRECISION) -> None:

@@ -29,7 +29,8 @@ import pyarrow as pa
 import pyarrow.csv as pacsv
 
 from triadcal.formats.atomic import write_bytes_atomic
-from triadcal.formats.campaign import CampaignHeader, read_campaign_header
+from triadcal.formats.campaign import read_campaign_header
+from triadcal.formats.campaign_data import CampaignHeader
 
 CAMPAIGN_FORMAT = "triadcal-campaign/1"
 COMMAND_SUFFIX = ".command.csv"
@@ -162,7 +163,7 @@ def read_plan(folder) -> CampaignHeader:
 
     Raises
     ------
-    triadcal.formats.campaign.CampaignFormatError
+    triadcal.formats.campaign_errors.CampaignFormatError
         The message names the file, the line and the key.
     """
     return read_campaign_header(os.fspath(folder))

@@ -28,7 +28,9 @@ from pathlib import Path
 
 import numpy as np
 
-from triadcal.formats.campaign import EXACT_PRECISION, TestRecord, write_campaign
+from triadcal.formats.campaign import write_campaign
+from triadcal.formats.campaign_csv import EXACT_PRECISION
+from triadcal.formats.campaign_data import TestRecord
 from triadcal.formats.plan import read_plan
 
 IMU_TYPES = ("sensor_msgs/msg/Imu", "sensor_msgs/Imu")

@@ -23,7 +23,8 @@ from triadcal.formats.atomic import (
     write_text_atomic,
 )
 from triadcal.formats.calibration import write_calibration
-from triadcal.formats.campaign import CampaignWarning, read_campaign, read_campaign_header
+from triadcal.formats.campaign import read_campaign, read_campaign_header
+from triadcal.formats.campaign_errors import CampaignWarning
 from triadcal.formats.dh_model import load_model
 from triadcal.identification.campaign.fit import MODELLED_HELD_JOINT_MOTION_RAD
 from triadcal.identification.identify import IdentifyOptions, identify_campaign

@@ -6,7 +6,8 @@ import pytest
 from support import G
 
 from triadcal.cli import main
-from triadcal.formats.campaign import EXACT_PRECISION, write_campaign
+from triadcal.formats.campaign import write_campaign
+from triadcal.formats.campaign_csv import EXACT_PRECISION
 from triadcal.identification.calibrate import calibrate
 from triadcal.identification.testing.synthetic import SyntheticProtocol, synthetic_campaign
 from triadcal.kinematics.sarcos import nominal_model

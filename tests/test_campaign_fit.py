@@ -7,7 +7,7 @@ import pytest
 from scipy.signal import lfilter, lfilter_zi
 from support import G
 
-from triadcal.formats.campaign import Campaign
+from triadcal.formats.campaign_data import Campaign
 from triadcal.identification.campaign.chain_model import chain_poses, triad_specific_force
 from triadcal.identification.campaign.fit import CampaignFitOptions
 from triadcal.identification.identify import IdentifyOptions, identify_campaign

@@ -14,14 +14,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from support import G
 
-from triadcal.formats.campaign import (
-    EXACT_PRECISION,
-    SIMULATOR_PRECISION,
-    CampaignFormatError,
-    CampaignWarning,
-    read_campaign,
-    write_campaign,
-)
+from triadcal.formats.campaign import read_campaign, write_campaign
+from triadcal.formats.campaign_csv import EXACT_PRECISION, SIMULATOR_PRECISION
+from triadcal.formats.campaign_errors import CampaignFormatError, CampaignWarning
 from triadcal.formats.campaign_table import NUMBER_RE
 from triadcal.identification.testing.synthetic import SyntheticProtocol, synthetic_campaign
 

@@ -12,13 +12,9 @@ import pytest
 from support import G
 
 from triadcal.formats import campaign_checks
-from triadcal.formats.campaign import (
-    EXACT_PRECISION,
-    CampaignFormatError,
-    CampaignWarning,
-    read_campaign,
-    write_campaign,
-)
+from triadcal.formats.campaign import read_campaign, write_campaign
+from triadcal.formats.campaign_csv import EXACT_PRECISION
+from triadcal.formats.campaign_errors import CampaignFormatError, CampaignWarning
 from triadcal.identification.testing.synthetic import SyntheticProtocol, synthetic_campaign
 
 F0 = G * np.array([0.2, -0.3, 0.93]) / np.linalg.norm([0.2, -0.3, 0.93])

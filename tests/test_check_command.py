@@ -9,7 +9,8 @@ from support import G
 
 from triadcal.campaign_check import check_campaign
 from triadcal.cli import main
-from triadcal.formats.campaign import EXACT_PRECISION, write_campaign
+from triadcal.formats.campaign import write_campaign
+from triadcal.formats.campaign_csv import EXACT_PRECISION
 from triadcal.formats.dh_model import save_model
 from triadcal.identification.testing.synthetic import SyntheticProtocol, synthetic_campaign
 from triadcal.kinematics.dh import DHJoint, DHModel

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from support import G
 
-from triadcal.formats.campaign import RobotInfo
+from triadcal.formats.campaign_data import RobotInfo
 from triadcal.identification.static.axis_direction import (
     eigen_axis,
     fit_axis_unit_norm,

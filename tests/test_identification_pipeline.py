@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 from support import G
 
-from triadcal.formats.campaign import EXACT_PRECISION, read_campaign, write_campaign
+from triadcal.formats.campaign import read_campaign, write_campaign
+from triadcal.formats.campaign_csv import EXACT_PRECISION
 from triadcal.identification.identify import (
     METHODS,
     IdentifyOptions,

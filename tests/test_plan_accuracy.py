@@ -8,7 +8,7 @@ knows only the protocol, the nominal line, gravity and the noise level.
 import numpy as np
 import pytest
 
-from triadcal.formats.campaign import Campaign
+from triadcal.formats.campaign_data import Campaign
 from triadcal.identification.identify import identify_joint
 from triadcal.identification.testing.synthetic import (
     SyntheticProtocol,

@@ -11,7 +11,7 @@ from matplotlib.image import imread
 from support import G
 from trapezoid_bounds import trapezoid_bounds
 
-from triadcal.formats.campaign import Campaign
+from triadcal.formats.campaign_data import Campaign
 from triadcal.identification.identify import IdentifyOptions, identify_campaign
 from triadcal.identification.motion.fixed_frame import rot2
 from triadcal.identification.per_joint.centre_double_integration import REST_GUARD_S

@@ -10,7 +10,8 @@ from rosbags.rosbag2 import Writer as Ros2Writer
 from rosbags.typesys import Stores, get_typestore
 
 from triadcal.cli import main
-from triadcal.formats.campaign import Campaign, TestEntry, read_campaign, write_campaign_yaml
+from triadcal.formats.campaign import read_campaign, write_campaign_yaml
+from triadcal.formats.campaign_data import Campaign, TestEntry
 from triadcal.formats.ros_bag import RosImportError, import_ros
 from triadcal.identification.identify import identify_joint
 from triadcal.identification.testing.synthetic import SyntheticProtocol, synthetic_campaign

@@ -16,12 +16,8 @@ from triadcal.diagrams.campaign_runner import (
     scenario_true_model,
 )
 from triadcal.diagrams.scenario import Scenario, ScenarioError, check_scenario, load_scenario
-from triadcal.formats.campaign import (
-    EXACT_PRECISION,
-    accel_csv_text,
-    joints_csv_text,
-    write_campaign,
-)
+from triadcal.formats.campaign import write_campaign
+from triadcal.formats.campaign_csv import EXACT_PRECISION, accel_csv_text, joints_csv_text
 from triadcal.identification.calibrate import calibrate
 from triadcal.identification.testing.synthetic import SyntheticProtocol, synthetic_campaign
 from triadcal.kinematics.sarcos import (

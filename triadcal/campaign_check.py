@@ -20,8 +20,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from triadcal.formats.campaign import CampaignWarning, read_campaign
+from triadcal.formats.campaign import read_campaign
 from triadcal.formats.campaign_checks import clipped_runs
+from triadcal.formats.campaign_errors import CampaignWarning
 from triadcal.formats.dh_model import load_model
 from triadcal.identification.calibrate import held_joint_checks, shipped_nominal  # identify's own
 from triadcal.identification.motion.joint_motion import smooth_joint_angle

@@ -3,7 +3,7 @@
 import sys
 
 from triadcal.campaign_check import check_campaign, format_check
-from triadcal.formats.campaign import CampaignFormatError
+from triadcal.formats.campaign_errors import CampaignFormatError
 from triadcal.formats.dh_model import ModelFormatError
 from triadcal.identification.identify import METHODS
 

@@ -4,7 +4,7 @@ import sys
 
 from triadcal.fit_options import campaign_fit_options
 from triadcal.formats.atomic import OutputExistsError
-from triadcal.formats.campaign import CampaignFormatError
+from triadcal.formats.campaign_errors import CampaignFormatError
 from triadcal.formats.dh_model import ModelFormatError
 from triadcal.identification.calibrate import calibrate, write_calibration_folder
 from triadcal.identification.identify import METHODS

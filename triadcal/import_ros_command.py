@@ -3,7 +3,7 @@
 import sys
 
 from triadcal.formats.atomic import OutputExistsError
-from triadcal.formats.campaign import CampaignFormatError
+from triadcal.formats.campaign_errors import CampaignFormatError
 from triadcal.formats.ros_bag import RosImportError, import_ros
 
 

@@ -473,7 +473,7 @@ def logged_joint_accuracy(campaign, joint, nominal):
 
     Parameters
     ----------
-    campaign : triadcal.formats.campaign.Campaign
+    campaign : triadcal.formats.campaign_data.Campaign
     joint : int
         1-based joint with a static and a dynamic test.
     nominal : triadcal.kinematics.dh.DHModel

@@ -33,7 +33,8 @@ from triadcal.formats.atomic import (
     temporary_folder_beside,
     write_text_atomic,
 )
-from triadcal.formats.campaign import RobotInfo, SensorInfo, TestEntry, write_campaign_yaml
+from triadcal.formats.campaign import write_campaign_yaml
+from triadcal.formats.campaign_data import RobotInfo, SensorInfo, TestEntry
 from triadcal.formats.dh_model import model_to_yaml
 from triadcal.formats.plan import command_path, write_command
 from triadcal.kinematics.dh import DHModel

@@ -242,7 +242,7 @@ def find_still_windows(
 
 
 def still_windows_of_test(campaign, record, options=StillWindowOptions()):
-    """Still windows of a static :class:`~triadcal.formats.campaign.TestRecord`.
+    """Still windows of a static :class:`~triadcal.formats.campaign_data.TestRecord`.
 
     Parameters
     ----------

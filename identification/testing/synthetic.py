@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from triadcal.formats.campaign import RobotInfo, SensorInfo, TestRecord
+from triadcal.formats.campaign_data import RobotInfo, SensorInfo, TestRecord
 from triadcal.formats.truth import Truth, TruthJoint
 from triadcal.kinematics.transforms import rotation_about, skew
 
