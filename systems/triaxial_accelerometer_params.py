@@ -170,38 +170,58 @@ def _thermal(rng, first):
     return out
 
 
-def _preset(
-    name,
-    seed,
-    *,
-    bias,
-    bias_thermal,
-    scale,
-    scale_thermal,
-    k2,
-    misalignment,
-    noise_density,
-    sensor_misalignment=None,
-    cross_axis_k2=0.0,
-):
-    """A drawn instance. Without ``sensor_misalignment`` (min, max) rad and
-    ``cross_axis_k2`` (s^2/m) it is the paper's kind of triad; with them the
-    same draws are made first (same seed, same bias, scale, ...), then the
-    misalignment is replaced by a tilt of each axis with a magnitude uniform
-    in [min, max] in a uniform direction, and the cross-axis coefficients are
-    drawn uniformly within +-cross_axis_k2."""
+@dc.dataclass(frozen=True)
+class TriadErrorBounds:
+    """The data-sheet bounds a preset draws one triad's errors within, each
+    error uniform in +-bound (the thermal coefficients' higher orders see
+    ``THERMAL_ORDER_SCALE``).
+
+    Without ``sensor_misalignment`` and ``cross_axis_k2`` it is the paper's
+    kind of triad (axes within the machined frame's ``misalignment``, no
+    cross-axis terms)."""
+
+    # Bias at the reference temperature (m/s^2).
+    bias: float
+    # First-order bias thermal coefficient (m/s^2/degC).
+    bias_thermal: float
+    # Residual scale-factor error (1 = 100 %).
+    scale: float
+    # First-order scale-factor thermal coefficient (1/degC).
+    scale_thermal: float
+    # Second-order nonlinearity K2 (s^2/m).
+    k2: float
+    # Axis misalignment of the triad's frame (rad): each axis' tilt within
+    # it, its two components each within misalignment / sqrt(2).
+    misalignment: float
+    # White-noise density per axis (m/s^2/sqrt(Hz), one-sided), not drawn.
+    noise_density: float
+    # Each sensor's own tilt (min, max) in rad, or None (the paper's triad).
+    sensor_misalignment: tuple[float, float] | None = None
+    # Cross-axis second-order coefficients (s^2/m).
+    cross_axis_k2: float = 0.0
+
+
+def _preset(name, seed, bounds: TriadErrorBounds):
+    """A drawn instance within ``bounds``. Without
+    ``bounds.sensor_misalignment`` (min, max) rad and ``bounds.cross_axis_k2``
+    (s^2/m) it is the paper's kind of triad; with them the same draws are
+    made first (same seed, same bias, scale, ...), then the misalignment is
+    replaced by a tilt of each axis with a magnitude uniform in [min, max] in
+    a uniform direction, and the cross-axis coefficients are drawn uniformly
+    within +-cross_axis_k2."""
+    b = bounds
     rng = np.random.default_rng(seed)
     d = float(PERCUSSION_OFFSET + PERCUSSION_OFFSET_STD * rng.standard_normal())
     phases = [float(v) for v in rng.uniform(0, 2 * math.pi, 3)]
-    tilts = _draw(rng, misalignment / math.sqrt(2.0), 6)
-    scale_error = _draw(rng, scale, 3)
-    scale_thermal = _thermal(rng, scale_thermal)
-    bias_at_reference = _draw(rng, bias, 3)
-    bias_thermal = _thermal(rng, bias_thermal)
-    second_order = _draw(rng, k2, 3)
+    tilts = _draw(rng, b.misalignment / math.sqrt(2.0), 6)
+    scale_error = _draw(rng, b.scale, 3)
+    scale_thermal = _thermal(rng, b.scale_thermal)
+    bias_at_reference = _draw(rng, b.bias, 3)
+    bias_thermal = _thermal(rng, b.bias_thermal)
+    second_order = _draw(rng, b.k2, 3)
     cross = [0.0] * 6
-    if sensor_misalignment is not None:
-        lo, hi = sensor_misalignment
+    if b.sensor_misalignment is not None:
+        lo, hi = b.sensor_misalignment
         size = rng.uniform(lo, hi, 3)
         angle = rng.uniform(0.0, 2.0 * math.pi, 3)
         tilts = [
@@ -209,7 +229,7 @@ def _preset(
             for k in range(3)
             for v in size[k] * np.array([math.cos(angle[k]), math.sin(angle[k])])
         ]
-        cross = _draw(rng, cross_axis_k2, 6)
+        cross = _draw(rng, b.cross_axis_k2, 6)
     return TriadParams(
         name=name,
         percussion_offset=d,
@@ -220,13 +240,32 @@ def _preset(
         bias_thermal=bias_thermal,
         second_order_nonlinearity=second_order,
         cross_axis_nonlinearity=cross,
-        noise_density=[float(noise_density)] * 3,
+        noise_density=[float(b.noise_density)] * 3,
         output_range=QA700_RANGE,
         temperature_drift_rate=ASSUMED_DRIFT_RATE,
         temperature_fluctuation_std=ASSUMED_FLUCTUATION_STD,
         vibration_frequency_hz=list(ASSUMED_VIBRATION_FREQUENCY_HZ),
         vibration_phase=phases,
     )
+
+
+#: The paper's QA700 triad (Table 1; axes within the machined frame's 0.05 mrad).
+QA700_PAPER_BOUNDS = TriadErrorBounds(
+    bias=QA700_BIAS_MAX,
+    bias_thermal=QA700_BIAS_THERMAL_MAX,
+    scale=QA700_SCALE_RESIDUAL_MAX,
+    scale_thermal=QA700_SCALE_THERMAL_MAX,
+    k2=QA700_K2_MAX,
+    misalignment=QA700_TRIAD_MISALIGNMENT_MAX,
+    noise_density=QA700_NOISE_DENSITY,
+)
+#: The QA700 triad of the default scenario: the paper's plus each sensor's
+#: own 1-2 mrad misalignment and cross-axis second-order terms.
+QA700_BOUNDS = dc.replace(
+    QA700_PAPER_BOUNDS,
+    sensor_misalignment=(QA700_SENSOR_MISALIGNMENT_MIN, QA700_MISALIGNMENT_MAX),
+    cross_axis_k2=QA700_CROSS_AXIS_K2_MAX,
+)
 
 
 def with_paper_vibration(params: TriadParams, tangential_direction) -> TriadParams:
@@ -254,17 +293,7 @@ def qa700_paper(seed: int = 0) -> TriadParams:
     instance drawn uniformly within the data-sheet bound with
     ``np.random.default_rng(seed)``, the axes within the machined frame's
     0.05 mrad; d drawn from N(18.2 mm, 0.25 mm).  Same seed, same instance."""
-    return _preset(
-        "QA700 triad",
-        seed,
-        bias=QA700_BIAS_MAX,
-        bias_thermal=QA700_BIAS_THERMAL_MAX,
-        scale=QA700_SCALE_RESIDUAL_MAX,
-        scale_thermal=QA700_SCALE_THERMAL_MAX,
-        k2=QA700_K2_MAX,
-        misalignment=QA700_TRIAD_MISALIGNMENT_MAX,
-        noise_density=QA700_NOISE_DENSITY,
-    )
+    return _preset("QA700 triad", seed, QA700_PAPER_BOUNDS)
 
 
 def qa700(seed: int = 0) -> TriadParams:
@@ -272,19 +301,7 @@ def qa700(seed: int = 0) -> TriadParams:
     `qa700_paper` of the same seed plus each sensor's own misalignment (1-2
     mrad, non-orthonormal axes) and cross-axis second-order terms up to
     50 ug/g^2 (see the module source for which numbers are assumptions)."""
-    return _preset(
-        "QA700 triad, 1-2 mrad axes",
-        seed,
-        bias=QA700_BIAS_MAX,
-        bias_thermal=QA700_BIAS_THERMAL_MAX,
-        scale=QA700_SCALE_RESIDUAL_MAX,
-        scale_thermal=QA700_SCALE_THERMAL_MAX,
-        k2=QA700_K2_MAX,
-        misalignment=QA700_TRIAD_MISALIGNMENT_MAX,
-        noise_density=QA700_NOISE_DENSITY,
-        sensor_misalignment=(QA700_SENSOR_MISALIGNMENT_MIN, QA700_MISALIGNMENT_MAX),
-        cross_axis_k2=QA700_CROSS_AXIS_K2_MAX,
-    )
+    return _preset("QA700 triad, 1-2 mrad axes", seed, QA700_BOUNDS)
 
 
 # QA3000-class: no data sheet at hand.  Assumptions: bias and its thermal
@@ -293,24 +310,23 @@ def qa700(seed: int = 0) -> TriadParams:
 # Axis misalignment: each sensor about 1 mrad against its case, 1-1.5 mrad in
 # a frame not machined to the paper's standard (as the default QA700 triad).
 QA3000_SENSOR_MISALIGNMENT = (1.0e-3, 1.5e-3)  # rad
+QA3000_BOUNDS = TriadErrorBounds(
+    bias=QA700_BIAS_MAX / 5,
+    bias_thermal=QA700_BIAS_THERMAL_MAX / 5,
+    scale=QA700_SCALE_RESIDUAL_MAX / 2,
+    scale_thermal=QA700_SCALE_THERMAL_MAX / 2,
+    k2=QA700_K2_MAX / 2,
+    misalignment=QA700_TRIAD_MISALIGNMENT_MAX,
+    noise_density=QA700_NOISE_DENSITY / 3,
+    sensor_misalignment=QA3000_SENSOR_MISALIGNMENT,
+    cross_axis_k2=QA700_CROSS_AXIS_K2_MAX / 2,
+)
 
 
 def qa3000(seed: int = 0) -> TriadParams:
     """A better (QA3000-like) triad; figures assumed, see the module source.
     Instance drawn like `qa700`."""
-    return _preset(
-        "QA3000-class triad",
-        seed,
-        bias=QA700_BIAS_MAX / 5,
-        bias_thermal=QA700_BIAS_THERMAL_MAX / 5,
-        scale=QA700_SCALE_RESIDUAL_MAX / 2,
-        scale_thermal=QA700_SCALE_THERMAL_MAX / 2,
-        k2=QA700_K2_MAX / 2,
-        misalignment=QA700_TRIAD_MISALIGNMENT_MAX,
-        noise_density=QA700_NOISE_DENSITY / 3,
-        sensor_misalignment=QA3000_SENSOR_MISALIGNMENT,
-        cross_axis_k2=QA700_CROSS_AXIS_K2_MAX / 2,
-    )
+    return _preset("QA3000-class triad", seed, QA3000_BOUNDS)
 
 
 PRESETS = {
