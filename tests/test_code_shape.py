@@ -1,17 +1,20 @@
-"""The code's shape, read with ``ast``: small public functions, one-way
-package dependencies and no import cycles.
+"""The code's shape, read with ``ast``: small functions, short modules,
+one-way package dependencies and no import cycles.
 
-- No public function or method of the project's packages takes more than
-  MAX_PARAMETERS parameters (self and cls not counted; keyword-only, *args and
-  **kwargs counted) or spans more than MAX_LINES lines (``def`` to last line,
-  docstring included).
+- No function or method of the project's packages, private and nested ones
+  included, takes more than MAX_PARAMETERS parameters (self and cls not
+  counted; keyword-only, *args and **kwargs counted) or spans more than
+  MAX_LINES lines (``def`` to last line, docstring included).
+- No module of the project's packages is longer than MAX_MODULE_LINES lines.
+- identification/campaign/, being reorganised on its own, may break those
+  limits where IDENTIFICATION_CAMPAIGN_OVER_LIMIT says, and nowhere else.
 - Packages import one way: kinematics <- formats <- systems <- diagrams, and
   kinematics, formats <- identification. identification runs on real data
   with no simulator, so it never imports systems or diagrams (nor they it);
   only triadcal joins them.
-- No module imports itself through others, function-level imports included
-  (an import inside a function hides a cycle from Python, not from this
-  test).
+- No module imports itself through others, within a package or across
+  packages, function-level and relative imports included (an import inside a
+  function hides a cycle from Python, not from this test).
 """
 
 import ast
@@ -24,6 +27,7 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 
 MAX_PARAMETERS = 10
 MAX_LINES = 100
+MAX_MODULE_LINES = 800
 
 #: Project packages each package may import (itself included); third-party
 #: imports are not restricted.
@@ -37,29 +41,35 @@ ALLOWED_IMPORTS = {
 }
 PACKAGES = tuple(ALLOWED_IMPORTS)
 
-#: Functions still over a limit, each to be reshaped in its own package
-#: (issue 9); an entry that is no longer needed fails the test, so the list
-#: only shrinks.
-KNOWN_OVER_LIMIT = set()
+#: The one folder that may still break a limit while it is reorganised.
+EXEMPT_FOLDER = "identification/campaign/"
+
+#: What in EXEMPT_FOLDER is over a limit today: ``path`` for a module over
+#: MAX_MODULE_LINES, ``path:qualified.name`` for a function or method. An
+#: entry that is no longer needed fails the test, so the list only shrinks.
+IDENTIFICATION_CAMPAIGN_OVER_LIMIT = {
+    "identification/campaign/fit.py",  # 1681 lines; its functions are within the limits
+}
 
 
-def _is_public(name):
-    return not name.startswith("_") or (name.startswith("__") and name.endswith("__"))
-
-
-def public_functions(tree):
-    """(qualified name, node) of the module-level functions and the methods
-    of module-level classes whose names are public (dunder methods included)."""
+def all_functions(tree):
+    """(qualified name, node) of every function and method of a module,
+    private and nested ones included: ``f``, ``C.m``, ``f.inner``,
+    ``C.m.inner``, ``f.Local.m`` (functions inside ``if``/``try`` blocks
+    too; lambdas are not functions here)."""
     out = []
-    for node in tree.body:
-        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and _is_public(node.name):
-            out.append((node.name, node))
-        elif isinstance(node, ast.ClassDef) and _is_public(node.name):
-            for item in node.body:
-                if isinstance(item, (ast.FunctionDef, ast.AsyncFunctionDef)) and _is_public(
-                    item.name
-                ):
-                    out.append((f"{node.name}.{item.name}", item))
+
+    def visit(node, prefix):
+        for child in ast.iter_child_nodes(node):
+            if isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                out.append((prefix + child.name, child))
+                visit(child, f"{prefix}{child.name}.")
+            elif isinstance(child, ast.ClassDef):
+                visit(child, f"{prefix}{child.name}.")
+            else:
+                visit(child, prefix)
+
+    visit(tree, "")
     return out
 
 
@@ -91,30 +101,55 @@ def _subpackage(module: str) -> str | None:
     return "triadcal"
 
 
-def imported_modules(tree):
-    """Dotted names of every absolute import of the project in a module,
+def _absolute(node, module, is_package):
+    """The dotted module an ``ImportFrom`` node names: its own for an absolute
+    import; for a relative one, resolved from ``module`` (the importing
+    module's dotted name, a package when ``is_package``), or None without it."""
+    if node.level == 0:
+        return node.module
+    if module is None:
+        return None
+    parts = module.split(".") if is_package else module.split(".")[:-1]
+    up = node.level - 1
+    if up >= len(parts):
+        return None
+    base = parts[: len(parts) - up]
+    return ".".join(base + ([node.module] if node.module else []))
+
+
+def imported_modules(tree, module=None, is_package=False):
+    """Dotted names of every import of the project in a module,
     function-level imports included (``from a.b import c`` gives a.b, and
-    a.b.c too in case c is a module)."""
+    a.b.c too in case c is a module). Relative imports are resolved from
+    ``module``, the module's own dotted name (a package's for an
+    ``__init__``, ``is_package``), and skipped without it."""
     out = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
             out.update(alias.name for alias in node.names if _subpackage(alias.name))
-        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-            if _subpackage(node.module):
-                out.add(node.module)
-                out.update(f"{node.module}.{alias.name}" for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            target = _absolute(node, module, is_package)
+            if target and _subpackage(target):
+                out.add(target)
+                out.update(f"{target}.{alias.name}" for alias in node.names)
     return out
 
 
-def imported_packages(tree):
-    """The project packages a module imports (see `_subpackage`)."""
-    return {_subpackage(m) for m in imported_modules(tree)}
+def imported_packages(tree, module=None, is_package=False):
+    """The project packages a module imports (see `_subpackage`; arguments as
+    `imported_modules`)."""
+    return {_subpackage(m) for m in imported_modules(tree, module, is_package)}
+
+
+def _sources():
+    for package in PACKAGES:
+        for path in sorted((ROOT / package).rglob("*.py")):
+            yield package, path.relative_to(ROOT).as_posix(), path.read_text()
 
 
 def _modules():
-    for package in PACKAGES:
-        for path in sorted((ROOT / package).rglob("*.py")):
-            yield package, path.relative_to(ROOT).as_posix(), ast.parse(path.read_text())
+    for package, rel, text in _sources():
+        yield package, rel, ast.parse(text)
 
 
 def _module_name(rel: str) -> str:
@@ -123,6 +158,19 @@ def _module_name(rel: str) -> str:
     if parts[-1] == "__init__":
         parts = parts[:-1]
     return ".".join(parts if parts[0] == "triadcal" else ["triadcal", *parts])
+
+
+def import_graph(modules):
+    """{module: imported project modules} of ``modules`` {dotted name:
+    (tree, is_package)}, edges to modules outside ``modules`` left out.
+
+    An edge to a package names its ``__init__``; one that imports no project
+    module has no edges of its own, so no cycle runs through it."""
+    graph = {
+        name: imported_modules(tree, name, is_package)
+        for name, (tree, is_package) in modules.items()
+    }
+    return {name: {t for t in targets if t in graph} for name, targets in graph.items()}
 
 
 def import_cycles(graph):
@@ -185,17 +233,50 @@ def test_the_measures_on_a_known_source():
                 import triadcal.formats.campaign
                 from triadcal.identification import identify
                 from . import sibling
+                from ..motion.signal import lowpass
+
+                def inner(a, *, b):
+                    class Local:
+                        def m(self):
+                            pass
+
+            if True:
+                def h():
+                    pass
             '''
         )
     )
-    found = {name: (parameter_count(n), line_count(n)) for name, n in public_functions(tree)}
-    assert found == {"f": (7, 3), "C.m": (1, 2), "C.k": (2, 2), "g": (0, 4)}
+    found = {name: (parameter_count(n), line_count(n)) for name, n in all_functions(tree)}
+    assert found == {
+        "f": (7, 3),
+        "C.m": (1, 2),
+        "C.k": (2, 2),
+        "C._private": (12, 2),
+        "_hidden": (0, 2),
+        "g": (0, 10),
+        "g.inner": (2, 4),
+        "g.inner.Local.m": (0, 2),
+        "h": (0, 2),
+    }
     assert imported_packages(tree) == {"formats", "identification"}
-    assert imported_modules(tree) == {
+    absolute = {
         "triadcal.formats.campaign",
         "triadcal.identification",
         "triadcal.identification.identify",
     }
+    assert imported_modules(tree) == absolute
+    # As the module triadcal.identification.report.plots: . is report, .. is
+    # identification.
+    assert imported_modules(tree, "triadcal.identification.report.plots") == absolute | {
+        "triadcal.identification.report",
+        "triadcal.identification.report.sibling",
+        "triadcal.identification.motion.signal",
+        "triadcal.identification.motion.signal.lowpass",
+    }
+    # As the package's __init__, . is the package itself.
+    assert "triadcal.identification.report.sibling" in imported_modules(
+        tree, "triadcal.identification.report", is_package=True
+    )
 
 
 def test_the_cycle_finder_on_a_known_graph():
@@ -203,16 +284,36 @@ def test_the_cycle_finder_on_a_known_graph():
     assert sorted(import_cycles(graph)) == [["a", "b", "c"], ["d"]]
 
 
+def test_the_cycle_check_sees_cycles_inside_a_package():
+    def parse(source):
+        return ast.parse(textwrap.dedent(source))
+
+    modules = {
+        # Module level one way, function level the other.
+        "triadcal.formats.a": (parse("from triadcal.formats.b import x"), False),
+        "triadcal.formats.b": (parse("def f():\n    import triadcal.formats.a"), False),
+        # Relative imports, inside functions both ways.
+        "triadcal.identification.report.c": (parse("def f():\n    from . import d"), False),
+        "triadcal.identification.report.d": (parse("def f():\n    from .c import y"), False),
+        # Through a package's __init__ that imports its module.
+        "triadcal.systems": (parse("from .e import z"), True),
+        "triadcal.systems.e": (parse("from triadcal.systems import w"), False),
+        # No cycle: one way only.
+        "triadcal.kinematics.f": (parse("from triadcal.kinematics import g"), False),
+        "triadcal.kinematics.g": (parse("import numpy"), False),
+    }
+    assert sorted(import_cycles(import_graph(modules))) == [
+        ["triadcal.formats.a", "triadcal.formats.b"],
+        ["triadcal.identification.report.c", "triadcal.identification.report.d"],
+        ["triadcal.systems", "triadcal.systems.e"],
+    ]
+
+
 def test_no_module_imports_itself_through_others():
-    graph = {}
-    for _, rel, tree in _modules():
-        graph[_module_name(rel)] = imported_modules(tree)
-    # A package's __init__ is imported with any of its modules: not an edge
-    # that a cycle may use unless the __init__ itself imports.
-    packages = {_module_name(rel) for _, rel, _ in _modules() if rel.endswith("__init__.py")}
-    for name, targets in graph.items():
-        graph[name] = {t for t in targets if t in graph} - (packages - {name})
-    cycles = import_cycles(graph)
+    modules = {
+        _module_name(rel): (tree, rel.endswith("__init__.py")) for _, rel, tree in _modules()
+    }
+    cycles = import_cycles(import_graph(modules))
     assert not cycles, f"import cycles: {cycles}"
 
 
@@ -220,27 +321,59 @@ def test_the_scan_sees_the_project():
     seen = {
         f"{rel}:{name}": parameter_count(node)
         for _, rel, tree in _modules()
-        for name, node in public_functions(tree)
+        for name, node in all_functions(tree)
     }
-    assert len(seen) > 200
+    assert len(seen) > 500
     assert seen["identification/identify.py:identify_joint"] == 4
     assert seen["kinematics/dh.py:DHModel.forward_kinematics"] == 1
+    # Private functions and nested ones.
+    assert seen["systems/triaxial_accelerometer_params.py:_preset"] == 3
+    assert seen["formats/campaign.py:read_campaign_header.sensor_float"] == 2
+    assert seen["identification/report/dynamic_plots.py:motion_fundamental_hz.crossing"] == 1
+    lines = {rel: len(text.splitlines()) for _, rel, text in _sources()}
+    assert len(lines) > 80 and lines["identification/campaign/fit.py"] > MAX_MODULE_LINES
 
 
-def test_public_functions_are_small():
+def test_the_allow_list_is_in_the_exempt_folder_only():
+    outside = sorted(
+        e for e in IDENTIFICATION_CAMPAIGN_OVER_LIMIT if not e.startswith(EXEMPT_FOLDER)
+    )
+    assert not outside, f"only {EXEMPT_FOLDER} may be exempt: {outside}"
+
+
+def _allowed(over, kind):
+    """``over`` {entry: why} without the allow-list's entries; fails for an
+    allow-list entry of ``kind`` (modules: no ``:``) no longer over a limit."""
+    allowed = {e for e in IDENTIFICATION_CAMPAIGN_OVER_LIMIT if (":" in e) == (kind == "function")}
+    fixed = allowed - set(over)
+    assert not fixed, (
+        f"within the limits now, remove from IDENTIFICATION_CAMPAIGN_OVER_LIMIT: {sorted(fixed)}"
+    )
+    return {k: v for k, v in over.items() if k not in allowed}
+
+
+def test_functions_are_small():
     over = {}
     for _, rel, tree in _modules():
-        for name, node in public_functions(tree):
+        for name, node in all_functions(tree):
             n, lines = parameter_count(node), line_count(node)
             if n > MAX_PARAMETERS or lines > MAX_LINES:
                 over[f"{rel}:{name}"] = f"{n} parameters, {lines} lines (line {node.lineno})"
-    new = {k: v for k, v in over.items() if k not in KNOWN_OVER_LIMIT}
+    new = _allowed(over, "function")
     assert not new, (
         f"over {MAX_PARAMETERS} parameters or {MAX_LINES} lines (group options in a frozen "
         f"dataclass, split the function): {new}"
     )
-    fixed = KNOWN_OVER_LIMIT - set(over)
-    assert not fixed, f"within the limits now, remove from KNOWN_OVER_LIMIT: {sorted(fixed)}"
+
+
+def test_modules_are_short():
+    over = {
+        rel: f"{len(text.splitlines())} lines"
+        for _, rel, text in _sources()
+        if len(text.splitlines()) > MAX_MODULE_LINES
+    }
+    new = _allowed(over, "module")
+    assert not new, f"over {MAX_MODULE_LINES} lines (split the module by what its parts do): {new}"
 
 
 @pytest.mark.parametrize("package", PACKAGES)
@@ -249,7 +382,8 @@ def test_packages_import_one_way(package):
     for pkg, rel, tree in _modules():
         if pkg != package:
             continue
-        bad = (imported_packages(tree) & set(PACKAGES)) - ALLOWED_IMPORTS[package]
+        imported = imported_packages(tree, _module_name(rel), rel.endswith("__init__.py"))
+        bad = (imported & set(PACKAGES)) - ALLOWED_IMPORTS[package]
         if bad:
             wrong[rel] = sorted(bad)
     assert not wrong, f"{package} may import only {sorted(ALLOWED_IMPORTS[package])}: {wrong}"
