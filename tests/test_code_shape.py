@@ -6,8 +6,6 @@ one-way package dependencies and no import cycles.
   counted; keyword-only, *args and **kwargs counted) or spans more than
   MAX_LINES lines (``def`` to last line, docstring included).
 - No module of the project's packages is longer than MAX_MODULE_LINES lines.
-- identification/campaign/, being reorganised on its own, may break those
-  limits where IDENTIFICATION_CAMPAIGN_OVER_LIMIT says, and nowhere else.
 - Packages import one way: kinematics <- formats <- systems <- diagrams, and
   kinematics, formats <- identification. identification runs on real data
   with no simulator, so it never imports systems or diagrams (nor they it);
@@ -40,16 +38,6 @@ ALLOWED_IMPORTS = {
     "triadcal": {"kinematics", "formats", "systems", "diagrams", "identification", "triadcal"},
 }
 PACKAGES = tuple(ALLOWED_IMPORTS)
-
-#: The one folder that may still break a limit while it is reorganised.
-EXEMPT_FOLDER = "identification/campaign/"
-
-#: What in EXEMPT_FOLDER is over a limit today: ``path`` for a module over
-#: MAX_MODULE_LINES, ``path:qualified.name`` for a function or method. An
-#: entry that is no longer needed fails the test, so the list only shrinks.
-IDENTIFICATION_CAMPAIGN_OVER_LIMIT = {
-    "identification/campaign/fit.py",  # 1681 lines; its functions are within the limits
-}
 
 
 def all_functions(tree):
@@ -331,25 +319,7 @@ def test_the_scan_sees_the_project():
     assert seen["formats/campaign.py:read_campaign_header.sensor_float"] == 2
     assert seen["identification/report/dynamic_plots.py:motion_fundamental_hz.crossing"] == 1
     lines = {rel: len(text.splitlines()) for _, rel, text in _sources()}
-    assert len(lines) > 80 and lines["identification/campaign/fit.py"] > MAX_MODULE_LINES
-
-
-def test_the_allow_list_is_in_the_exempt_folder_only():
-    outside = sorted(
-        e for e in IDENTIFICATION_CAMPAIGN_OVER_LIMIT if not e.startswith(EXEMPT_FOLDER)
-    )
-    assert not outside, f"only {EXEMPT_FOLDER} may be exempt: {outside}"
-
-
-def _allowed(over, kind):
-    """``over`` {entry: why} without the allow-list's entries; fails for an
-    allow-list entry of ``kind`` (modules: no ``:``) no longer over a limit."""
-    allowed = {e for e in IDENTIFICATION_CAMPAIGN_OVER_LIMIT if (":" in e) == (kind == "function")}
-    fixed = allowed - set(over)
-    assert not fixed, (
-        f"within the limits now, remove from IDENTIFICATION_CAMPAIGN_OVER_LIMIT: {sorted(fixed)}"
-    )
-    return {k: v for k, v in over.items() if k not in allowed}
+    assert len(lines) > 80 and lines["identification/campaign/model.py"] > 100
 
 
 def test_functions_are_small():
@@ -359,10 +329,9 @@ def test_functions_are_small():
             n, lines = parameter_count(node), line_count(node)
             if n > MAX_PARAMETERS or lines > MAX_LINES:
                 over[f"{rel}:{name}"] = f"{n} parameters, {lines} lines (line {node.lineno})"
-    new = _allowed(over, "function")
-    assert not new, (
+    assert not over, (
         f"over {MAX_PARAMETERS} parameters or {MAX_LINES} lines (group options in a frozen "
-        f"dataclass, split the function): {new}"
+        f"dataclass, split the function): {over}"
     )
 
 
@@ -372,8 +341,7 @@ def test_modules_are_short():
         for _, rel, text in _sources()
         if len(text.splitlines()) > MAX_MODULE_LINES
     }
-    new = _allowed(over, "module")
-    assert not new, f"over {MAX_MODULE_LINES} lines (split the module by what its parts do): {new}"
+    assert not over, f"over {MAX_MODULE_LINES} lines (split the module by its parts): {over}"
 
 
 @pytest.mark.parametrize("package", PACKAGES)
