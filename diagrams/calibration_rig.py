@@ -16,7 +16,7 @@ applies the sensor models afterwards; where the command and feed-forward
 hold still and the arm has settled to far below any sensor's resolution
 (`SETTLED_MOTION_RAD`), it skips the rest of the hold and fills in the
 settled angles. Without noise both chains give the same A/D codes and counts
-(tests/test_rig_sensor_chains.py); the ``in-loop`` chain is the reference
+(tests/diagrams/test_rig_sensor_chains.py); the ``in-loop`` chain is the reference
 and shows the sensors in a Drake Diagram.
 
 The servo's feed-forward is the inverse dynamics of the true arm along the
@@ -35,7 +35,7 @@ conditioning filter (the triad's specific force is a second difference of
 poses, one plant step old: ``triadcal.systems.percussion_point_kinematics``). The
 triad then lags the encoders by its conditioning filter only: 0.5 ms for
 the 250 Hz filter discretised at the 1 ms plant step (a two-sample average;
-the analog filter's delay would be 0.64 ms), checked by tests/test_rig.py.
+the analog filter's delay would be 0.64 ms), checked by tests/diagrams/test_rig.py.
 A real rig has a lag of its own; the identification estimates it.
 """
 
@@ -229,7 +229,7 @@ class CalibrationRig:
 #: about as much as the arm and its servo together. The white noise is then
 #: drawn by numpy from the test's seed rather than by Drake RandomSources, so
 #: the two chains give statistically equal, not identical, readings; without
-#: noise they give the same A/D codes and counts (tests/test_rig_sensor_chains.py).
+#: noise they give the same A/D codes and counts (tests/diagrams/test_rig_sensor_chains.py).
 SENSOR_CHAINS = ("after-run", "in-loop")
 
 
@@ -458,7 +458,7 @@ def simulate_rig(rig: CalibrationRig, *, q_start, seed: int) -> RigLogs:
     state = rig.state_log.FindLog(context) if rig.state_log is not None else None
     n = plant.num_positions()
     analog = rig.analog_log.FindLog(context) if rig.analog_log is not None else None
-    # Stamps (checked by tests/test_rig.py): every record is stamped with
+    # Stamps (checked by tests/diagrams/test_rig.py): every record is stamped with
     # the instant of the plant state it describes, taking the state logger's
     # time base as the reference. A logger publishing at t_k reads an A/D
     # sample-and-hold output sampled at t_k - period (Drake's event order),
@@ -493,7 +493,7 @@ def sensors_after_run(rig: CalibrationRig, q, t, *, seed: int) -> RigLogs:
     (N+1, s; t_k = k time_step, t_0 = 0 the start at rest).
 
     The stamps and arithmetic are those of the ``in-loop`` chain (module
-    docstring, tests/test_rig.py): a triad reading stamped t_m describes the
+    docstring, tests/diagrams/test_rig.py): a triad reading stamped t_m describes the
     arm at t_m, the second difference of the percussion points' positions
     at t_(m-1), t_m, t_(m+1) (`specific_forces_from_poses`), the arm at rest
     before t_0; it is filtered at every plant step and sampled every

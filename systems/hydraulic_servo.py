@@ -131,7 +131,7 @@ def arm_loop_matrix(
     - ``plant_first=True``: the state after the plant's step.  This is a
       MultibodyPlant with the SAP solver (``kLagged``, the rig's), checked
       against a finite-difference linearisation of Drake's step by
-      tests/test_servo_arm_loop.py;
+      tests/systems/test_servo_arm_loop.py;
     - ``plant_first=False``: the state before it, one step more delay, the
       less damped of the two.
 

@@ -30,7 +30,7 @@ The output is part of the discrete state, computed in the periodic update:
 one Python call per step. Seen from the rest of the diagram, a reading
 describes the arm ``latency_steps`` = 1 plant step before: what a logger
 publishes at t_n is the specific force of the pose the plant's state
-logger publishes at t_(n-1) (tests/test_rig.py checks this to 1e-7 m/s^2).
+logger publishes at t_(n-1) (tests/diagrams/test_rig.py checks this to 1e-7 m/s^2).
 """
 
 from __future__ import annotations

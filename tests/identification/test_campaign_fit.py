@@ -5,7 +5,8 @@ import dataclasses
 import numpy as np
 import pytest
 from scipy.signal import lfilter, lfilter_zi
-from support import G
+from support import REST_FORCE, G
+from support.campaigns import as_campaign
 
 from triadcal.formats.campaign_data import Campaign
 from triadcal.identification.campaign.chain_model import chain_poses, triad_specific_force
@@ -15,7 +16,7 @@ from triadcal.identification.testing.synthetic import SyntheticProtocol, synthet
 from triadcal.identification.testing.synthetic_triad import distorted_campaign
 from triadcal.kinematics.transforms import angle_between
 
-F0 = G * np.array([0.2, -0.3, 0.93]) / np.linalg.norm([0.2, -0.3, 0.93])
+F0 = REST_FORCE
 LINES = [
     (np.array([0.9, 0.3, 0.3]), np.array([0.1, -0.4, -0.5])),
     (np.array([-0.2, 0.95, 0.2]), np.array([0.3, 0.1, -0.45])),
@@ -46,7 +47,7 @@ def _campaign(seed=1, lag_s=0.0005, d=0.0185, spikes=0, lines=LINES):
         at = rng.choice(acc.shape[0], spikes, replace=False)
         acc[at, rng.integers(0, 3, spikes)] += 3.0  # m/s^2, short knocks
         tests[1] = dataclasses.replace(rec, accel=acc)
-    return Campaign(path="synthetic", robot=robot, sensor=sensor, tests=tests, truth=truth, raw={})
+    return as_campaign(robot, sensor, tests, truth)
 
 
 def test_generator_agrees_with_the_synthetic_module():
@@ -298,7 +299,7 @@ def thermal_campaign():
         protocol=PROTOCOL,
         temperature=_warming,
     )
-    return Campaign(path="synthetic", robot=robot, sensor=sensor, tests=tests, truth=truth, raw={})
+    return as_campaign(robot, sensor, tests, truth)
 
 
 def _worst_ratio(cam, estimates):
@@ -512,7 +513,7 @@ def cross_axis_campaign():
         lag_s=0.0005,
         protocol=PROTOCOL,
     )
-    return Campaign(path="synthetic", robot=robot, sensor=sensor, tests=tests, truth=truth, raw={})
+    return as_campaign(robot, sensor, tests, truth)
 
 
 def test_pendulous_second_order_holds_cross_axis_terms(cross_axis_campaign):
@@ -566,7 +567,7 @@ def test_rotation_of_the_centres_of_percussion_recovered():
         lag_s=0.0005,
         protocol=dataclasses.replace(PROTOCOL, f0_hz=0.5),  # the paper's eq. 11 rate
     )
-    cam = Campaign(path="synthetic", robot=robot, sensor=sensor, tests=tests, truth=truth, raw={})
+    cam = as_campaign(robot, sensor, tests, truth)
     estimates = identify_campaign(cam, "campaign")
     assert _worst_ratio(cam, estimates) < 4.0
     fit = estimates[0].campaign_fit

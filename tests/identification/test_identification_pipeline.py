@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from support import G
+from support import LEVEL_REST_FORCE, THREE_LINES
 
 from triadcal.formats.campaign import read_campaign, write_campaign
 from triadcal.formats.campaign_csv import EXACT_PRECISION
@@ -15,12 +15,8 @@ from triadcal.identification.identify import (
 from triadcal.identification.testing.synthetic import SyntheticProtocol, synthetic_campaign
 from triadcal.kinematics.transforms import angle_between
 
-F0 = G * np.array([0.15, -0.25, 1.0]) / np.linalg.norm([0.15, -0.25, 1.0])
-LINES = [
-    (np.array([1.0, 0.1, 0.05]), np.array([0.0, 0.45, -0.1])),
-    (np.array([0.2, 0.9, -0.4]), np.array([-0.3, 0.1, 0.6])),
-    (np.array([-0.5, 0.4, 0.3]), np.array([0.8, -0.2, 0.2])),
-]
+F0 = LEVEL_REST_FORCE
+LINES = THREE_LINES
 
 
 @pytest.fixture(scope="module")
@@ -70,7 +66,7 @@ def test_direct_recovers_lines_exactly(exact_campaign):
 def test_paper_methods_on_exact_campaign(exact_campaign, method):
     # Same motion as the unit tests' discretisation bounds (2 s quintic,
     # 150 deg, 500 Hz) but a 20 Hz filter: 0.1 mm covers both (see
-    # tests/test_identification_centre.py).
+    # tests/identification/test_identification_centre.py).
     for j in (1, 2, 3):
         if method == "double-integration":
             # The move starts at once: no rest to re-zero on, integrated as the paper.

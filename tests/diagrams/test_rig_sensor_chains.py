@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 from pydrake.trajectories import PiecewisePolynomial
-from rig_setup import scenario_test_rig
+from support.rig import scenario_test_rig
 
 from triadcal.diagrams.calibration_rig import (
     SETTLED_MOTION_RAD,

@@ -9,37 +9,22 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
-from support import G
+from support import ROOT, G
+from support.campaigns import assert_refused, short_protocol, write_synthetic
 
 from triadcal.formats import campaign_checks
-from triadcal.formats.campaign import read_campaign, write_campaign
-from triadcal.formats.campaign_csv import EXACT_PRECISION
+from triadcal.formats.campaign import read_campaign
 from triadcal.formats.campaign_errors import CampaignFormatError, CampaignWarning
-from triadcal.identification.testing.synthetic import SyntheticProtocol, synthetic_campaign
 
-F0 = G * np.array([0.2, -0.3, 0.93]) / np.linalg.norm([0.2, -0.3, 0.93])
 LINES = [(np.array([1.0, 0.2, 0.1]), np.array([0.0, 0.3, -0.2]))]
 # One joint; 4 static positions 1 deg apart (1.2 s each), a 0.5 s dynamic
 # motion with 2 s of rest either side.
-PROTOCOL = SyntheticProtocol(
-    n_steps=4,
-    move_s=0.2,
-    settle_s=0.5,
-    collect_s=0.5,
-    settle_amplitude_m_s2=0.0,
-    dynamic="cosine",
-    f0_hz=2.0,
-    theta_s_deg=40.0,
-    rest_s=2.0,
-)
+PROTOCOL = short_protocol(n_steps=4, rest_s=2.0)
 
 
 @pytest.fixture()
 def folder(tmp_path):
-    robot, sensor, tests, truth = synthetic_campaign(
-        LINES, f0=F0, protocol=PROTOCOL, noise_std_m_s2=1e-3, seed=3
-    )
-    write_campaign(str(tmp_path), robot, sensor, tests, truth, precision=EXACT_PRECISION)
+    write_synthetic(tmp_path, LINES, protocol=PROTOCOL, seed=3)
     return str(tmp_path)
 
 
@@ -61,14 +46,7 @@ def _scale_accel(path, factor, fmt=repr):
     _write_rows(path, header, rows)
 
 
-def _raises(folder, *patterns):
-    with pytest.raises(CampaignFormatError) as info:
-        read_campaign(folder)
-    msg = str(info.value)
-    for p in patterns:
-        assert re.search(p, msg), f"{p!r} not in {msg!r}"
-    assert "np." not in msg and "float64" not in msg, msg
-    return msg
+_raises = assert_refused
 
 
 def _warnings(folder):
@@ -288,7 +266,7 @@ def test_parquet_files_read_like_their_csv(folder):
 
 
 def test_the_documented_thresholds_are_the_readers():
-    doc = os.path.join(os.path.dirname(__file__), "..", "docs", "formats", "campaign.md")
+    doc = os.path.join(ROOT, "docs", "formats", "campaign.md")
     with open(doc) as f:
         rows = re.findall(r"^\| `([A-Z_]+)` \| ([^|]+) \|", f.read(), flags=re.M)
     assert len(rows) >= 15

@@ -5,8 +5,8 @@ along the simulated joint trajectory."""
 import dataclasses
 
 import numpy as np
-from rig_setup import scenario_test_rig
 from scipy.signal import lfilter, lfilter_zi
+from support.rig import scenario_test_rig
 
 from triadcal.diagrams.calibration_rig import RigOptions, make_calibration_rig, simulate_rig
 from triadcal.diagrams.campaign_runner import (

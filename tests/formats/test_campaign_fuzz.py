@@ -12,15 +12,14 @@ import pytest
 import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from support import G
+from support.campaigns import write_synthetic
 
-from triadcal.formats.campaign import read_campaign, write_campaign
+from triadcal.formats.campaign import read_campaign
 from triadcal.formats.campaign_csv import EXACT_PRECISION, SIMULATOR_PRECISION
 from triadcal.formats.campaign_errors import CampaignFormatError, CampaignWarning
 from triadcal.formats.campaign_table import NUMBER_RE
-from triadcal.identification.testing.synthetic import SyntheticProtocol, synthetic_campaign
+from triadcal.identification.testing.synthetic import SyntheticProtocol
 
-F0 = G * np.array([0.2, -0.3, 0.93]) / np.linalg.norm([0.2, -0.3, 0.93])
 LINES = [(np.array([1.0, 0.2, 0.1]), np.array([0.0, 0.3, -0.2]))]
 PROTOCOL = SyntheticProtocol(
     n_steps=3,
@@ -44,12 +43,9 @@ FILES = [
 @pytest.fixture(scope="module", params=["exact", "simulator"])
 def base_campaign(request, tmp_path_factory):
     """The clean campaign, written once per precision; it must read silently."""
-    robot, sensor, tests, truth = synthetic_campaign(
-        LINES, f0=F0, protocol=PROTOCOL, noise_std_m_s2=1e-3, seed=11
-    )
     folder = str(tmp_path_factory.mktemp("fuzz") / request.param)
     precision = EXACT_PRECISION if request.param == "exact" else SIMULATOR_PRECISION
-    write_campaign(folder, robot, sensor, tests, truth, precision=precision)
+    write_synthetic(folder, LINES, protocol=PROTOCOL, seed=11, precision=precision)
     with warnings.catch_warnings():
         warnings.simplefilter("error", CampaignWarning)
         read_campaign(folder)

@@ -8,10 +8,11 @@ from rosbags.rosbag1 import Writer as Ros1Writer
 from rosbags.rosbag2 import StoragePlugin
 from rosbags.rosbag2 import Writer as Ros2Writer
 from rosbags.typesys import Stores, get_typestore
+from support.campaigns import as_campaign
 
 from triadcal.cli import main
 from triadcal.formats.campaign import read_campaign, write_campaign_yaml
-from triadcal.formats.campaign_data import Campaign, TestEntry
+from triadcal.formats.campaign_data import TestEntry
 from triadcal.formats.ros_bag import RosImportError, import_ros
 from triadcal.identification.identify import identify_joint
 from triadcal.identification.testing.synthetic import SyntheticProtocol, synthetic_campaign
@@ -41,7 +42,7 @@ def campaign():
         LINES * 2, f0=REST_FORCE, protocol=PROTOCOL, noise_std_m_s2=0.002, seed=5
     )
     tests = [t for t in tests if t.joint == 1]
-    return Campaign("synthetic", robot, sensor, tests, truth, raw={})
+    return as_campaign(robot, sensor, tests, truth)
 
 
 def _plan(folder, campaign, names=None):

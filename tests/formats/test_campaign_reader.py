@@ -7,47 +7,27 @@ import warnings
 import numpy as np
 import pytest
 import yaml
+from support import REST_FORCE as F0
 from support import G
+from support.campaigns import SHORT_PROTOCOL, assert_refused, write_synthetic
 
 from triadcal.formats.campaign import read_campaign, write_campaign
 from triadcal.formats.campaign_csv import EXACT_PRECISION
-from triadcal.formats.campaign_errors import CampaignFormatError, CampaignWarning
-from triadcal.identification.testing.synthetic import SyntheticProtocol, synthetic_campaign
+from triadcal.formats.campaign_errors import CampaignWarning
+from triadcal.identification.testing.synthetic import synthetic_campaign
 
-F0 = G * np.array([0.2, -0.3, 0.93]) / np.linalg.norm([0.2, -0.3, 0.93])
 # Two joints, horizontal-ish axes, small tests so files stay tiny.
 LINES = [
     (np.array([1.0, 0.2, 0.1]), np.array([0.0, 0.3, -0.2])),
     (np.array([0.1, 1.0, -0.3]), np.array([0.4, 0.0, 0.1])),
 ]
-PROTOCOL = SyntheticProtocol(
-    n_steps=3,
-    move_s=0.2,
-    settle_s=0.5,
-    collect_s=0.5,
-    settle_amplitude_m_s2=0.0,
-    dynamic="cosine",
-    f0_hz=2.0,
-    theta_s_deg=40.0,
-    rest_s=0.3,
-)
+PROTOCOL = SHORT_PROTOCOL
 
 
 @pytest.fixture()
 def folder(tmp_path):
-    robot, sensor, tests, truth = synthetic_campaign(
-        LINES, f0=F0, protocol=PROTOCOL, noise_std_m_s2=1e-3, seed=7
-    )
-    write_campaign(
-        str(tmp_path),
-        robot,
-        sensor,
-        tests,
-        truth,
-        extra={"operator": "test bench"},
-        precision=EXACT_PRECISION,
-    )
-    return str(tmp_path), (robot, sensor, tests, truth)
+    written = write_synthetic(tmp_path, LINES, seed=7, extra={"operator": "test bench"})
+    return str(tmp_path), written
 
 
 def _edit(path, fn):
@@ -66,13 +46,7 @@ def _edit_line(path, lineno, fn):
         f.write("\n".join(lines))
 
 
-def _raises(folder, *patterns):
-    with pytest.raises(CampaignFormatError) as info:
-        read_campaign(folder)
-    msg = str(info.value)
-    for p in patterns:
-        assert re.search(p, msg), f"{p!r} not in {msg!r}"
-    return msg
+_raises = assert_refused
 
 
 def test_round_trip_keeps_values_extra_keys_and_truth(folder):
@@ -256,10 +230,7 @@ def test_joint_under_test_never_moved(folder):
 def test_axis_invisible_to_gravity(tmp_path):
     # Joint 1 vertical: gravity turns about its own direction, s does not change.
     lines = [(F0 / G, np.array([0.1, 0.2, 0.0]))]
-    robot, sensor, tests, truth = synthetic_campaign(
-        lines, f0=F0, protocol=PROTOCOL, noise_std_m_s2=1e-3, seed=1
-    )
-    write_campaign(str(tmp_path), robot, sensor, tests, truth, precision=EXACT_PRECISION)
+    write_synthetic(tmp_path, lines, seed=1)
     _raises(
         str(tmp_path),
         r"joint1_static\.accel\.csv",

@@ -5,42 +5,27 @@ import os
 
 import numpy as np
 import pytest
-from support import G
+from support.campaigns import short_protocol, write_synthetic
 
 from triadcal.campaign_check import check_campaign
 from triadcal.cli import main
-from triadcal.formats.campaign import write_campaign
-from triadcal.formats.campaign_csv import EXACT_PRECISION
 from triadcal.formats.dh_model import save_model
-from triadcal.identification.testing.synthetic import SyntheticProtocol, synthetic_campaign
 from triadcal.kinematics.dh import DHJoint, DHModel
 
-F0 = G * np.array([0.2, -0.3, 0.93]) / np.linalg.norm([0.2, -0.3, 0.93])
 LINES = [
     (np.array([1.0, 0.2, 0.1]), np.array([0.0, 0.3, -0.2])),
     (np.array([0.1, 1.0, -0.3]), np.array([0.4, 0.0, 0.1])),
 ]
-PROTOCOL = SyntheticProtocol(
-    n_steps=4,
-    move_s=0.2,
-    settle_s=0.5,
-    collect_s=0.5,
-    settle_amplitude_m_s2=0.0,
-    dynamic="cosine",
-    f0_hz=0.5,
-    theta_s_deg=40.0,
-    rest_s=0.5,
-)
+PROTOCOL = short_protocol(n_steps=4, f0_hz=0.5, rest_s=0.5)
 NOISE_M_S2 = 1e-3
 
 
 @pytest.fixture()
 def campaign(tmp_path):
-    robot, sensor, tests, truth = synthetic_campaign(
-        LINES, f0=F0, protocol=PROTOCOL, noise_std_m_s2=NOISE_M_S2, seed=5
-    )
     folder = tmp_path / "campaign"
-    write_campaign(str(folder), robot, sensor, tests, truth, precision=EXACT_PRECISION)
+    _, _, tests, _ = write_synthetic(
+        folder, LINES, protocol=PROTOCOL, noise_std_m_s2=NOISE_M_S2, seed=5
+    )
     nominal = tmp_path / "nominal.yaml"
     save_model(DHModel("two-joint", (DHJoint(0.1, 1.0, 0.0, 0.0),) * 2, np.eye(4)), nominal)
     return str(folder), str(nominal), tests

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from trapezoid_bounds import trapezoid_bounds
+from support.trapezoid import trapezoid_bounds
 
 from triadcal.identification.per_joint.centre_direct import DirectOptions, fit_centre_direct
 from triadcal.identification.per_joint.centre_double_integration import (

@@ -16,12 +16,10 @@ one-way package dependencies and no import cycles.
 """
 
 import ast
-import pathlib
 import textwrap
 
 import pytest
-
-ROOT = pathlib.Path(__file__).resolve().parent.parent
+from support import ROOT
 
 MAX_PARAMETERS = 10
 MAX_LINES = 100

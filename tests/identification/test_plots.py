@@ -8,10 +8,10 @@ import os
 import numpy as np
 import pytest
 from matplotlib.image import imread
-from support import G
-from trapezoid_bounds import trapezoid_bounds
+from support import LEVEL_REST_FORCE, THREE_LINES
+from support.campaigns import as_campaign
+from support.trapezoid import trapezoid_bounds
 
-from triadcal.formats.campaign_data import Campaign
 from triadcal.identification.identify import IdentifyOptions, identify_campaign
 from triadcal.identification.motion.fixed_frame import rot2
 from triadcal.identification.per_joint.centre_double_integration import REST_GUARD_S
@@ -33,11 +33,8 @@ from triadcal.identification.testing.synthetic import (
 from triadcal.identification.validation import ValidationResult
 from triadcal.kinematics.transforms import rotation_about
 
-F0 = G * np.array([0.15, -0.25, 1.0]) / np.linalg.norm([0.15, -0.25, 1.0])
-LINES = [
-    (np.array([1.0, 0.1, 0.05]), np.array([0.0, 0.45, -0.1])),
-    (np.array([0.2, 0.9, -0.4]), np.array([-0.3, 0.1, 0.6])),
-]
+F0 = LEVEL_REST_FORCE
+LINES = THREE_LINES[:2]
 # The paper's dynamic test (eq. 11: f0 0.5 Hz, 150 deg, triad 500 Hz,
 # encoder 1 kHz), a short static test (8 steps of 5 deg) with ringing after
 # each step.
@@ -69,7 +66,7 @@ def _campaign(protocol, lines, noise=0.0, seed=None):
         noise_std_m_s2=noise,
         seed=seed,
     )
-    return Campaign(path="synthetic", robot=robot, sensor=sensor, tests=tests, truth=truth, raw={})
+    return as_campaign(robot, sensor, tests, truth)
 
 
 @pytest.fixture(scope="module")

@@ -6,13 +6,14 @@ import re
 
 import numpy as np
 import pytest
+from support import ROOT
 
 from triadcal.formats.calibration import calibration_from_dict
 from triadcal.formats.campaign import read_campaign_header
 from triadcal.formats.dh_model import load_model
 from triadcal.formats.truth import read_truth
 
-DOCS = os.path.join(os.path.dirname(__file__), "..", "docs", "formats")
+DOCS = os.path.join(ROOT, "docs", "formats")
 
 
 def blocks(name, language):

@@ -7,82 +7,44 @@ knows only the protocol, the nominal line, gravity and the noise level.
 
 import numpy as np
 import pytest
+from support.campaigns import as_campaign
 
-from triadcal.formats.campaign_data import Campaign
+from benchmarks.plan_accuracy import (
+    DIRECTION,
+    PROTOCOL,
+    REST_FORCE,
+    D,
+    case_campaign,
+    prediction,
+)
 from triadcal.identification.identify import identify_joint
 from triadcal.identification.testing.synthetic import (
-    SyntheticProtocol,
-    cosine_move,
     synthetic_campaign,
 )
 from triadcal.kinematics.dh import DHJoint, DHModel
 from triadcal.kinematics.lines import joint_lines_in_s0
 from triadcal.kinematics.transforms import rot_x, rot_y, trans
 from triadcal.plan_accuracy import (
-    DynamicMotion,
     JointGeometry,
-    StillWindows,
-    dynamic_fit_samples,
     logged_joint_accuracy,
-    predict_joint_accuracy,
 )
 
-# A generic line and gravity (assumptions: any axis well away from vertical).
-DIRECTION = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
-POINT = np.array([-0.2, 0.4, -0.3])
-REST_FORCE = 9.81 * np.array([2.0, -3.0, 9.0]) / np.linalg.norm([2.0, -3.0, 9.0])
-D = 0.0182
-# Short tests: 8 steps of 10 deg, no settling ring (every plateau sample is
-# still), one eq. 11 cycle of 120 deg; noise 10x the QA700's so that encoder
-# quantisation does not matter.
-PROTOCOL = SyntheticProtocol(
-    step_deg=10.0,
-    n_steps=8,
-    move_s=0.3,
-    settle_s=0.5,
-    collect_s=0.5,
-    settle_amplitude_m_s2=0.0,
-    theta_s_deg=120.0,
-    rest_s=1.0,
-)
+# Noise 10x the QA700's so that encoder quantisation does not matter.
 SIGMA = 0.005
 TRIALS = 40
 
 
 def _prediction(noise_std=SIGMA, direction=DIRECTION, geometry=None):
-    p = PROTOCOL
-    rate = p.accel_rate_hz
-    angles = np.deg2rad(p.step_deg) * np.arange(p.n_steps + 1)
-    # First plateau: collect_s before the first step; then settle + collect.
-    seconds = np.array([p.collect_s] + [p.settle_s + p.collect_s] * p.n_steps)
-    t = np.arange(int(round((2 * p.rest_s + 1 / p.f0_hz) * rate)) + 1) / rate
-    t = t[dynamic_fit_samples(t, p.rest_s, p.rest_s + 1 / p.f0_hz)]
-    theta, omega, alpha = cosine_move(t, p.rest_s, p.f0_hz, 0.0, np.deg2rad(p.theta_s_deg))
-    return predict_joint_accuracy(
-        1,
-        geometry or JointGeometry(direction, POINT, REST_FORCE),
-        StillWindows(angles, np.round(seconds * rate)),
-        DynamicMotion(t, omega, alpha, theta=theta),
-        noise_std=noise_std,
-        percussion_offset_m=D,
-    )
+    return prediction(noise_std, direction, geometry)
 
 
 def test_prediction_matches_monte_carlo_of_the_identification():
     pred = _prediction()
     axis_errors, point_errors = [], []
     for k in range(TRIALS):
-        robot, sensor, tests, truth = synthetic_campaign(
-            [(DIRECTION, POINT)],
-            f0=REST_FORCE,
-            percussion_offset_m=D,
-            protocol=PROTOCOL,
-            noise_std_m_s2=SIGMA,
-            seed=1000 + k,
-        )
-        campaign = Campaign("synthetic", robot, sensor, tests, truth, raw={})
+        campaign = case_campaign(SIGMA, 1000 + k)
         est = identify_joint(campaign, 1)
-        true = truth.joint(1)
+        true = campaign.truth.joint(1)
         axis_errors.append(np.linalg.norm(np.cross(est.direction, true.axis_direction)))
         point_errors.append(np.linalg.norm(est.point - true.axis_point))
     axis_rms = float(np.sqrt(np.mean(np.square(axis_errors))))
@@ -128,7 +90,7 @@ def test_logged_accuracy_reproduces_the_planned_one():
         noise_std_m_s2=SIGMA,
         seed=3,
     )
-    campaign = Campaign("synthetic", robot, sensor, tests, truth, raw={})
+    campaign = as_campaign(robot, sensor, tests, truth)
     axis, point = logged_joint_accuracy(campaign, 1, nominal)
     planned = _prediction(geometry=JointGeometry(line.direction, line.point, rest))
     # The windows the finder keeps and the noise it measures are close to

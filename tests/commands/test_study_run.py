@@ -15,12 +15,13 @@ import sys
 import time
 
 import pyarrow.parquet as pq
+from support import ROOT as SUPPORT_ROOT
 
 from triadcal.study import run_study
 from triadcal.study_results import RESULTS_FILE, TRIALS_FOLDER
 from triadcal.study_spec import StudySpec
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ROOT = str(SUPPORT_ROOT)
 ARGS = [
     "--scenario",
     "quick",

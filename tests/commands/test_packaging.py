@@ -9,10 +9,10 @@ import sys
 import zipfile
 
 import pytest
+from support import ROOT
 
 import triadcal
 
-ROOT = pathlib.Path(__file__).resolve().parent.parent
 #: The checkout's folders that the wheel maps into the package (pyproject.toml).
 FOLDERS = ("triadcal", "kinematics", "formats", "systems", "diagrams", "identification")
 
