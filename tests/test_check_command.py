@@ -109,3 +109,43 @@ def test_check_reads_with_the_tolerance_identify_gives_its_method(campaign):
         f.write("\n".join(lines) + "\n")
     assert main(["check", folder, "--nominal", nominal]) == 0
     assert main(["check", folder, "--nominal", nominal, "--method", "direct"]) == 2
+
+
+def test_check_refuses_bad_fit_options_as_identify_does(campaign, tmp_path, capsys):
+    folder, nominal, _ = campaign
+    bad = tmp_path / "fit.yaml"
+    bad.write_text("lowpass_hz: 3\nheld_joint: response\n")
+    refusal = "fit.yaml, line 2, column 1: unknown fit option 'held_joint'"
+    assert main(["check", folder, "--nominal", nominal, "--fit-options", str(bad)]) == 2
+    assert refusal in capsys.readouterr().err
+    out = str(tmp_path / "calibration")
+    assert main(["identify", folder, "--nominal", nominal, "--out", out, "--fit-options", str(bad)])
+    assert refusal in capsys.readouterr().err and not os.path.exists(out)
+    assert main(["check", folder, "--nominal", nominal, "--set", "loss=hubr"]) == 2
+    assert "loss='hubr': must be one of linear, huber, soft_l1" in capsys.readouterr().err
+    per_joint = ["--method", "direct", "--set", "loss=huber"]
+    assert main(["check", folder, "--nominal", nominal, *per_joint]) == 2
+    assert "fit options apply to the campaign method" in capsys.readouterr().err
+    # Good options: accepted, and named in the report.
+    assert main(["check", folder, "--nominal", nominal, "--set", "held_joints=response"]) == 0
+    assert "campaign fit options: held_joints=response" in capsys.readouterr().out
+
+
+def test_check_prepares_the_dynamic_tests_with_the_fit_options(campaign, tmp_path, capsys):
+    folder, nominal, _ = campaign
+    # The 500 Hz tests modelled at 100 Hz: a 60 Hz low-pass is above their
+    # 50 Hz Nyquist frequency.
+    assert main(["check", folder, "--nominal", nominal, "--set", "lowpass_hz=60"]) == 2
+    out = capsys.readouterr().out
+    assert "joint1_dynamic: fit option lowpass_hz=60 Hz is not below half the 100 Hz" in out
+    # A 1 s smoothing window marks a second each side of where these 2 s
+    # motions start and stop as rough: no row is left to compare, and
+    # identify fails.
+    window = ["--set", "smoothing_window_s=1.0"]
+    assert main(["check", folder, "--nominal", nominal, *window]) == 2
+    assert "joint2_dynamic: the campaign fit would leave it out" in capsys.readouterr().out
+    out = str(tmp_path / "calibration")
+    assert main(["identify", folder, "--nominal", nominal, "--out", out, *window]) == 2
+    assert not os.path.exists(out)
+    # With the default 0.1 s window the same campaign is accepted.
+    assert main(["check", folder, "--nominal", nominal]) == 0

@@ -6,7 +6,7 @@ import dataclasses
 import pytest
 
 from triadcal.cli import main
-from triadcal.fit_options import FitOptionsError, campaign_fit_options
+from triadcal.fit_options import CHOICES, FitOptionsError, campaign_fit_options
 from triadcal.identification.calibrate import calibrate
 from triadcal.identification.campaign.fit import CampaignFitOptions
 
@@ -71,3 +71,40 @@ def test_identify_refuses_a_bad_option_before_fitting(quick_campaign, tmp_path, 
     assert code == 2
     assert "lag='maybe': not a boolean" in capsys.readouterr().err
     assert not (tmp_path / "c").exists()
+
+
+@pytest.mark.parametrize(
+    "setting, message",
+    [
+        ("loss=hubr", r"--set loss=hubr: loss='hubr': must be one of linear, huber, soft_l1"),
+        ("bias_change=always", r"bias_change='always': must be one of auto, per-test, dynamic"),
+        ("held_joints=measured", r"held_joints='measured': must be one of readings, response"),
+        ("lowpass_hz=0", r"lowpass_hz='0': must be a positive number"),
+        ("max_iterations=-3", r"max_iterations='-3': must be a positive number"),
+        ("thermal_bias_prior_std=inf", r"thermal_bias_prior_std='inf': must be a positive"),
+        ("local_noise_window_s=0", r"local_noise_window_s='0': must be a positive number"),
+        ("correlation_window_s=soon", r"correlation_window_s='soon': not a number \(nor null\)"),
+    ],
+)
+def test_a_value_out_of_its_range_is_refused_naming_the_key(setting, message):
+    with pytest.raises(FitOptionsError, match=message):
+        campaign_fit_options(None, [setting])
+
+
+def test_a_value_out_of_range_in_a_file_names_its_line(tmp_path):
+    path = tmp_path / "fit.yaml"
+    path.write_text("loss: huber\nsecond_order: quadratic\n")
+    with pytest.raises(
+        FitOptionsError,
+        match=r"fit\.yaml, line 2, column 1: second_order='quadratic': must be one of pendulous",
+    ):
+        campaign_fit_options(path)
+    assert campaign_fit_options(None, ["correlation_window_s=null"]).correlation_window_s is None
+
+
+def test_the_named_values_are_those_the_options_docstring_lists():
+    # Read from CampaignFitOptions' docstring; every default is one of them.
+    assert set(CHOICES) == {"loss", "second_order", "bias_change", "held_joints"}
+    assert CHOICES["loss"] == ("linear", "huber", "soft_l1")
+    for name, values in CHOICES.items():
+        assert getattr(CampaignFitOptions(), name) in values, name

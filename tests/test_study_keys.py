@@ -1,5 +1,6 @@
 """Dotted scenario keys and the study's design grid and seeds (no simulation)."""
 
+import dataclasses
 import os
 from dataclasses import dataclass, field
 from typing import Literal
@@ -17,8 +18,15 @@ from triadcal.dataclass_keys import (
     with_key,
 )
 from triadcal.diagrams.scenario import Scenario
+from triadcal.identification.campaign.fit import CampaignFitOptions
 from triadcal.study import StudyFolderError, prepare_study_folder
-from triadcal.study_spec import StudySpec, StudySpecError, load_study_file, plan_trials
+from triadcal.study_spec import (
+    StudySpec,
+    StudySpecError,
+    load_study_file,
+    plan_trials,
+    scenario_json,
+)
 
 
 @dataclass
@@ -243,3 +251,146 @@ def test_cli_refuses_bad_arguments_before_running(tmp_path, capsys):
     assert not os.path.exists(out)  # nothing created
     assert main(["study", "--scenario", "quick", "--set", "joints", "--out", out]) == 2
     assert "--set expects KEY=VALUE" in capsys.readouterr().err
+
+
+def test_fit_options_are_study_keys():
+    spec = StudySpec(
+        scenario="quick",
+        trials=2,
+        set={"fit.loss": "huber"},
+        vary={"fit.held_joints": ["readings", "response"], "static.max_steps": ["3", "5"]},
+    )
+    tasks = plan_trials(spec)
+    assert [t.design["fit.held_joints"] for t in tasks[::2]] == ["readings"] * 2 + ["response"] * 2
+    for t in tasks:
+        assert t.fit_options.held_joints == t.design["fit.held_joints"]
+        assert t.fit_options.loss == "huber"
+        others = dataclasses.replace(t.fit_options, held_joints="readings", loss="linear")
+        assert others == CampaignFitOptions()
+    # The scenarios are those of the same study without the fit keys.
+    steps = {"static.max_steps": ["3", "5"]}
+    plain = plan_trials(StudySpec(scenario="quick", trials=2, vary=steps))
+    got = [scenario_json(t.scenario) for t in tasks]
+    assert got == [scenario_json(t.scenario) for t in plain] * 2
+    # No fit key: the campaign method's defaults.
+    assert plan_trials(StudySpec(scenario="quick", trials=1))[0].fit_options is None
+
+
+@pytest.mark.parametrize(
+    "arguments, key, message",
+    [
+        (
+            dict(vary={"fit.held_joint": ["response"]}),
+            "vary.fit.held_joint",
+            r"--vary fit.held_joint: unknown fit option 'fit.held_joint' \(options: fit.loss,",
+        ),
+        (
+            dict(set={"fit.lowpass_hz": "-1"}),
+            "set.fit.lowpass_hz",
+            r"--set fit.lowpass_hz: fit.lowpass_hz='-1': must be a positive number",
+        ),
+        (
+            dict(vary={"fit.gain": ["true", "maybe"]}),
+            "vary.fit.gain",
+            r"fit.gain='maybe': not a boolean",
+        ),
+        (
+            dict(set={"fit.loss": "huber"}, methods=["direct"]),
+            "set.fit.loss",
+            r"fit options apply to the campaign method, and the study's methods are direct",
+        ),
+    ],
+)
+def test_bad_fit_keys_are_refused_naming_the_key(arguments, key, message):
+    with pytest.raises(StudySpecError, match=message) as info:
+        plan_trials(StudySpec(scenario="quick", trials=1, **arguments))
+    assert info.value.key == key
+
+
+def test_a_study_files_fit_key_errors_name_its_line(tmp_path):
+    path = tmp_path / "s.yaml"
+    path.write_text(
+        "scenario: quick\ntrials: 1\nset:\n  fit.loss: huber\n"
+        "vary:\n  fit.held_joints: [readings, respons]\n"
+    )
+    with pytest.raises(
+        StudySpecError,
+        match=r"s.yaml, line 6, column 3: --vary fit.held_joints: fit.held_joints='respons': "
+        "must be one of readings, response",
+    ):
+        load_study_file(str(path))
+
+
+def test_study_takes_a_fit_options_file(tmp_path, capsys):
+    import argparse
+
+    from triadcal.cli import main
+    from triadcal.study_command import add_arguments, spec_from_args
+
+    path = tmp_path / "fit.yaml"
+    path.write_text("loss: huber\nheld_joints: response\nlowpass_hz: 3\n")
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    args = parser.parse_args(
+        ["--scenario", "quick", "--fit-options", str(path), "--set", "fit.lowpass_hz=5"]
+        + ["--vary", "fit.held_joints=readings,response", "--out", str(tmp_path / "s")]
+    )
+    # The file's options are set; --set overrides one, --vary replaces one.
+    spec = spec_from_args(args)
+    assert spec.set == {"fit.loss": "huber", "fit.lowpass_hz": "5"}
+    assert spec.vary == {"fit.held_joints": ["readings", "response"]}
+    # A bad file is refused as identify refuses it, before anything runs.
+    path.write_text("loss: huber\nheld_joint: response\n")
+    out = str(tmp_path / "bad")
+    assert main(["study", "--scenario", "quick", "--fit-options", str(path), "--out", out]) == 2
+    assert "fit.yaml, line 2, column 1: unknown fit option 'held_joint'" in capsys.readouterr().err
+    assert not os.path.exists(out)
+
+
+def test_a_trial_identifies_with_its_design_points_fit_options(tmp_path, monkeypatch):
+    # The simulation and the identification stubbed: the campaign method is
+    # given the trial's fit options, the other methods none, and the rows
+    # record the varied option as a design column.
+    from types import SimpleNamespace
+
+    import triadcal.diagrams.campaign_runner as campaign_runner
+    import triadcal.identification.calibrate as calibrate_module
+    from triadcal.study import run_trial
+
+    given = []
+
+    def calibrate(campaign, *, method, correct_triad, fit_options):
+        given.append((method, fit_options))
+        return SimpleNamespace(errors=[], estimates=[], validation=None, warnings=[])
+
+    def run_campaign(scenario, folder, **kwargs):
+        os.makedirs(folder)
+        return SimpleNamespace(simulated_s=1.0, wall_s=0.1)
+
+    monkeypatch.setattr(calibrate_module, "calibrate", calibrate)
+    monkeypatch.setattr(campaign_runner, "run_campaign", run_campaign)
+    spec = StudySpec(
+        scenario="quick", trials=1, methods=["campaign", "direct"], vary={"fit.loss": ["huber"]}
+    )
+    (task,) = plan_trials(spec)
+    rows = run_trial(task, spec.methods, False, str(tmp_path / "scratch"))
+    assert given == [("campaign", task.fit_options), ("direct", None)]
+    assert task.fit_options.loss == "huber"
+    assert [(r["method"], r["fit.loss"], r["error"]) for r in rows] == [
+        ("campaign", "huber", ""),
+        ("direct", "huber", ""),
+    ]
+
+
+def test_every_fit_option_is_documented_with_its_default():
+    # docs/study.md's table of fit keys: every CampaignFitOptions field, once,
+    # with the default the dataclass has.
+    import re
+
+    path = os.path.join(os.path.dirname(__file__), "..", "docs", "study.md")
+    with open(path, encoding="utf-8") as f:
+        rows = re.findall(r"^\| `fit\.(\w+)` \| `([^`]*)` \|", f.read(), re.M)
+    default = CampaignFitOptions()
+    assert [name for name, _ in rows] == [f.name for f in dataclasses.fields(default)]
+    for name, text in rows:
+        assert parse_value(default, name, text) == getattr(default, name), name

@@ -7,8 +7,14 @@ absurd values, gaps in a dynamic motion, held joints, ...), a nominal model
 with the campaign's number of joints (``calibrate.shipped_nominal`` unless one
 is given), at least one joint with a static and a dynamic test, at least
 three still windows in every static test (``still_windows.still_windows_of_test``)
-and a measurable motion in every dynamic test. A fit may still fail later
-(e.g. an ill-conditioned centre of rotation); this module does not fit.
+and a measurable motion in every dynamic test; for the ``campaign`` method,
+every dynamic test prepared as the whole-campaign fit prepares it with its
+options (`CampaignFitOptions`: the encoder smoothing of every joint that
+moves, ``smoothing_window_s`` and ``held_joints``; the rows at
+``model_rate_hz`` and their low-pass at ``lowpass_hz``). A fit may still
+fail later (e.g. an ill-conditioned centre of rotation); this module does
+not fit, and its accuracy column (the per-joint white-noise floor) does not
+depend on the fit's options.
 
 Units: s, Hz, deg, deg/s, counts, m/s^2 (noise in mm/s^2 when printed).
 """
@@ -20,10 +26,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from triadcal.fit_options import FitOptionsError, changed_options
 from triadcal.formats.campaign import CampaignWarning, read_campaign
 from triadcal.formats.campaign_checks import clipped_runs
 from triadcal.formats.dh_model import load_model
 from triadcal.identification.calibrate import held_joint_checks, shipped_nominal  # identify's own
+from triadcal.identification.campaign.fit import CampaignFitOptions
+from triadcal.identification.campaign.fit import _prepare_dynamic as prepare_dynamic  # the fit's
 from triadcal.identification.motion.joint_motion import smooth_joint_angle
 from triadcal.identification.motion.signal import white_noise_std
 from triadcal.identification.static.still_windows import still_windows_of_test
@@ -114,6 +123,9 @@ class CampaignCheck:
     accuracy : dict of int -> (float, float) or None
         Per joint, the (axis rad, point m) accuracy from ``ACCURACY_MODEL``,
         or None while there is no model.
+    fit_options : CampaignFitOptions or None
+        The options the dynamic tests were prepared with (method
+        ``campaign``), None for the per-joint methods.
     """
 
     campaign: object
@@ -121,6 +133,7 @@ class CampaignCheck:
     warnings: list
     problems: list
     accuracy: dict | None
+    fit_options: CampaignFitOptions | None = None
 
     @property
     def ok(self) -> bool:
@@ -187,7 +200,39 @@ def summarize_test(campaign, record) -> TestSummary:
     )
 
 
-def check_campaign(folder, *, nominal=None, method="campaign") -> CampaignCheck:
+def fit_preparation_problems(campaign, record, options) -> list[str]:
+    """Why the whole-campaign fit with ``options`` (CampaignFitOptions) could
+    not use the dynamic test ``record`` of ``campaign``: a low-pass
+    (``lowpass_hz``, Hz) not below half the rate of the rows it models the
+    test at (``model_rate_hz``, Hz, a whole fraction of the triad's rate),
+    an encoder smoothing it refuses (``smoothing_window_s``, s), or too few
+    rows left to compare away from where that smoothing misses a joint's
+    motion."""
+    fs = _rate(record.t_accel)
+    rate = fs / max(1, int(round(fs / options.model_rate_hz)))  # as the fit takes its rows
+    if not options.lowpass_hz < rate / 2:
+        return [
+            f"{record.name}: fit option lowpass_hz={options.lowpass_hz:g} Hz is not below "
+            f"half the {rate:g} Hz the fit models this test at (its {fs:g} Hz samples, "
+            f"model_rate_hz={options.model_rate_hz:g})"
+        ]
+    ref = np.asarray(campaign.robot.reference_counts, dtype=float)
+    cpr = np.asarray(campaign.robot.counts_per_revolution, dtype=float)
+    try:
+        group = prepare_dynamic(record, ref, cpr, options)
+    except ValueError as exc:
+        return [f"{record.name}: the campaign fit cannot prepare it with these fit options: {exc}"]
+    if group is None and np.ptp(record.counts[:, record.joint - 1]) > 0:
+        return [
+            f"{record.name}: the campaign fit would leave it out: too few rows to compare "
+            f"away from where the encoder smoothing misses a joint's motion (fit options "
+            f"smoothing_window_s={options.smoothing_window_s:g} s, "
+            f"lowpass_hz={options.lowpass_hz:g} Hz)"
+        ]
+    return []
+
+
+def check_campaign(folder, *, nominal=None, method="campaign", fit_options=None) -> CampaignCheck:
     """Read and validate a campaign folder without fitting it.
 
     Parameters
@@ -201,6 +246,10 @@ def check_campaign(folder, *, nominal=None, method="campaign") -> CampaignCheck:
         ``campaign`` fit lets held joints of a fully tested campaign move
         further (their own lines model it), and the reader is run with the
         same tolerance identify gives it.
+    fit_options : CampaignFitOptions, optional
+        The campaign method's fit options, as ``identify --fit-options``
+        (None: its defaults); every dynamic test is prepared with them as
+        the fit prepares it (:func:`fit_preparation_problems`).
 
     Returns
     -------
@@ -212,7 +261,11 @@ def check_campaign(folder, *, nominal=None, method="campaign") -> CampaignCheck:
         The reader refuses the campaign (as identify would).
     ModelFormatError
         ``nominal`` is a file that is not a valid model.
+    FitOptionsError
+        ``fit_options`` are given for a per-joint method.
     """
+    if fit_options is not None and method != "campaign":
+        raise FitOptionsError(f"fit options apply to the campaign method, not to {method!r}")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", CampaignWarning)
         campaign = read_campaign(folder, **held_joint_checks(folder, method))
@@ -235,10 +288,17 @@ def check_campaign(folder, *, nominal=None, method="campaign") -> CampaignCheck:
     tests = [summarize_test(campaign, rec) for rec in campaign.tests]
     for summary in tests:
         problems.extend(summary.problems)
+    options = None
+    if method == "campaign":
+        options = CampaignFitOptions() if fit_options is None else fit_options
+        tested = campaign.joints_tested()
+        for summary, rec in zip(tests, campaign.tests):
+            if rec.kind == "dynamic" and rec.joint in tested and not summary.problems:
+                problems.extend(fit_preparation_problems(campaign, rec, options))
     accuracy = None
     if ACCURACY_MODEL is not None and nominal is not None and not problems:
         accuracy = {j: ACCURACY_MODEL(campaign, j, nominal) for j in campaign.joints_tested()}
-    return CampaignCheck(campaign, tests, notes, problems, accuracy)
+    return CampaignCheck(campaign, tests, notes, problems, accuracy, options)
 
 
 def format_check(check: CampaignCheck) -> str:
@@ -274,6 +334,10 @@ def format_check(check: CampaignCheck) -> str:
         rows.append("(no accuracy without a nominal model and a campaign identify accepts)")
     else:
         rows.append("(white noise only: triadcal/plan_accuracy.py)")
+    if check.fit_options is not None:
+        changed = changed_options(check.fit_options)
+        shown = ", ".join(f"{k}={v}" for k, v in changed.items()) or "the defaults"
+        rows.append(f"campaign fit options: {shown}")
     for w in check.warnings:
         rows.append(f"warning: {w}")
     for p in check.problems:

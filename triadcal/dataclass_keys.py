@@ -166,7 +166,8 @@ def _parse(tp, text: str, key: str):
         return ScenarioKeyError(f"{key}={text!r}: {what}")
 
     if origin in (typing.Union, types.UnionType):
-        if type(None) in args and text.lower() in ("null", "none", "~", ""):
+        optional = type(None) in args
+        if optional and text.lower() in ("null", "none", "~", ""):
             return None
         errors = []
         for arg in args:
@@ -175,8 +176,8 @@ def _parse(tp, text: str, key: str):
             try:
                 return _parse(arg, text, key)
             except ScenarioKeyError as exc:
-                errors.append(str(exc))
-        raise bad(f"not any of {', '.join(str(a) for a in args)}")
+                errors.append(str(exc).removeprefix(f"{key}={text!r}: "))
+        raise bad(", ".join(errors) + (" (nor null)" if optional else ""))
     if origin is typing.Literal:
         for choice in args:
             if str(choice) == text:

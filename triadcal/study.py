@@ -2,7 +2,8 @@
 
 A trial simulates one campaign (``triadcal.diagrams.campaign_runner.run_campaign``,
 one process: the worker), identifies it with every requested method
-(``triadcal.identification.calibrate``) and compares the lines and the end point
+(``triadcal.identification.calibrate``; the ``campaign`` method with the
+study's fit options) and compares the lines and the end point
 with the simulated truth. Trials are Dask distributed tasks, on a
 ``LocalCluster`` of single-threaded worker processes or on an existing
 cluster (``scheduler``).
@@ -45,7 +46,14 @@ from triadcal.study_results import (
     write_summary,
     write_trial_rows,
 )
-from triadcal.study_spec import StudySpec, TrialTask, base_scenario, plan_trials, scenario_json
+from triadcal.study_spec import (
+    FIT_METHOD,
+    StudySpec,
+    TrialTask,
+    base_scenario,
+    plan_trials,
+    scenario_json,
+)
 
 STUDY_FORMAT = "triadcal-study/1"
 STUDY_FILE = "study.json"
@@ -123,7 +131,8 @@ def run_trial(
     Parameters
     ----------
     task : TrialTask
-        The trial (its scenario has the trial's seeds).
+        The trial (its scenario has the trial's seeds; its fit options are
+        the ``campaign`` method's).
     methods : list of str
         Centre-of-rotation methods of ``triadcal.identification.identify``.
     correct_triad : bool
@@ -166,7 +175,13 @@ def run_trial(
                 row["error"] = failure
             else:
                 try:
-                    result = calibrate(campaign, method=method, correct_triad=correct_triad)
+                    fit_options = task.fit_options if method == FIT_METHOD else None
+                    result = calibrate(
+                        campaign,
+                        method=method,
+                        correct_triad=correct_triad,
+                        fit_options=fit_options,
+                    )
                     row.update(_measures(result))
                 except Exception as exc:
                     row["error"] = _error_text("identify", exc)

@@ -1,14 +1,17 @@
 """``triadcal study``: Monte Carlo trials of simulate + identify + validate
-over a design grid of scenario keys, on Dask."""
+over a design grid of scenario keys and fit options (``fit.KEY``), on Dask."""
 
 import signal
 import sys
 
 from triadcal.dataclass_keys import ScenarioKeyError, split_values
 from triadcal.diagrams.scenario import ScenarioError, scenario_names
+from triadcal.fit_options import FitOptionsError, fit_option_entries, set_fit_option
+from triadcal.identification.campaign.fit import CampaignFitOptions
 from triadcal.identification.identify import METHODS
 from triadcal.study import StudyFolderError, run_study
 from triadcal.study_spec import (
+    FIT_KEY_PREFIX,
     StudySpec,
     StudySpecError,
     default_methods,
@@ -35,14 +38,22 @@ def add_arguments(parser) -> None:
         default=[],
         metavar="KEY=V1,V2,...",
         help="compare these values of a scenario key (dotted, e.g. triad.preset=qa700,qa3000; "
-        "lists as [1,2]); repeat for a grid",
+        "lists as [1,2]) or of a campaign fit option (fit.KEY, e.g. "
+        "fit.held_joints=readings,response); repeat for a grid",
     )
     parser.add_argument(
         "--set",
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help="give a scenario key this value in every trial (e.g. plant_time_step_s=0.0005)",
+        help="give a scenario key or a fit option (fit.KEY) this value in every trial "
+        "(e.g. plant_time_step_s=0.0005, fit.loss=huber)",
+    )
+    parser.add_argument(
+        "--fit-options",
+        metavar="FILE",
+        help="YAML file of the campaign method's fit options, as for identify: each is "
+        "--set as fit.KEY (before the --set options; a --vary of one replaces it)",
     )
     parser.add_argument("--trials", type=int, help="trials per design point (default 10)")
     parser.add_argument(
@@ -96,13 +107,28 @@ def spec_from_args(args) -> StudySpec:
         spec.methods = [m for m in split_values(args.methods) if m]
     if args.correct_triad:
         spec.correct_triad = True
+    from_file = _fit_options_file(args.fit_options) if args.fit_options else {}
+    spec.set.update(from_file)
     for text in args.set:
         key, value = parse_assignment(text, "--set")
         spec.set[key] = value
+        from_file.pop(key, None)
     for text in args.vary:
         key, values = parse_assignment(text, "--vary")
         spec.vary[key] = split_values(values)
+        if key in from_file:
+            del spec.set[key]
     return spec
+
+
+def _fit_options_file(path) -> dict:
+    """``fit.KEY`` -> value text of each option of the fit-options file
+    ``path``, each checked as ``identify --fit-options`` checks it."""
+    options, out = CampaignFitOptions(), {}
+    for key, text, where in fit_option_entries(path):
+        options = set_fit_option(options, key, text, where)
+        out[f"{FIT_KEY_PREFIX}{key}"] = text
+    return out
 
 
 def _interrupt(signum, frame):
@@ -129,7 +155,14 @@ def run(args) -> int:
             retry_failed=args.retry_failed,
             progress=not args.quiet,
         )
-    except (StudySpecError, StudyFolderError, ScenarioError, ScenarioKeyError) as exc:
+    except (
+        StudySpecError,
+        StudyFolderError,
+        ScenarioError,
+        ScenarioKeyError,
+        FitOptionsError,
+        FileNotFoundError,
+    ) as exc:
         print(f"triadcal study: {exc}", file=sys.stderr)
         return 2
     missing = outcome.trials - outcome.already_done - outcome.ran

@@ -1,6 +1,11 @@
-"""What a study is: a scenario, fixed and varied scenario keys, a number of
-trials per design point, the identification methods and a seed; and the
-trials it expands to.
+"""What a study is: a scenario, fixed and varied keys, a number of trials
+per design point, the identification methods and a seed; and the trials it
+expands to.
+
+A key is a scenario key (``triad.preset``) or, prefixed ``fit.``, an option
+of the whole-campaign fit (``fit.held_joints``: a `CampaignFitOptions`
+field, parsed and refused by `triadcal.fit_options`), which the trials'
+``campaign`` method identifies with.
 
 A design point is one combination of the varied keys' values (their
 Cartesian product, the first key varying slowest). Trial ``t`` of a study
@@ -36,6 +41,8 @@ from triadcal.dataclass_keys import (
     with_key,
 )
 from triadcal.diagrams.scenario import Scenario, check_scenario, load_scenario
+from triadcal.fit_options import FitOptionsError, set_fit_option
+from triadcal.identification.campaign.fit import CampaignFitOptions
 from triadcal.identification.identify import METHODS
 
 STUDIES_FOLDER = os.path.join(os.path.dirname(__file__), "studies")
@@ -45,6 +52,17 @@ RESERVED_COLUMNS = ("trial", "point", "replicate", "seed", "method", "error")
 
 #: Keys of a study YAML file.
 STUDY_FILE_KEYS = ("scenario", "trials", "methods", "seed", "correct_triad", "set", "vary")
+
+#: Prefix of the keys that are whole-campaign fit options (``fit.loss``).
+FIT_KEY_PREFIX = "fit."
+
+#: The identification method the fit options apply to.
+FIT_METHOD = "campaign"
+
+
+def is_fit_key(key: str) -> bool:
+    """Whether a study key names a fit option (``fit.KEY``)."""
+    return key.startswith(FIT_KEY_PREFIX)
 
 
 class StudySpecError(ValueError):
@@ -88,8 +106,9 @@ class StudySpec:
 @dataclass
 class TrialTask:
     """One trial: global index, design point index, replicate, trial seed
-    (uint32), the design values (key -> value as parsed) and the scenario to
-    simulate (seeds already drawn)."""
+    (uint32), the design values (key -> value as parsed), the scenario to
+    simulate (seeds already drawn) and the ``campaign`` method's fit options
+    (None: its defaults)."""
 
     index: int
     point: int
@@ -97,6 +116,7 @@ class TrialTask:
     seed: int
     design: dict
     scenario: Scenario
+    fit_options: CampaignFitOptions | None = None
 
 
 def default_methods() -> list[str]:
@@ -243,14 +263,46 @@ def check_spec(spec: StudySpec) -> None:
                 f"draw it); --set it to fix it instead",
                 f"vary.{key}",
             )
+    if FIT_METHOD not in spec.methods:
+        for table, keys in (("set", spec.set), ("vary", spec.vary)):
+            for key in filter(is_fit_key, keys):
+                raise StudySpecError(
+                    f"--{table} {key}: fit options apply to the {FIT_METHOD} method, and the "
+                    f"study's methods are {', '.join(spec.methods)}",
+                    f"{table}.{key}",
+                )
 
 
 def base_scenario(spec: StudySpec) -> Scenario:
-    """The study's scenario with its ``set`` keys applied."""
+    """The study's scenario with its ``set`` scenario keys applied."""
     scenario = load_scenario(spec.scenario)
     for key, text in spec.set.items():
-        scenario = with_key(scenario, key, _parse(scenario, key, text, "--set"))
+        if not is_fit_key(key):
+            scenario = with_key(scenario, key, _parse(scenario, key, text, "--set"))
     return scenario
+
+
+def base_fit_options(spec: StudySpec) -> CampaignFitOptions | None:
+    """The ``campaign`` method's fit options with the study's ``set`` fit keys
+    applied; None when the study neither sets nor varies one (the method's
+    defaults)."""
+    if not any(map(is_fit_key, [*spec.set, *spec.vary])):
+        return None
+    options = CampaignFitOptions()
+    for key, text in spec.set.items():
+        if is_fit_key(key):
+            options = _fit_option(options, key, text, "--set")
+    return options
+
+
+def _fit_option(options, key, text, option):
+    """``options`` with the fit key ``key`` (``fit.NAME``) set from ``text``."""
+    try:
+        return set_fit_option(
+            options, key.removeprefix(FIT_KEY_PREFIX), text, f"{option} {key}", FIT_KEY_PREFIX
+        )
+    except FitOptionsError as exc:
+        raise StudySpecError(str(exc), f"{option.lstrip('-')}.{key}") from None
 
 
 def _parse(scenario, key, text, option):
@@ -260,27 +312,42 @@ def _parse(scenario, key, text, option):
         raise StudySpecError(f"{option} {exc}", f"{option.lstrip('-')}.{key}") from None
 
 
-def design_points(spec: StudySpec, base: Scenario) -> list[tuple[dict, Scenario]]:
-    """The grid: (key -> value, scenario) per design point, the first varied
-    key slowest. Every point is checked with ``check_scenario``."""
+def _varied_value(base: Scenario, fit, key: str, text: str):
+    """A ``--vary`` value of ``key``, parsed to its scenario field's or fit
+    option's type."""
+    if not is_fit_key(key):
+        return _parse(base, key, text, "--vary")
+    name = key.removeprefix(FIT_KEY_PREFIX)
+    return getattr(_fit_option(fit, key, text, "--vary"), name)
+
+
+def design_points(spec: StudySpec, base: Scenario) -> list[tuple[dict, Scenario, object]]:
+    """The grid: (key -> value, scenario, fit options or None) per design
+    point, the first varied key slowest (the fit options from
+    :func:`base_fit_options`). Every point is checked with
+    ``check_scenario``."""
+    fit = base_fit_options(spec)
     keys = list(spec.vary)
-    parsed = [[_parse(base, k, text, "--vary") for text in spec.vary[k]] for k in keys]
+    parsed = [[_varied_value(base, fit, k, text) for text in spec.vary[k]] for k in keys]
     for k, values in zip(keys, parsed):
         shown = [display_value(v) for v in values]
         if len(set(shown)) != len(shown):
             raise StudySpecError(f"--vary {k}: a value is repeated in {shown}", f"vary.{k}")
     points = []
     for combo in itertools.product(*parsed):
-        scenario = base
+        scenario, options = base, fit
         for k, v in zip(keys, combo):
-            scenario = with_key(scenario, k, v)
+            if is_fit_key(k):
+                options = dataclasses.replace(options, **{k.removeprefix(FIT_KEY_PREFIX): v})
+            else:
+                scenario = with_key(scenario, k, v)
         design = dict(zip(keys, combo))
         label = ", ".join(f"{k}={display_value(v)}" for k, v in design.items()) or "the scenario"
         try:
             check_scenario(scenario, f"design point {label}")
         except ValueError as exc:
             raise StudySpecError(str(exc)) from None
-        points.append((design, scenario))
+        points.append((design, scenario, options))
     return points
 
 
@@ -312,7 +379,7 @@ def plan_trials(spec: StudySpec) -> list[TrialTask]:
     fixed = set(spec.set) | set(spec.vary)
     drawn = [k for k in seed_keys(base) if k not in fixed]
     tasks = []
-    for p, (design, scenario) in enumerate(design_points(spec, base)):
+    for p, (design, scenario, fit) in enumerate(design_points(spec, base)):
         for r in range(spec.trials):
             seed = trial_seed(spec.seed, r)
             s = scenario
@@ -326,6 +393,7 @@ def plan_trials(spec: StudySpec) -> list[TrialTask]:
                     seed,
                     {k: display_value(v) for k, v in design.items()},
                     s,
+                    fit,
                 )
             )
     return tasks
