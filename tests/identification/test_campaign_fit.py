@@ -7,33 +7,26 @@ import pytest
 from scipy.signal import lfilter, lfilter_zi
 from support import REST_FORCE, G
 from support.campaigns import as_campaign
+from support.distorted import (
+    LINES,
+    NOISE,
+    PROTOCOL,
+    THERMAL_TRIAD,
+    TRIAD,
+    line_errors,
+    warming,
+    worst_ratio,
+)
 
 from triadcal.formats.campaign_data import Campaign
 from triadcal.identification.campaign.chain_model import chain_poses, triad_specific_force
 from triadcal.identification.campaign.options import CampaignFitOptions
 from triadcal.identification.identify import IdentifyOptions, identify_campaign
-from triadcal.identification.testing.synthetic import SyntheticProtocol, synthetic_campaign
+from triadcal.identification.testing.synthetic import synthetic_campaign
 from triadcal.identification.testing.synthetic_triad import distorted_campaign
 from triadcal.kinematics.transforms import angle_between
 
 F0 = REST_FORCE
-LINES = [
-    (np.array([0.9, 0.3, 0.3]), np.array([0.1, -0.4, -0.5])),
-    (np.array([-0.2, 0.95, 0.2]), np.array([0.3, 0.1, -0.45])),
-    (np.array([0.3, -0.1, 0.9]), np.array([-0.35, 0.2, -0.2])),
-]
-LINES = [(z / np.linalg.norm(z), p) for z, p in LINES]
-# A QA700-like triad (Canepa et al., Table 1): symmetric gain error of a few
-# 1e-4, second order near its 4.8e-6 s^2/m bound, bias of tens of mm/s^2.
-TRIAD = dict(
-    gain=np.eye(3) + np.array([[2e-4, 3e-4, -2e-4], [3e-4, -1.5e-4, 1e-4], [-2e-4, 1e-4, 1e-4]]),
-    second_order=np.array([4e-6, -3e-6, 2e-6]),
-    bias=np.array([0.05, -0.03, 0.02]),
-)
-NOISE = 0.5e-3  # m/s^2 per sample, the paper's environmental noise (sec. 4)
-PROTOCOL = SyntheticProtocol(
-    n_steps=24, settle_s=0.2, collect_s=1.0, settle_amplitude_m_s2=0.0, rest_s=1.0, f0_hz=0.25
-)
 
 
 def _campaign(seed=1, lag_s=0.0005, d=0.0185, spikes=0, lines=LINES):
@@ -274,18 +267,6 @@ def test_full_second_order_option_keeps_lines_within_uncertainty(distorted_fit):
 # 200 ppm/degC), and a temperature that climbs 1.5 degC over each test from
 # an offset of its own (assumption: a triad warming up, far more than a
 # laboratory's drift, so that leaving it out shows).
-THERMAL_TRIAD = dict(
-    TRIAD,
-    thermal_bias=np.array([6e-4, -5e-4, 4e-4]),
-    thermal_scale=np.array([1.5e-4, -1e-4, 2e-4]),
-    reference_temperature=25.0,
-)
-
-
-def _warming(index, t):
-    return 25.0 + 0.3 * index + 1.5 * t / max(float(t[-1]), 1.0)
-
-
 @pytest.fixture(scope="module")
 def thermal_campaign():
     robot, sensor, tests, truth = distorted_campaign(
@@ -297,34 +278,15 @@ def thermal_campaign():
         seed=3,
         lag_s=0.0005,
         protocol=PROTOCOL,
-        temperature=_warming,
+        temperature=warming,
     )
     return as_campaign(robot, sensor, tests, truth)
-
-
-def _worst_ratio(cam, estimates):
-    out = 0.0
-    for e in estimates:
-        tj = cam.truth.joint(e.joint)
-        out = max(out, angle_between(e.direction, tj.axis_direction) / e.direction_std_rad)
-        out = max(out, np.linalg.norm(e.point - tj.axis_point) / e.point_std_m)
-    return out
-
-
-def _errors(cam, estimates):
-    """RMS over the joints of the axis error (rad) plus the point error (m)."""
-    e = [
-        angle_between(e.direction, cam.truth.joint(e.joint).axis_direction)
-        + np.linalg.norm(e.point - cam.truth.joint(e.joint).axis_point)
-        for e in estimates
-    ]
-    return float(np.sqrt(np.mean(np.square(e))))
 
 
 def test_bias_and_scale_follow_the_logged_temperature(thermal_campaign):
     cam = thermal_campaign
     estimates = identify_campaign(cam, "campaign")
-    assert _worst_ratio(cam, estimates) < 4.0
+    assert worst_ratio(cam, estimates) < 4.0
     fit = estimates[0].campaign_fit
     std = np.sqrt(np.diag(fit.covariance))
     for key, got in (("bT", fit.thermal_bias), ("sT", fit.thermal_scale)):
@@ -340,7 +302,7 @@ def test_bias_and_scale_follow_the_logged_temperature(thermal_campaign):
     # come out worse (their std grows with those residuals).
     off = IdentifyOptions(campaign=CampaignFitOptions(thermal=False))
     plain = identify_campaign(cam, "campaign", off)
-    assert _errors(cam, estimates) < 0.5 * _errors(cam, plain)
+    assert line_errors(cam, estimates) < 0.5 * line_errors(cam, plain)
 
 
 def test_no_logged_temperature_no_thermal_unknowns(distorted_fit):
@@ -519,13 +481,15 @@ def cross_axis_campaign():
 def test_pendulous_second_order_holds_cross_axis_terms(cross_axis_campaign):
     cam = cross_axis_campaign
     estimates = identify_campaign(cam, "campaign")  # second_order="pendulous" by default
-    assert _worst_ratio(cam, estimates) < 4.0
+    assert worst_ratio(cam, estimates) < 4.0
     fit = estimates[0].campaign_fit
     q = fit.second_order  # columns u_x^2, u_y^2, u_z^2, u_x u_y, u_x u_z, u_y u_z
     assert q[0, 5] == q[1, 4] == q[2, 3] == 0.0  # no product of two cross axes
     # The along-axis terms alone leave the cross-axis products in the lines.
     axial = IdentifyOptions(campaign=CampaignFitOptions(second_order="axial"))
-    assert _errors(cam, estimates) < 0.6 * _errors(cam, identify_campaign(cam, "campaign", axial))
+    assert line_errors(cam, estimates) < 0.6 * line_errors(
+        cam, identify_campaign(cam, "campaign", axial)
+    )
 
 
 def test_rows_where_a_held_joints_ringing_escapes_the_smoothing_are_left_out(distorted_fit):
@@ -569,7 +533,7 @@ def test_rotation_of_the_centres_of_percussion_recovered():
     )
     cam = as_campaign(robot, sensor, tests, truth)
     estimates = identify_campaign(cam, "campaign")
-    assert _worst_ratio(cam, estimates) < 4.0
+    assert worst_ratio(cam, estimates) < 4.0
     fit = estimates[0].campaign_fit
     std = np.sqrt(np.diag(fit.covariance)[[fit.names.index(f"w[{k}]") for k in range(3)]])
     assert np.all(np.abs(fit.percussion_rotation - ROTATION) < 4 * std), (
@@ -582,7 +546,7 @@ def test_rotation_of_the_centres_of_percussion_recovered():
     assert np.all(std < 0.9 * CampaignFitOptions().percussion_rotation_prior_std)
     off = IdentifyOptions(campaign=CampaignFitOptions(percussion_rotation=False))
     plain = identify_campaign(cam, "campaign", off)
-    assert _errors(cam, estimates) < 0.6 * _errors(cam, plain)
+    assert line_errors(cam, estimates) < 0.6 * line_errors(cam, plain)
 
 
 @pytest.fixture(scope="module")
@@ -617,8 +581,10 @@ def test_the_triad_channels_amplitude_response_is_estimated(filtered_campaign):
     assert abs(fit.lag_s - lag) < 4 * fit.lag_std_s + 1e-6
     assert abs(fit.response_curvature_s2 - kappa) < 4 * fit.response_curvature_std_s2
     assert fit.response_curvature_std_s2 < 0.5 * kappa  # told by the data
-    assert _worst_ratio(cam, estimates) < 4.0
+    assert worst_ratio(cam, estimates) < 4.0
     # Without it the motion's amplitude lost to the filter, kappa omega^2,
     # is read as shorter radii.
     plain = IdentifyOptions(campaign=CampaignFitOptions(response_curvature=False))
-    assert _errors(cam, estimates) < 0.7 * _errors(cam, identify_campaign(cam, "campaign", plain))
+    assert line_errors(cam, estimates) < 0.7 * line_errors(
+        cam, identify_campaign(cam, "campaign", plain)
+    )
