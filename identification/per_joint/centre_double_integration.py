@@ -139,6 +139,21 @@ class DoubleIntegrationOptions:
 def fit_circle(xy):
     """Least-squares circle through points (geometric, from the algebraic fit).
 
+    The geometric fit is Gauss-Newton from the algebraic (Kasa) fit, a
+    hand-written loop rather than ``scipy.optimize.least_squares``: each
+    step solves J step = -r by linear least squares, so the loop settles
+    where the gradient J^T r vanishes (to rounding), whereas
+    least_squares accepts a step only when the computed sum of squares
+    falls. The positions from double integration miss the circle by
+    0.1-6 mm (drift) over ~10^3 points, and their sum of squares is flat
+    to rounding over a few 1e-10 m about the minimum, so least_squares stops
+    anywhere in that region whatever its tolerances: on the behaviour
+    fingerprint's campaigns (benchmarks/fingerprint.py) it gave centres up
+    to 3.8e-10 m from this loop's ("lm", "trf" and "dogbox", xtol = ftol =
+    gtol = machine epsilon, analytic Jacobian), and through the lag search
+    of the double-integration method calibration numbers up to 6.1e-6 m
+    away, against the fingerprint's 1e-12.
+
     Parameters
     ----------
     xy : ndarray, shape (N, 2)
