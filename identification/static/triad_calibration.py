@@ -70,6 +70,24 @@ def _unpack(p):
 def fit_triad_correction(s, gravity_m_s2, *, iterations=10, max_condition=1e8):
     """Fit the symmetric correction K and bias b from still-window means.
 
+    Gauss-Newton from K = I, b = 0, a hand-written loop rather than
+    ``scipy.optimize.least_squares``: each step solves J step = -r by linear
+    least squares, so the loop settles where the gradient J^T r vanishes
+    (to rounding), whereas least_squares accepts a step only when the
+    computed sum of squares falls. The residuals |K (s_i - b)| - g are
+    differences of numbers near 9.8 m/s^2, each rounded by ~2e-15 m/s^2, and
+    with window residuals of ~1e-4 m/s^2 their sum of squares is flat to
+    rounding over ~1e-10 in the unknowns, so least_squares stops anywhere in
+    that region whatever its tolerances: on the behaviour fingerprint's
+    quick campaign (benchmarks/fingerprint.py; 63 windows) it stopped up to
+    4.2e-10 m/s^2 (bias) and 3.6e-11 (gain) from this loop's solution
+    ("lm", "trf" and "dogbox", xtol = ftol = gtol = machine epsilon,
+    analytic Jacobian), which moved the calibration numbers of the
+    fingerprint's campaigns identified with ``correct_triad`` by up to
+    3.5e-11 (direct method) and 1.9e-5 rad (a DH angle, double-integration
+    method), against the fingerprint's 1e-12. The loop also checks the
+    Jacobian's conditioning at every iterate.
+
     Parameters
     ----------
     s : ndarray, shape (N, 3)
