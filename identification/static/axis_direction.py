@@ -451,6 +451,23 @@ def fit_static_model(s, theta, z_init=None):
     from the eigen-solution (or ``z_init``) with the sign chosen by
     :func:`orient_axis` and c, u from the linear fit at that z.
 
+    The program's solution is then checked, and polished where needed, by
+    Gauss-Newton steps in a minimal parameterisation (a chart of the sphere
+    about the current z, re-centred after every step), whose Jacobian gives
+    the covariance. The loop is hand-written rather than
+    ``scipy.optimize.least_squares`` for its stopping rule: it stops,
+    without taking the step, once the next step would turn z by no more
+    than a thousandth of z's own standard deviation (or 1e-12 rad), and
+    raises when ten steps do not get there; least_squares' tolerances are
+    relative to the parameters, the cost or the gradient, not to one
+    unknown's std, and it takes its last step. On the behaviour
+    fingerprint's 28 static tests (benchmarks/fingerprint.py) the loop takes
+    no step and returns the program's solution; least_squares ("lm", xtol =
+    ftol = gtol = machine epsilon) from there turned z by up to 6.5e-9 rad
+    and moved c by up to 3.9e-7 m/s^2, and the fingerprint's calibration
+    numbers by up to 3.7e-5 m (a DH offset, double-integration method;
+    7.6e-9 rad with the direct method), against its 1e-12.
+
     Parameters
     ----------
     s : ndarray, shape (N, 3)
@@ -478,8 +495,9 @@ def fit_static_model(s, theta, z_init=None):
     info = result.get_solver_details().info
 
     # Gauss-Newton steps in a minimal parameterisation about the program's
-    # solution: they polish it to machine precision and their Jacobian gives
-    # the covariance.
+    # solution: they polish it until a step would turn z by less than the
+    # limit below (that step is not taken, so c and u stay where the program
+    # or the last step left them), and their Jacobian gives the covariance.
     # Converged when the last step turns z by less than a thousandth of z's
     # own standard deviation (or 1e-12 rad): an absolute limit alone fails on
     # short, noisy tests where rounding moves z by more.
