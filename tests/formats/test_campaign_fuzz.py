@@ -12,26 +12,15 @@ import pytest
 import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from support.campaigns import write_synthetic
+from support.campaigns import short_protocol, write_synthetic
 
 from triadcal.formats.campaign import read_campaign
 from triadcal.formats.campaign_csv import EXACT_PRECISION, SIMULATOR_PRECISION
 from triadcal.formats.campaign_errors import CampaignFormatError, CampaignWarning
 from triadcal.formats.campaign_table import NUMBER_RE
-from triadcal.identification.testing.synthetic import SyntheticProtocol
 
 LINES = [(np.array([1.0, 0.2, 0.1]), np.array([0.0, 0.3, -0.2]))]
-PROTOCOL = SyntheticProtocol(
-    n_steps=3,
-    move_s=0.2,
-    settle_s=0.4,
-    collect_s=0.4,
-    settle_amplitude_m_s2=0.0,
-    dynamic="cosine",
-    f0_hz=2.0,
-    theta_s_deg=40.0,
-    rest_s=1.0,
-)
+PROTOCOL = short_protocol(settle_s=0.4, collect_s=0.4, rest_s=1.0)
 FILES = [
     "joint1_static.accel.csv",
     "joint1_static.joints.csv",

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 from support import LEVEL_REST_FORCE, THREE_LINES
+from support.campaigns import QUINTIC_PROTOCOL
 
 from triadcal.formats.campaign import read_campaign, write_campaign
 from triadcal.formats.campaign_csv import EXACT_PRECISION
@@ -25,16 +26,7 @@ def exact_campaign(tmp_path_factory):
     # negligible, and the dynamic test is a degree-5 polynomial motion that the
     # degree-5 Savitzky-Golay encoder smoothing reproduces exactly, so the
     # direct method receives its model's exact inputs. No ringing after steps.
-    proto = SyntheticProtocol(
-        n_steps=6,
-        move_s=0.2,
-        settle_s=0.3,
-        collect_s=0.5,
-        settle_amplitude_m_s2=0.0,
-        dynamic="quintic",
-        dynamic_duration_s=2.0,
-        theta_s_deg=150.0,
-    )
+    proto = QUINTIC_PROTOCOL
     robot, sensor, tests, truth = synthetic_campaign(
         LINES, f0=F0, bias=[0.01, -0.02, 0.015], counts_per_revolution=2**51, protocol=proto
     )
@@ -131,16 +123,7 @@ def test_direct_estimates_triad_lag(tmp_path):
     # encoder rates between 1 kHz samples (error <= h^2/8 max|d2 alpha/dt2|
     # ~ 1e-7 rad/s^2 here) limits the answer; 1e-6 m / 1e-6 s are far above it.
     lag = 0.0025
-    proto = SyntheticProtocol(
-        n_steps=6,
-        move_s=0.2,
-        settle_s=0.3,
-        collect_s=0.5,
-        settle_amplitude_m_s2=0.0,
-        dynamic="quintic",
-        dynamic_duration_s=2.0,
-        theta_s_deg=150.0,
-    )
+    proto = QUINTIC_PROTOCOL
     robot, sensor, tests, truth = synthetic_campaign(
         LINES[:1], f0=F0, counts_per_revolution=2**51, protocol=proto
     )

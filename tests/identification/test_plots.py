@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from matplotlib.image import imread
 from support import LEVEL_REST_FORCE, THREE_LINES
-from support.campaigns import as_campaign
+from support.campaigns import QUINTIC_PROTOCOL, as_campaign
 from support.trapezoid import trapezoid_bounds
 
 from triadcal.identification.identify import IdentifyOptions, identify_campaign
@@ -295,16 +295,7 @@ def _discretisation_bound(z, p, t):
 def test_reconstructed_trajectory_against_the_known_circle():
     # Noise-free, smooth (degree-5) rest-to-rest motion of 150 deg over 2 s:
     # only the integration's discretisation and the 20 Hz filter remain.
-    proto = SyntheticProtocol(
-        n_steps=6,
-        move_s=0.2,
-        settle_s=0.3,
-        collect_s=0.5,
-        settle_amplitude_m_s2=0.0,
-        dynamic="quintic",
-        dynamic_duration_s=2.0,
-        theta_s_deg=150.0,
-    )
+    proto = QUINTIC_PROTOCOL
     cam = _campaign(proto, LINES[1:])
     # The move starts at once: no rest to re-zero on, integrated as the paper.
     with pytest.warns(RuntimeWarning, match="rest before the motion"):

@@ -35,6 +35,22 @@ SHORT_PROTOCOL = SyntheticProtocol(
 )
 
 
+#: A noise-free-friendly protocol: six 1-deg static steps and a degree-5
+#: rest-to-rest move of 150 deg over 2 s, which a degree-5 Savitzky-Golay
+#: encoder smoothing reproduces exactly (assumption: the exact-input tests'
+#: case).
+QUINTIC_PROTOCOL = SyntheticProtocol(
+    n_steps=6,
+    move_s=0.2,
+    settle_s=0.3,
+    collect_s=0.5,
+    settle_amplitude_m_s2=0.0,
+    dynamic="quintic",
+    dynamic_duration_s=2.0,
+    theta_s_deg=150.0,
+)
+
+
 def short_protocol(**changes) -> SyntheticProtocol:
     """SHORT_PROTOCOL with ``changes`` (SyntheticProtocol's fields)."""
     return dataclasses.replace(SHORT_PROTOCOL, **changes)
