@@ -11,8 +11,8 @@ The file is a mapping of option names to values, e.g.::
 Each value is parsed to the option's declared type by the same typed key
 parser as the study's scenario keys (`triadcal.dataclass_keys`); ``--set``
 settings are applied after the file, in order. An option of a few named
-values takes only those its docstring lists (e.g. ``loss``: linear, huber
-or soft_l1), and every numeric option (rates in Hz, windows in s, prior
+values takes only those the fit takes (``CHOICES``, e.g. ``loss``: linear,
+huber or soft_l1), and every numeric option (rates in Hz, windows in s, prior
 standard deviations, counts of iterations) must be positive and finite. An
 unknown option, a value of the wrong type or out of its range, or a file
 that is not a mapping is refused with a `FitOptionsError` naming the file,
@@ -23,30 +23,16 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import re
 
 import yaml
 
 from triadcal.dataclass_keys import ScenarioKeyError, parse_value, with_key
-from triadcal.identification.campaign.options import CampaignFitOptions
+from triadcal.identification.campaign.options import CHOICES, CampaignFitOptions
 
 
 class FitOptionsError(ValueError):
     """A fit-options file or setting is malformed; the message says where."""
 
-
-def _documented_choices(cls) -> dict[str, tuple[str, ...]]:
-    """Option name -> the values its numpy-style docstring lists, from lines
-    such as ``loss : {"linear", "huber", "soft_l1"}``."""
-    choices = {}
-    for name, listed in re.findall(r"^\s*(\w+) : \{([^}]*)\}", cls.__doc__ or "", re.M):
-        choices[name] = tuple(re.findall(r'"([^"]*)"', listed))
-    return choices
-
-
-#: The values each option of a few named values takes (CampaignFitOptions'
-#: docstring lists them; the fit refuses any other).
-CHOICES = _documented_choices(CampaignFitOptions)
 
 #: Every option's name, in field order.
 OPTION_NAMES = tuple(f.name for f in dataclasses.fields(CampaignFitOptions))

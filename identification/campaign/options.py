@@ -38,6 +38,15 @@ BIAS_CHANGES = ("auto", "per-test", "dynamic", "none")
 #: Values of CampaignFitOptions.held_joints.
 HELD_JOINTS = ("readings", "response")
 
+#: The values of each option that takes one of a few names (the fit refuses
+#: any other: :meth:`CampaignFitOptions.check`).
+CHOICES = {
+    "loss": LOSSES,
+    "second_order": ("pendulous", "full", "axial", "none"),
+    "bias_change": BIAS_CHANGES,
+    "held_joints": HELD_JOINTS,
+}
+
 
 @dataclass(frozen=True)
 class CampaignFitOptions:

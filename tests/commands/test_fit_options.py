@@ -102,9 +102,13 @@ def test_a_value_out_of_range_in_a_file_names_its_line(tmp_path):
     assert campaign_fit_options(None, ["correlation_window_s=null"]).correlation_window_s is None
 
 
-def test_the_named_values_are_those_the_options_docstring_lists():
-    # Read from CampaignFitOptions' docstring; every default is one of them.
+def test_the_named_values_are_those_the_fit_takes():
+    # Every default is one of them, the fit takes each, and refuses another.
     assert set(CHOICES) == {"loss", "second_order", "bias_change", "held_joints"}
     assert CHOICES["loss"] == ("linear", "huber", "soft_l1")
     for name, values in CHOICES.items():
         assert getattr(CampaignFitOptions(), name) in values, name
+        for value in values:
+            CampaignFitOptions(**{name: value}).check()
+        with pytest.raises(ValueError, match=name):
+            CampaignFitOptions(**{name: "other"}).check()
