@@ -1,0 +1,309 @@
+"""A logged stream's sample instants, recovered from its stamps.
+
+A triad's converter and a joint controller each sample at a fixed rate on
+their own clock; the stamps in a log are not those instants. A ROS driver
+stamps a message when it arrives (late, with jitter, in batches over a
+radio link), a controller loop's stamps carry tens of microseconds of
+jitter, and messages get lost. Differentiating encoder readings over such
+stamps turns a time error dt at rate qd into a position error qd dt, and
+the second difference divides it by the square of the step.
+
+:func:`recover_clock` takes a stream's stamps (s, strictly increasing)
+and finds the device's clock behind them: the sample period T and the
+instant a of sample 0 on the stamps' time axis, each stamp's sample index
+k (lost samples are missing indices), and the residual jitter of the
+stamps about a + T k. Two regimes are told apart:
+
+- *per-sample stamps*: the jitter is below half a period, so each stamp's
+  index is the nearest one of a robust line through them;
+- *batched or heavily jittered stamps*: several samples arrive at nearly
+  one stamp and a long step follows, or the jitter reaches a period; the
+  indices then follow each other, and a loss is a step of whole periods in
+  the running median of the stamps' lead on the line, which a batch's
+  catch-up does not make.
+
+A stream whose stamps stray from every such line by more than
+MAX_FIXED_RATE_JITTER_PERIODS periods has no fixed rate (truly irregular
+sampling): its stamps are kept as the instants and it is said so.
+
+The instants keep the stamps' time axis and their mean latency: a constant
+offset between two streams (the triad's stamps late against the encoders')
+is not seen here, but by the identification, as the triad's lag. A rate
+difference between the devices' clocks is absorbed by each stream's own T.
+
+Units: s.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.ndimage import median_filter
+
+#: Below this many stamps, a stream is taken as evenly sampled at the fit
+#: of its stamps, without looking for lost samples (assumption: too few
+#: stamps to tell a loss from jitter).
+MIN_STAMPS = 16
+
+#: Stamps whose residual about the per-sample line stays below this share of
+#: a period are indexed one by one (a jitter under half a period cannot move
+#: a stamp to its neighbour's index; assumption: a third, with a margin).
+PER_SAMPLE_JITTER_PERIODS = 1.0 / 3.0
+
+#: Samples on each side of the running median that tells a loss (a lasting
+#: step of the stamps' lead) from a batch's delay (assumption: 64 samples,
+#: many times the few-sample batches of a radio link, and short enough
+#: that two losses rarely share a window at 1 % loss).
+LOSS_WINDOW_SAMPLES = 64
+
+#: Longest delay of a stamp behind its sample's instant, in periods, for a
+#: stream to count as sampled at a fixed rate (assumption: a transport that
+#: batches delays a sample by a few periods; the OpenAXES IMU log over
+#: Bluetooth LE, steps of 0.6 to 42.9 ms at an 11.2 ms median, by about 4).
+MAX_FIXED_RATE_JITTER_PERIODS = 8.0
+
+#: Stamps within this of a fixed-rate clock's instants are kept as they are,
+#: s (assumption: a nanosecond, the resolution of a ROS stamp and far below
+#: any jitter that matters; a simulator's or a hardware-timed log's stamps,
+#: exact multiples of the period up to the rounding of their decimals, keep
+#: their bits).
+EXACT_STAMPS_S = 1e-9
+
+#: A stamp's index is moved to the nearest whole lead only when its lead
+#: lies within this of it, periods (assumption).
+ROUNDING_CONFIDENCE = 0.3
+
+#: Iterations of the robust line fit (Huber weights; assumption: enough to
+#: settle a two-parameter fit).
+ROBUST_ITERATIONS = 8
+
+
+@dataclass(frozen=True)
+class StreamClock:
+    """A stream's sample instants.
+
+    Attributes
+    ----------
+    fixed_rate : bool
+        Whether the stamps follow a fixed-rate clock; when not, the instants
+        are the stamps themselves.
+    period_s : float
+        The sample period T on the stamps' time axis, s (fixed rate; the
+        median step when not).
+    start_s : float
+        The instant a of sample index 0, s.
+    index : ndarray (N,) int
+        Each stamp's sample index on the device's clock (0 for the first;
+        a missing index is a lost sample). For an irregular stream, 0..N-1.
+    batched : bool
+        Whether the indices were recovered as batched or heavily jittered
+        stamps (the second regime of the module docstring).
+    jitter_rms_s, jitter_max_s : float
+        RMS and largest absolute residual of the stamps about a + T k, s
+        (about their robust line; of the steps about their median when the
+        stream has no fixed rate).
+    """
+
+    fixed_rate: bool
+    period_s: float
+    start_s: float
+    index: np.ndarray
+    batched: bool
+    jitter_rms_s: float
+    jitter_max_s: float
+
+    @property
+    def lost(self) -> int:
+        """Samples missing between the first and the last stamp."""
+        return int(self.index[-1] - self.index[0] + 1 - self.index.size) if self.index.size else 0
+
+    @property
+    def rate_hz(self) -> float:
+        """The nominal sample rate, Hz."""
+        return 1.0 / self.period_s
+
+    @property
+    def stamps_kept(self) -> bool:
+        """Whether the instants are the stamps themselves: the stream has no
+        fixed rate, or its stamps are within EXACT_STAMPS_S of a + T k."""
+        return not self.fixed_rate or self.jitter_max_s <= EXACT_STAMPS_S
+
+    def instants(self, stamps):
+        """The samples' instants (N,), s, for the ``stamps`` (N,) the clock
+        was recovered from: a + T k at a fixed rate, unless the stamps are
+        kept (:attr:`stamps_kept`)."""
+        if self.stamps_kept:
+            return np.asarray(stamps, dtype=float)
+        return self.start_s + self.period_s * self.index
+
+    def describe(self) -> str:
+        """One line: rate, jitter, lost samples."""
+        if not self.fixed_rate:
+            return (
+                f"no fixed rate (irregular sampling; median step {1e3 * self.period_s:.3g} ms, "
+                f"steps off it by {1e6 * self.jitter_rms_s:.0f} us RMS)"
+            )
+        how = ", batched" if self.batched else ""
+        return (
+            f"{self.rate_hz:.6g} Hz{how}; stamps' jitter {1e6 * self.jitter_rms_s:.0f} us RMS, "
+            f"{1e6 * self.jitter_max_s:.0f} us max; {self.lost} lost"
+        )
+
+
+def _robust_line(k, t, scale):
+    """Intercept and slope of t = a + T k by Huber-weighted least squares
+    (residuals beyond 1.345 ``scale`` down-weighted), and the residuals."""
+    kc = k - k.mean()
+    w = np.ones_like(t)
+    a = slope = 0.0
+    for _ in range(ROBUST_ITERATIONS):
+        sw = w.sum()
+        km = np.sum(w * kc) / sw
+        tm = np.sum(w * t) / sw
+        slope = np.sum(w * (kc - km) * (t - tm)) / np.sum(w * (kc - km) ** 2)
+        a = tm - slope * km
+        r = t - (a + slope * kc)
+        big = np.abs(r) > 1.345 * scale
+        w = np.where(big, 1.345 * scale / np.maximum(np.abs(r), 1e-300), 1.0)
+    return a - slope * k.mean(), slope, t - (a - slope * k.mean() + slope * k)
+
+
+def _per_sample_indices(t, period):
+    """Indices from each step rounded to whole periods (at least one)."""
+    steps = np.maximum(1, np.rint(np.diff(t) / period)).astype(np.int64)
+    return np.concatenate([[0], np.cumsum(steps)])
+
+
+def _loss_steps(lead, steps, window):
+    """Lost samples (N,) int after each place of the stamps' lead ``lead``
+    (N,), periods. Where the median of the ``window`` leads after a place
+    exceeds the median of the ``window`` before it by more than half a
+    period, a run of places straddles M losses, M the whole number of
+    periods between the medians before and after the run; they are put
+    after the run's M longest ``steps`` (N - 1,) between stamps (a loss
+    lengthens its step by a period). A batch's delay, shorter than the
+    window, moves neither median."""
+    n = lead.size
+    h = window // 2
+    centred = median_filter(lead, size=2 * h + 1, mode="nearest")
+    step = np.zeros(n)
+    if n > 2 * h + 2:
+        step[h : n - h - 1] = centred[2 * h + 1 :] - centred[: n - 2 * h - 1]
+    out = np.zeros(n, dtype=np.int64)
+    marked = np.abs(step) > 0.5
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], marked.astype(np.int8), [0]])))
+    for start, stop in zip(edges[::2], edges[1::2]):
+        before = centred[max(start - h - 1, 0)]
+        after = centred[min(stop + h, n - 1)]
+        m = int(np.rint(after - before))
+        if m == 0:
+            continue
+        run = np.arange(start, min(stop, n - 1))
+        order = np.argsort(steps[run])
+        places = run[order[::-1][:m]] if m > 0 else run[order[: -m]]
+        np.add.at(out, places, 1 if m > 0 else -1)
+    return out
+
+
+def _loss_window(lead, n):
+    """Samples per side of the medians that tell a loss: LOSS_WINDOW_SAMPLES,
+    or more where the stamps' lead (periods) scatters so much that a median
+    of that many would not tell a one-period step at five of its standard
+    deviations (a median of W samples of spread s scatters by 1.25 s /
+    sqrt(W)); at most a quarter of the stream."""
+    spread = 1.4826 * float(np.median(np.abs(np.diff(lead)))) / np.sqrt(2.0)
+    needed = int(np.ceil((5.0 * np.sqrt(2.0) * 1.25 * spread / 0.5) ** 2))
+    return int(min(max(LOSS_WINDOW_SAMPLES, needed), max(2, n // 4)))
+
+
+def _rounded_indices(t, index, start, period):
+    """Indices moved by whole periods where a stamp's lead on the line
+    a + T k, less its median, is near a whole nonzero number (within
+    ROUNDING_CONFIDENCE periods): where most leads (99 %) lie within half a
+    period, a misplaced loss shows as leads of one period and is put right.
+    Strictly increasing."""
+    lead = (t - start) / period - index
+    lead = lead - np.median(lead)
+    if np.percentile(np.abs(lead), 99.0) >= 0.5:
+        return index
+    whole = np.rint(lead)
+    sure = np.abs(lead - whole) < ROUNDING_CONFIDENCE
+    moved = index + np.where(sure, whole, 0).astype(np.int64)
+    return np.concatenate([[moved[0]], moved[0] + np.cumsum(np.maximum(1, np.diff(moved)))])
+
+
+def _batched_indices(t, period):
+    """Indices of batched or heavily jittered stamps, consecutive but for
+    the losses: a loss is a lasting step of whole periods in the stamps'
+    lead on a line of slope ``period`` (s), found by :func:`_loss_steps`;
+    the line is refitted through the indices found, three times."""
+    n = t.size
+    index = np.arange(n, dtype=np.int64)
+    start = float(t[0])
+    steps = np.diff(t)
+    for _ in range(3):
+        lead = (t - start) / period - index
+        lost = np.cumsum(_loss_steps(lead, steps, _loss_window(lead, n)))
+        # A sample's index exceeds its predecessor's.
+        index = index + np.concatenate([[0], lost[:-1]])
+        index = np.concatenate([[0], np.cumsum(np.maximum(1, np.diff(index)))])
+        start, period, _ = _fit(t, index, period)
+    index = _rounded_indices(t, index, start, period)
+    index = index - index[0]
+    start, period, _ = _fit(t, index, period)
+    return index, start, period
+
+
+def _fit(t, index, period):
+    start, slope, resid = _robust_line(index.astype(float), t, 0.1 * period)
+    return start, slope, resid
+
+
+def recover_clock(stamps) -> StreamClock:
+    """The sample clock behind a stream's ``stamps`` (N,), s, strictly
+    increasing (:class:`StreamClock`; the module docstring gives the
+    method)."""
+    t = np.asarray(stamps, dtype=float)
+    n = t.size
+    if n < 2:
+        return StreamClock(True, 1.0, float(t[0]) if n else 0.0, np.arange(n), False, 0.0, 0.0)
+    steps = np.diff(t)
+    median_step = float(np.median(steps))
+    if n < MIN_STAMPS:
+        index = np.arange(n, dtype=np.int64)
+        start, period, resid = _fit(t, index, median_step)
+        return _clock(True, period, start, index, False, resid)
+    index = _per_sample_indices(t, median_step)
+    start, period, resid = _fit(t, index, median_step)
+    if np.max(np.abs(resid)) < PER_SAMPLE_JITTER_PERIODS * period:
+        return _clock(True, period, start, index, False, resid)
+    # The mean step over the whole stream counts the losses as periods: a
+    # slope within the loss rate of the period, which the losses found refine.
+    index, start, period = _batched_indices(t, (t[-1] - t[0]) / (n - 1))
+    start, period, resid = _fit(t, index, period)
+    centred = resid - np.median(resid)
+    if np.max(np.abs(centred)) <= MAX_FIXED_RATE_JITTER_PERIODS * period:
+        return _clock(True, period, start, index, True, resid)
+    off = steps - median_step
+    return StreamClock(
+        fixed_rate=False,
+        period_s=median_step,
+        start_s=float(t[0]),
+        index=np.arange(n, dtype=np.int64),
+        batched=False,
+        jitter_rms_s=float(np.sqrt(np.mean(off * off))),
+        jitter_max_s=float(np.max(np.abs(off))),
+    )
+
+
+def _clock(fixed_rate, period, start, index, batched, resid):
+    return StreamClock(
+        fixed_rate=fixed_rate,
+        period_s=float(period),
+        start_s=float(start),
+        index=np.asarray(index, dtype=np.int64),
+        batched=batched,
+        jitter_rms_s=float(np.sqrt(np.mean(resid * resid))),
+        jitter_max_s=float(np.max(np.abs(resid))),
+    )
