@@ -233,6 +233,85 @@ def _rounded_indices(t, index, start, period):
     return np.concatenate([[moved[0]], moved[0] + np.cumsum(np.maximum(1, np.diff(moved)))])
 
 
+#: Most passes of the most likely indices, each with the line refitted
+#: through the last (assumption; they end when the indices stay).
+MOST_LIKELY_PASSES = 8
+
+#: Bin of the leads' histogram, periods (assumption: fine against a
+#: period, coarse enough for a few thousand stamps to fill it).
+LEAD_BIN = 0.02
+
+#: Density, relative to its peak, below which a lead counts as this
+#: unlikely (assumption: one in a million).
+LEAD_DENSITY_FLOOR = 1e-6
+
+#: Indices a most likely path may move from the rough ones, each way
+#: (assumption: the rough pass misplaces a loss by less than this).
+BAND = 3
+
+
+def _lead_cost(lead, at):
+    """-log of the leads' density (periods), estimated from ``lead`` (a
+    histogram of LEAD_BIN periods, smoothed over one bin, floored at
+    LEAD_DENSITY_FLOOR of its peak), at the leads ``at``: the stamps'
+    delay behind their samples as it is distributed, a transport's skewed
+    latency as well as a controller's symmetric jitter."""
+    low, high = float(lead.min()) - 1.0, float(lead.max()) + 1.0
+    bins = max(8, int(np.ceil((high - low) / LEAD_BIN)))
+    counts, edges = np.histogram(lead, bins=bins, range=(low, high))
+    density = np.convolve(counts.astype(float), [0.25, 0.5, 0.25], mode="same")
+    density = np.maximum(density / density.max(), LEAD_DENSITY_FLOOR)
+    centres = 0.5 * (edges[1:] + edges[:-1])
+    return -np.log(np.interp(at, centres, density, left=LEAD_DENSITY_FLOOR, right=LEAD_DENSITY_FLOOR))
+
+
+def _most_likely_indices(t, rough, start, period, loss_rate):
+    """The most likely indices near ``rough`` (N,): each stamp's lead on
+    a + T k (periods) Laplace-distributed about its median, each lost
+    sample of prior probability ``loss_rate``; by dynamic programming over
+    the indices within BAND of the rough ones (Viterbi)."""
+    lead = (t - start) / period - rough
+    rate = min(max(loss_rate, 1e-5), 0.5)
+    penalty = np.log((1.0 - rate) / rate)
+    offsets = np.arange(-BAND, BAND + 1)
+    width = offsets.size
+    emission = _lead_cost(lead, lead[:, None] - offsets[None, :])
+    gaps = np.diff(rough).tolist()
+    emission = emission.tolist()
+    back = []
+    cost = list(emission[0])
+    inf = float("inf")
+    for j in range(1, t.size):
+        # From offset o to o': a step of gaps[j-1] + o' - o >= 1 indices,
+        # each beyond the first a lost sample. best[i], at[i]: the least of
+        # cost[o] - penalty o over o <= i, and where.
+        best, at = [], []
+        low, where = inf, 0
+        for i in range(width):
+            v = cost[i] - penalty * (i - BAND)
+            if v < low:
+                low, where = v, i
+            best.append(low)
+            at.append(where)
+        g = gaps[j - 1]
+        row, came = [], []
+        for i in range(width):
+            limit = min(g + i - 1, width - 1)
+            if limit < 0:
+                row.append(inf)
+                came.append(0)
+            else:
+                row.append(best[limit] + penalty * (g + i - BAND - 1) + emission[j][i])
+                came.append(at[limit])
+        back.append(came)
+        cost = row
+    path = np.empty(t.size, dtype=np.int64)
+    path[-1] = int(np.argmin(cost))
+    for j in range(t.size - 1, 0, -1):
+        path[j - 1] = back[j - 1][path[j]]
+    return rough + offsets[path]
+
+
 def _batched_indices(t, period):
     """Indices of batched or heavily jittered stamps, consecutive but for
     the losses: a loss is a lasting step of whole periods in the stamps'
@@ -249,9 +328,14 @@ def _batched_indices(t, period):
         index = index + np.concatenate([[0], lost[:-1]])
         index = np.concatenate([[0], np.cumsum(np.maximum(1, np.diff(index)))])
         start, period, _ = _fit(t, index, period)
-    index = _rounded_indices(t, index, start, period)
-    index = index - index[0]
-    start, period, _ = _fit(t, index, period)
+    for _ in range(MOST_LIKELY_PASSES):
+        loss_rate = (index[-1] - index[0] + 1 - n) / max(index[-1] - index[0], 1)
+        found = _most_likely_indices(t, index, start, period, loss_rate)
+        found = found - found[0]
+        start, period, _ = _fit(t, found, period)
+        if np.array_equal(found, index):
+            break
+        index = found
     return index, start, period
 
 
