@@ -70,10 +70,6 @@ MAX_FIXED_RATE_JITTER_PERIODS = 8.0
 #: their bits).
 EXACT_STAMPS_S = 1e-9
 
-#: A stamp's index is moved to the nearest whole lead only when its lead
-#: lies within this of it, periods (assumption).
-ROUNDING_CONFIDENCE = 0.3
-
 #: Iterations of the robust line fit (Huber weights; assumption: enough to
 #: settle a two-parameter fit).
 ROBUST_ITERATIONS = 8
@@ -201,7 +197,7 @@ def _loss_steps(lead, steps, window):
             continue
         run = np.arange(start, min(stop, n - 1))
         order = np.argsort(steps[run])
-        places = run[order[::-1][:m]] if m > 0 else run[order[: -m]]
+        places = run[order[::-1][:m]] if m > 0 else run[order[:-m]]
         np.add.at(out, places, 1 if m > 0 else -1)
     return out
 
@@ -215,22 +211,6 @@ def _loss_window(lead, n):
     spread = 1.4826 * float(np.median(np.abs(np.diff(lead)))) / np.sqrt(2.0)
     needed = int(np.ceil((5.0 * np.sqrt(2.0) * 1.25 * spread / 0.5) ** 2))
     return int(min(max(LOSS_WINDOW_SAMPLES, needed), max(2, n // 4)))
-
-
-def _rounded_indices(t, index, start, period):
-    """Indices moved by whole periods where a stamp's lead on the line
-    a + T k, less its median, is near a whole nonzero number (within
-    ROUNDING_CONFIDENCE periods): where most leads (99 %) lie within half a
-    period, a misplaced loss shows as leads of one period and is put right.
-    Strictly increasing."""
-    lead = (t - start) / period - index
-    lead = lead - np.median(lead)
-    if np.percentile(np.abs(lead), 99.0) >= 0.5:
-        return index
-    whole = np.rint(lead)
-    sure = np.abs(lead - whole) < ROUNDING_CONFIDENCE
-    moved = index + np.where(sure, whole, 0).astype(np.int64)
-    return np.concatenate([[moved[0]], moved[0] + np.cumsum(np.maximum(1, np.diff(moved)))])
 
 
 #: Most passes of the most likely indices, each with the line refitted
@@ -262,7 +242,8 @@ def _lead_cost(lead, at):
     density = np.convolve(counts.astype(float), [0.25, 0.5, 0.25], mode="same")
     density = np.maximum(density / density.max(), LEAD_DENSITY_FLOOR)
     centres = 0.5 * (edges[1:] + edges[:-1])
-    return -np.log(np.interp(at, centres, density, left=LEAD_DENSITY_FLOOR, right=LEAD_DENSITY_FLOOR))
+    floor = LEAD_DENSITY_FLOOR
+    return -np.log(np.interp(at, centres, density, left=floor, right=floor))
 
 
 def _most_likely_indices(t, rough, start, period, loss_rate):

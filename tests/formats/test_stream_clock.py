@@ -1,0 +1,78 @@
+"""A stream's sample clock recovered from its stamps (formats/stream_clock.py),
+against seeded stamps made from known instants, losses and delays."""
+
+import numpy as np
+import pytest
+
+from triadcal.formats.stream_clock import recover_clock
+
+
+def _lose(rng, n, share):
+    """Indices 0..n-1 less a seeded ``share`` of them (the first kept)."""
+    keep = rng.random(n) >= share
+    keep[0] = True
+    return np.flatnonzero(keep)
+
+
+def test_stamps_on_a_fixed_rate_keep_their_bits():
+    t = np.arange(20_000) * 0.002
+    clock = recover_clock(t)
+    assert clock.fixed_rate and clock.stamps_kept and clock.lost == 0
+    np.testing.assert_array_equal(clock.instants(t), t)
+    assert clock.period_s == pytest.approx(0.002, rel=1e-12)
+
+
+@pytest.mark.parametrize("drift_ppm", [0.0, 200.0])
+def test_controller_jitter_and_lost_samples_are_undone(drift_ppm):
+    # A 1 kHz joint stream, 50 us of Gaussian stamp jitter (a real-time
+    # controller's), 0.5 % of the samples lost, the device's clock off by
+    # drift_ppm.
+    rng = np.random.default_rng(4)
+    period = 1e-3 * (1 + 1e-6 * drift_ppm)
+    index = _lose(rng, 30_000, 0.005)
+    true = 0.25 + period * index
+    stamps = true + rng.normal(0.0, 50e-6, index.size)
+    clock = recover_clock(stamps)
+    assert clock.fixed_rate and not clock.batched
+    np.testing.assert_array_equal(clock.index, index - index[0])
+    assert clock.lost == index[-1] - index[0] + 1 - index.size
+    # The fitted line's error: the jitter over the root of the samples, a
+    # few times over (assumption: 1 us bounds it with a wide margin).
+    assert np.max(np.abs(clock.instants(stamps) - true)) < 1e-6
+    assert clock.period_s == pytest.approx(period, rel=1e-7)
+    assert clock.jitter_rms_s == pytest.approx(50e-6, rel=0.05)
+
+
+def test_a_late_jittered_triad_with_losses_is_put_on_its_clock():
+    # A 500 Hz triad stamped on arrival: 5 ms late, plus a half-normal
+    # 0.5 ms delay, in order; 0.5 % lost; 100 ppm fast.
+    rng = np.random.default_rng(1)
+    period = 2e-3 * (1 + 1e-4)
+    index = _lose(rng, 30_000, 0.005)
+    true = period * index
+    stamps = np.maximum.accumulate(true + 5e-3 + np.abs(rng.normal(0.0, 0.5e-3, index.size)))
+    stamps = stamps + 1e-9 * np.arange(index.size)  # strictly increasing
+    clock = recover_clock(stamps)
+    assert clock.fixed_rate
+    np.testing.assert_array_equal(clock.index, index - index[0])
+    # The instants carry the mean delay; about it they are the true ones
+    # to far less than the delay's own scatter (0.3 ms).
+    err = clock.instants(stamps) - true
+    assert np.std(err) < 30e-6
+    assert clock.period_s == pytest.approx(period, rel=5e-6)
+
+
+def test_irregular_sampling_is_said_and_its_stamps_kept():
+    rng = np.random.default_rng(2)
+    stamps = np.cumsum(rng.uniform(0.5e-3, 1.5e-3, 20_000))
+    clock = recover_clock(stamps)
+    assert not clock.fixed_rate and clock.stamps_kept
+    np.testing.assert_array_equal(clock.instants(stamps), stamps)
+    assert "no fixed rate" in clock.describe()
+
+
+def test_a_short_stream_is_taken_as_evenly_sampled():
+    t = 0.1 + 0.002 * np.arange(5) + np.array([0.0, 1e-5, -1e-5, 0.0, 2e-5])
+    clock = recover_clock(t)
+    assert clock.fixed_rate and clock.lost == 0
+    np.testing.assert_array_equal(clock.index, np.arange(5))
