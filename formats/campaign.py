@@ -56,6 +56,7 @@ from triadcal.formats.campaign_data import (
 )
 from triadcal.formats.campaign_errors import CampaignFormatError, CampaignWarning
 from triadcal.formats.campaign_table import read_table
+from triadcal.formats.stream_clock import recover_clock
 from triadcal.formats.truth import TRUTH_FILE, TruthFormatError, write_truth
 from triadcal.formats.truth import read_truth as read_truth_file
 
@@ -160,7 +161,11 @@ def _check_test(acc, jt, entry, robot, sensor, opt):
         max_other_joint_motion_counts=opt["max_other_joint_motion_counts"],
         min_test_joint_motion_counts=opt["min_test_joint_motion_counts"],
     )
-    t_accel, t_joints = acc.columns["t"], jt.columns["t"]
+    # Each stream's instants from its stamps: a fixed-rate clock's, so that
+    # nothing is differentiated over a stamp's jitter (stream_clock).
+    accel_clock, joints_clock = recover_clock(acc.columns["t"]), recover_clock(jt.columns["t"])
+    t_accel = accel_clock.instants(acc.columns["t"])
+    t_joints = joints_clock.instants(jt.columns["t"])
     accel = acc.vector_matrix(AXES)  # the table's own (N, 3) matrix: no copy
     c = counts[:, joint - 1]
     if sensor is not None and opt["check_gravity"]:
@@ -189,6 +194,8 @@ def _check_test(acc, jt, entry, robot, sensor, opt):
         t_joints=t_joints,
         counts=counts,
         gaps=gaps,
+        accel_clock=accel_clock,
+        joints_clock=joints_clock,
     )
     return record, notes
 

@@ -111,6 +111,10 @@ class TestRecord:
     gaps : list of triadcal.formats.campaign_checks.Gap
         Stretches without samples found in either file (empty for data
         written here).
+    accel_clock, joints_clock : StreamClock or None
+        Each stream's sample clock recovered from its stamps
+        (:mod:`triadcal.formats.stream_clock`): t_accel and t_joints are
+        its instants (None: the stamps as written, data made here).
     """
 
     __test__ = False  # not a pytest test class
@@ -124,6 +128,8 @@ class TestRecord:
     t_joints: np.ndarray
     counts: np.ndarray
     gaps: list = field(default_factory=list)
+    accel_clock: object = None
+    joints_clock: object = None
 
 
 @dataclass

@@ -3,7 +3,9 @@ against seeded stamps made from known instants, losses and delays."""
 
 import numpy as np
 import pytest
+from support.campaigns import write_synthetic
 
+from triadcal.formats.campaign import read_campaign
 from triadcal.formats.stream_clock import recover_clock
 
 
@@ -76,3 +78,27 @@ def test_a_short_stream_is_taken_as_evenly_sampled():
     clock = recover_clock(t)
     assert clock.fixed_rate and clock.lost == 0
     np.testing.assert_array_equal(clock.index, np.arange(5))
+
+
+def test_the_reader_puts_jittered_joint_stamps_back_on_their_clock(tmp_path):
+    # A campaign written exactly, then its joint stamps jittered by 50 us (a
+    # controller loop's): read back, t_joints is the written grid again and
+    # the clock reports the jitter; the triad's exact stamps keep their bits.
+    lines = [(np.array([1.0, 0.2, 0.1]), np.array([0.0, 0.3, -0.2]))]
+    _, _, tests, _ = write_synthetic(tmp_path, lines, seed=3)
+    rng = np.random.default_rng(5)
+    for rec in tests:
+        path = tmp_path / f"{rec.name}.joints.csv"
+        rows = path.read_text().rstrip("\n").split("\n")
+        stamped = [rows[0]]
+        for row in rows[1:]:
+            t, rest = row.split(",", 1)
+            stamped.append(f"{float(t) + rng.normal(0.0, 50e-6):.9f},{rest}")
+        path.write_text("\n".join(stamped) + "\n")
+    campaign = read_campaign(str(tmp_path))
+    for rec, written in zip(campaign.tests, tests):
+        # The line through ~2,000 stamps of 50 us scatter: within a few us.
+        np.testing.assert_allclose(rec.t_joints, written.t_joints, rtol=0, atol=5e-6)
+        assert rec.joints_clock.jitter_rms_s == pytest.approx(50e-6, rel=0.2)
+        assert rec.accel_clock.stamps_kept
+        np.testing.assert_array_equal(rec.t_accel, written.t_accel)
