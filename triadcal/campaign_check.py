@@ -302,6 +302,20 @@ def check_campaign(folder, *, nominal=None, method="campaign", fit_options=None)
     return CampaignCheck(campaign, tests, notes, problems, accuracy, options)
 
 
+def _timing_rows(campaign) -> list[str]:
+    """Each file's sample clock as the reader recovered it from its stamps
+    (formats/stream_clock.py): one line a file whose stamps were not
+    already on a fixed-rate clock, or one line saying all were."""
+    rows = []
+    for rec in campaign.tests:
+        for what, clock in (("accel", rec.accel_clock), ("joints", rec.joints_clock)):
+            if clock is not None and not (clock.stamps_kept and clock.fixed_rate):
+                rows.append(f"stamps {rec.name}.{what}.csv: {clock.describe()}")
+    if not rows:
+        rows = ["stamps: every file on a fixed-rate clock as written (no jitter, no lost samples)"]
+    return [""] + rows
+
+
 def format_check(check: CampaignCheck) -> str:
     """The check as a plain-text table (one row a test) with the warnings,
     the per-joint accuracy column and the problems."""
@@ -323,6 +337,7 @@ def format_check(check: CampaignCheck) -> str:
             f"{held:>11} {gaps:>9} {','.join(s.clipped_axes) or '-':>7} "
             f"{1e3 * float(np.mean(s.noise_m_s2)):>13.3f}"
         )
+    rows += _timing_rows(check.campaign)
     rows.append("")
     rows.append("joint  accuracy axis [mrad]  accuracy point [mm]")
     for j in check.campaign.joints_tested():

@@ -2,6 +2,7 @@
 whenever identify would refuse the campaign."""
 
 import os
+import re
 
 import numpy as np
 import pytest
@@ -135,3 +136,29 @@ def test_check_prepares_the_dynamic_tests_with_the_fit_options(campaign, tmp_pat
     assert not os.path.exists(out)
     # With the default 0.1 s window the same campaign is accepted.
     assert main(["check", folder, "--nominal", nominal]) == 0
+
+
+def test_check_reports_each_files_recovered_clock(campaign, capsys):
+    folder, nominal, _ = campaign
+    assert main(["check", folder, "--nominal", nominal]) == 0
+    assert "every file on a fixed-rate clock as written" in capsys.readouterr().out
+    # Joint stamps jittered by 30 us (seeded): the report names the file,
+    # its rate and the jitter the reader measured.
+    path = os.path.join(folder, "joint1_static.joints.csv")
+    rows = open(path).read().rstrip("\n").split("\n")
+    rng = np.random.default_rng(2)
+    jittered = [rows[0]] + [
+        f"{float(r.split(',', 1)[0]) + rng.normal(0.0, 30e-6):.9f},{r.split(',', 1)[1]}"
+        for r in rows[1:]
+    ]
+    with open(path, "w") as f:
+        f.write("\n".join(jittered) + "\n")
+    assert main(["check", folder, "--nominal", nominal]) == 0
+    out = capsys.readouterr().out
+    line = next(x for x in out.splitlines() if x.startswith("stamps joint1_static.joints.csv"))
+    jitter_us = float(re.search(r"jitter (\d+) us RMS", line).group(1))
+    rate_hz = float(re.search(r": ([\d.]+) Hz", line).group(1))
+    # The line through a few thousand stamps of 30 us scatter fixes the rate
+    # to about 1e-6 of itself; the RMS to a few per cent.
+    assert rate_hz == pytest.approx(PROTOCOL.joint_rate_hz, rel=1e-5), line
+    assert 25 <= jitter_us <= 35, line
