@@ -296,8 +296,10 @@ def _most_likely_indices(t, rough, start, period, loss_rate):
 def _batched_indices(t, period):
     """Indices of batched or heavily jittered stamps, consecutive but for
     the losses: a loss is a lasting step of whole periods in the stamps'
-    lead on a line of slope ``period`` (s), found by :func:`_loss_steps`;
-    the line is refitted through the indices found, three times."""
+    lead on a line of slope ``period`` (s), found by :func:`_loss_steps`
+    (three passes), then the most likely indices near them
+    (:func:`_most_likely_indices`), the line refitted after each pass.
+    Returns the indices and the line's intercept, slope and residuals."""
     n = t.size
     index = np.arange(n, dtype=np.int64)
     start = float(t[0])
@@ -308,16 +310,16 @@ def _batched_indices(t, period):
         # A sample's index exceeds its predecessor's.
         index = index + np.concatenate([[0], lost[:-1]])
         index = np.concatenate([[0], np.cumsum(np.maximum(1, np.diff(index)))])
-        start, period, _ = _fit(t, index, period)
+        start, period, resid = _fit(t, index, period)
     for _ in range(MOST_LIKELY_PASSES):
         loss_rate = (index[-1] - index[0] + 1 - n) / max(index[-1] - index[0], 1)
         found = _most_likely_indices(t, index, start, period, loss_rate)
         found = found - found[0]
-        start, period, _ = _fit(t, found, period)
+        start, period, resid = _fit(t, found, period)
         if np.array_equal(found, index):
             break
         index = found
-    return index, start, period
+    return index, start, period, resid
 
 
 def _fit(t, index, period):
@@ -345,8 +347,7 @@ def recover_clock(stamps) -> StreamClock:
         return _clock(True, period, start, index, False, resid)
     # The mean step over the whole stream counts the losses as periods: a
     # slope within the loss rate of the period, which the losses found refine.
-    index, start, period = _batched_indices(t, (t[-1] - t[0]) / (n - 1))
-    start, period, resid = _fit(t, index, period)
+    index, start, period, resid = _batched_indices(t, (t[-1] - t[0]) / (n - 1))
     centred = resid - np.median(resid)
     if np.max(np.abs(centred)) <= MAX_FIXED_RATE_JITTER_PERIODS * period:
         return _clock(True, period, start, index, True, resid)

@@ -46,9 +46,6 @@ def _edit_line(path, lineno, fn):
         f.write("\n".join(lines))
 
 
-_raises = assert_refused
-
-
 def test_round_trip_keeps_values_extra_keys_and_truth(folder):
     path, (robot, sensor, tests, truth) = folder
     cam = read_campaign(path)
@@ -77,13 +74,13 @@ def test_unknown_format(folder):
         os.path.join(path, "campaign.yaml"),
         lambda t: t.replace("triadcal-campaign/1", "triadcal-campaign/9"),
     )
-    _raises(path, r"campaign\.yaml", r"line 1\b", r"unknown format", r"triadcal-campaign/1")
+    assert_refused(path, r"campaign\.yaml", r"line 1\b", r"unknown format", r"triadcal-campaign/1")
 
 
 def test_missing_file(folder):
     path, _ = folder
     os.remove(os.path.join(path, "joint2_static.joints.csv"))
-    _raises(path, r"joint2_static\.joints\.csv", r"not found")
+    assert_refused(path, r"joint2_static\.joints\.csv", r"not found")
 
 
 def test_missing_key(folder):
@@ -92,7 +89,7 @@ def test_missing_key(folder):
         os.path.join(path, "campaign.yaml"),
         lambda t: re.sub(r"(?<![_a-z])percussion_offset_m: [^,}]*, ", "", t),
     )
-    msg = _raises(path, r"campaign\.yaml", r"sensor\.percussion_offset_m", r"missing")
+    msg = assert_refused(path, r"campaign\.yaml", r"sensor\.percussion_offset_m", r"missing")
     assert re.search(r"line \d+", msg)
 
 
@@ -100,7 +97,7 @@ def test_missing_column(folder):
     path, _ = folder
     f = os.path.join(path, "joint1_dynamic.accel.csv")
     _edit(f, lambda t: re.sub(r"(?m)^([^,\n]*),([^,\n]*),([^,\n]*),([^,\n]*)$", r"\1,\2,\3", t))
-    _raises(path, r"joint1_dynamic\.accel\.csv", r"line 1", r"missing required column 'az'")
+    assert_refused(path, r"joint1_dynamic\.accel\.csv", r"line 1", r"missing required column 'az'")
 
 
 @pytest.mark.parametrize("bad, what", [("nan", "nan"), ("inf", "inf"), ("-inf", "inf")])
@@ -108,14 +105,16 @@ def test_nan_or_inf(folder, bad, what):
     path, _ = folder
     f = os.path.join(path, "joint1_static.accel.csv")
     _edit_line(f, 7, lambda line: ",".join(line.split(",")[:2] + [bad] + line.split(",")[3:]))
-    _raises(path, r"joint1_static\.accel\.csv", r"line 7, column 3 \('ay'\)", r"finite", what)
+    assert_refused(
+        path, r"joint1_static\.accel\.csv", r"line 7, column 3 \('ay'\)", r"finite", what
+    )
 
 
 def test_not_a_number_and_wrong_field_count(folder):
     path, _ = folder
     f = os.path.join(path, "joint2_dynamic.accel.csv")
     _edit_line(f, 12, lambda line: ",".join(line.split(",")[:3] + ["9.8x"]))
-    _raises(
+    assert_refused(
         path,
         r"joint2_dynamic\.accel\.csv",
         r"line 12, column 4 \('az'\)",
@@ -123,7 +122,7 @@ def test_not_a_number_and_wrong_field_count(folder):
         r"9\.8x",
     )
     _edit_line(f, 12, lambda line: line.rsplit(",", 1)[0])
-    _raises(
+    assert_refused(
         path,
         r"joint2_dynamic\.accel\.csv",
         r"line 12\b",
@@ -138,14 +137,16 @@ def test_non_increasing_time(folder):
     with open(f) as fh:
         prev = fh.read().split("\n")[20].split(",")[0]
     _edit_line(f, 22, lambda line: ",".join([prev] + line.split(",")[1:]))
-    _raises(path, r"joint1_static\.joints\.csv", r"line 22, column 1 \('t'\)", r"strictly increase")
+    assert_refused(
+        path, r"joint1_static\.joints\.csv", r"line 22, column 1 \('t'\)", r"strictly increase"
+    )
 
 
 def test_non_integer_counts(folder):
     path, _ = folder
     f = os.path.join(path, "joint2_static.joints.csv")
     _edit_line(f, 30, lambda line: ",".join(line.split(",")[:2] + ["1000.5"]))
-    _raises(
+    assert_refused(
         path,
         r"joint2_static\.joints\.csv",
         r"line 30, column 3 \('q2'\)",
@@ -170,7 +171,7 @@ def test_other_joint_moving(folder):
             + "\n"
         ),
     )
-    _raises(
+    assert_refused(
         path,
         r"joint1_dynamic\.joints\.csv",
         r"line 40, column 3 \('q2'\)",
@@ -197,7 +198,7 @@ def test_other_joint_ringing_is_tolerated_but_a_jump_is_not(folder):
     _edit(f, ring)
     read_campaign(path)
     _edit_line(f, 80, lambda line: ",".join(line.split(",")[:2] + ["1501"] + line.split(",")[3:]))
-    _raises(
+    assert_refused(
         path,
         r"joint1_dynamic\.joints\.csv",
         r"line 80, column 3 \('q2'\)",
@@ -219,7 +220,7 @@ def test_joint_under_test_never_moved(folder):
             + "\n"
         ),
     )
-    _raises(
+    assert_refused(
         path,
         r"joint2_dynamic\.joints\.csv",
         r"column 3 \('q2'\)",
@@ -231,7 +232,7 @@ def test_axis_invisible_to_gravity(tmp_path):
     # Joint 1 vertical: gravity turns about its own direction, s does not change.
     lines = [(F0 / G, np.array([0.1, 0.2, 0.0]))]
     write_synthetic(tmp_path, lines, seed=1)
-    _raises(
+    assert_refused(
         str(tmp_path),
         r"joint1_static\.accel\.csv",
         r"columns 'ax','ay','az'",
@@ -280,7 +281,9 @@ def test_bad_test_kind_in_yaml(folder):
     doc = yaml.safe_load(open(os.path.join(path, "campaign.yaml")))
     doc["tests"][1]["kind"] = "wobbly"
     yaml.safe_dump(doc, open(os.path.join(path, "campaign.yaml"), "w"), sort_keys=False)
-    _raises(path, r"campaign\.yaml", r"line \d+", r"tests\[1\]\.kind", r"'static' or 'dynamic'")
+    assert_refused(
+        path, r"campaign\.yaml", r"line \d+", r"tests\[1\]\.kind", r"'static' or 'dynamic'"
+    )
 
 
 def test_optional_temperature_column(tmp_path):
@@ -295,7 +298,7 @@ def test_optional_temperature_column(tmp_path):
     # An unknown column is refused, naming it.
     f = os.path.join(str(tmp_path), "joint1_dynamic.accel.csv")
     _edit_line(f, 1, lambda line: line.replace("az", "az_g"))
-    _raises(
+    assert_refused(
         str(tmp_path),
         r"joint1_dynamic\.accel\.csv",
         r"line 1, column 4",

@@ -46,9 +46,6 @@ def _scale_accel(path, factor, fmt=repr):
     _write_rows(path, header, rows)
 
 
-_raises = assert_refused
-
-
 def _warnings(folder):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -71,7 +68,7 @@ def _warnings(folder):
 )
 def test_readings_in_another_unit_are_refused_naming_it(folder, factor, unit):
     _scale_accel(os.path.join(folder, "joint1_dynamic.accel.csv"), factor)
-    _raises(
+    assert_refused(
         folder,
         r"joint1_dynamic\.accel\.csv: line \d+, columns 'ax','ay','az'",
         r"local_gravity_m_s2 is 9\.80665",
@@ -83,12 +80,12 @@ def test_raw_counts_and_gravity_removed_are_refused(folder):
     f = os.path.join(folder, "joint1_static.accel.csv")
     # A 16-bit A/D over +-50 m/s^2 (655.36 counts per m/s^2), as integers.
     _scale_accel(f, 65536 / 100.0, fmt=lambda x: str(int(round(x))))
-    _raises(folder, r"joint1_static\.accel\.csv", r"raw A/D counts")
+    assert_refused(folder, r"joint1_static\.accel\.csv", r"raw A/D counts")
     header, rows = _rows(f)
     for r in rows:
         r[1:4] = ["0.001", "-0.002", "0.0005"]
     _write_rows(f, header, rows)
-    _raises(folder, r"joint1_static\.accel\.csv", r"gravity removed")
+    assert_refused(folder, r"joint1_static\.accel\.csv", r"gravity removed")
 
 
 def test_gravity_check_passes_a_few_percent_of_scale_error(folder):
@@ -104,7 +101,7 @@ def test_absurd_values_are_refused_with_line_and_column(folder, value):
     rows[40][2] = value
     _write_rows(f, header, rows)
     what = "finite" if value == "1e999" else "absurd"
-    _raises(folder, r"joint1_static\.accel\.csv: line 42, column 3 \('ay'\)", what)
+    assert_refused(folder, r"joint1_static\.accel\.csv: line 42, column 3 \('ay'\)", what)
 
 
 def test_values_beyond_the_stated_range_are_refused(folder):
@@ -118,7 +115,7 @@ def test_values_beyond_the_stated_range_are_refused(folder):
     header, rows = _rows(f)
     rows[10][3] = "55.5"
     _write_rows(f, header, rows)
-    _raises(
+    assert_refused(
         folder,
         r"joint1_dynamic\.accel\.csv: line 12, column 4 \('az'\)",
         r"55\.5 is absurd: beyond sensor\.range_m_s2 = 50 m/s\^2",
@@ -130,12 +127,12 @@ def test_absurd_times_and_counts_are_refused(folder):
     header, rows = _rows(f)
     rows[-1][0] = "1e300"
     _write_rows(f, header, rows)
-    _raises(folder, rf"joint1_dynamic\.joints\.csv: line {len(rows) + 1}, column 1 \('t'\)")
+    assert_refused(folder, rf"joint1_dynamic\.joints\.csv: line {len(rows) + 1}, column 1 \('t'\)")
     header, rows = _rows(f)
     rows[-1][0] = repr(float(rows[-2][0]) + 0.001)
     rows[5][1] = str(10**15)
     _write_rows(f, header, rows)
-    _raises(
+    assert_refused(
         folder,
         r"joint1_dynamic\.joints\.csv: line 7, column 2 \('q1'\)",
         r"more than 1000 revolutions",
@@ -171,7 +168,7 @@ def test_a_gap_in_a_dynamic_motion_is_refused(folder):
     header, rows = _rows(f)
     keep = [r for r in rows if not 2.1 < float(r[0]) < 2.3]  # motion: 2.0 s to 2.5 s
     _write_rows(f, header, keep)
-    _raises(
+    assert_refused(
         folder,
         r"joint1_dynamic\.accel\.csv: line \d+: 0\.2\d* s without samples",
         r"during the motion of joint 1",
@@ -195,7 +192,7 @@ def test_undecodable_bytes_are_refused_naming_the_file(folder):
     at = data.index(b"\n", 500) + 3
     with open(f, "wb") as fh:
         fh.write(data[:at] + b"\xff\xfe" + data[at + 2 :])
-    _raises(folder, r"joint1_static\.accel\.csv: line \d+: byte \d+ \(0xff\) is not UTF-8")
+    assert_refused(folder, r"joint1_static\.accel\.csv: line \d+: byte \d+ \(0xff\) is not UTF-8")
 
 
 def test_unusual_but_valid_text_is_read_exactly(folder):
@@ -234,7 +231,7 @@ def test_a_blank_line_inside_the_data_is_refused(folder):
     with open(f, "w") as fh:
         fh.write(header + "\n" + "".join(",".join(r) + "\n" for r in rows[:20]) + "\n")
         fh.write("".join(",".join(r) + "\n" for r in rows[20:]))
-    _raises(folder, r"joint1_dynamic\.joints\.csv: line 22: empty line")
+    assert_refused(folder, r"joint1_dynamic\.joints\.csv: line 22: empty line")
 
 
 def test_parquet_files_read_like_their_csv(folder):
@@ -262,7 +259,7 @@ def test_parquet_files_read_like_their_csv(folder):
     ay[9] = np.nan
     table = table.set_column(table.column_names.index("ay"), "ay", pa.array(ay))
     pq.write_table(table, os.path.join(folder, "joint1_static.accel.parquet"))
-    _raises(folder, r"joint1_static\.accel\.parquet: row 10, column 3 \('ay'\)", r"finite")
+    assert_refused(folder, r"joint1_static\.accel\.parquet: row 10, column 3 \('ay'\)", r"finite")
 
 
 def test_the_documented_thresholds_are_the_readers():
