@@ -18,12 +18,14 @@ stamps about a + T k. Two regimes are told apart:
   index is the nearest one of a robust line through them;
 - *batched or heavily jittered stamps*: several samples arrive at nearly
   one stamp and a long step follows, or the jitter reaches a period; the
-  indices then follow each other, and a loss is a step of whole periods in
-  the running median of the stamps' lead on the line, which a batch's
-  catch-up does not make.
+  period is then the rate at which the stamps' phases gather, which
+  neither indices nor losses enter, the indices follow the lower envelope
+  of the stamps' lead (a stamp is never earlier than its sample), and the
+  most likely indices near those, for the stamps' delays as they are
+  distributed, settle where a loss fell.
 
-A stream whose stamps stray from every such line by more than
-MAX_FIXED_RATE_JITTER_PERIODS periods has no fixed rate (truly irregular
+A stream whose stamps' phases gather at no rate, or stray from every such
+line by more than MAX_FIXED_RATE_JITTER_PERIODS periods, has no fixed rate (truly irregular
 sampling): its stamps are kept as the instants and it is said so.
 
 The instants keep the stamps' time axis and their mean latency: a constant
@@ -39,7 +41,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.ndimage import median_filter
 
 #: Below this many stamps, a stream is taken as evenly sampled at the fit
 #: of its stamps, without looking for lost samples (assumption: too few
@@ -50,12 +51,6 @@ MIN_STAMPS = 16
 #: a period are indexed one by one (a jitter under half a period cannot move
 #: a stamp to its neighbour's index; assumption: a third, with a margin).
 PER_SAMPLE_JITTER_PERIODS = 1.0 / 3.0
-
-#: Samples on each side of the running median that tells a loss (a lasting
-#: step of the stamps' lead) from a batch's delay (assumption: 64 samples,
-#: many times the few-sample batches of a radio link, and short enough
-#: that two losses rarely share a window at 1 % loss).
-LOSS_WINDOW_SAMPLES = 64
 
 #: Longest delay of a stamp behind its sample's instant, in periods, for a
 #: stream to count as sampled at a fixed rate (assumption: a transport that
@@ -171,50 +166,27 @@ def _per_sample_indices(t, period):
     return np.concatenate([[0], np.cumsum(steps)])
 
 
-def _loss_steps(lead, steps, window):
-    """Lost samples (N,) int after each place of the stamps' lead ``lead``
-    (N,), periods. Where the median of the ``window`` leads after a place
-    exceeds the median of the ``window`` before it by more than half a
-    period, a run of places straddles M losses, M the whole number of
-    periods between the medians before and after the run; they are put
-    after the run's M longest ``steps`` (N - 1,) between stamps (a loss
-    lengthens its step by a period). A batch's delay, shorter than the
-    window, moves neither median."""
-    n = lead.size
-    h = window // 2
-    centred = median_filter(lead, size=2 * h + 1, mode="nearest")
-    step = np.zeros(n)
-    if n > 2 * h + 2:
-        step[h : n - h - 1] = centred[2 * h + 1 :] - centred[: n - 2 * h - 1]
-    out = np.zeros(n, dtype=np.int64)
-    marked = np.abs(step) > 0.5
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], marked.astype(np.int8), [0]])))
-    for start, stop in zip(edges[::2], edges[1::2]):
-        before = centred[max(start - h - 1, 0)]
-        after = centred[min(stop + h, n - 1)]
-        m = int(np.rint(after - before))
-        if m == 0:
-            continue
-        run = np.arange(start, min(stop, n - 1))
-        order = np.argsort(steps[run])
-        places = run[order[::-1][:m]] if m > 0 else run[order[:-m]]
-        np.add.at(out, places, 1 if m > 0 else -1)
-    return out
+#: Largest share of a stream's samples that may be lost, for the search
+#: of its rate (assumption: a log losing more than one sample in twenty is
+#: not one to calibrate from).
+MAX_LOSS = 0.05
 
+#: The rate search starts this share below the mean step's rate, for the
+#: rounding of a stream without losses (assumption).
+PHASE_MARGIN = 1e-3
 
-def _loss_window(lead, n):
-    """Samples per side of the medians that tell a loss: LOSS_WINDOW_SAMPLES,
-    or more where the stamps' lead (periods) scatters so much that a median
-    of that many would not tell a one-period step at five of its standard
-    deviations (a median of W samples of spread s scatters by 1.25 s /
-    sqrt(W)); at most a quarter of the stream."""
-    spread = 1.4826 * float(np.median(np.abs(np.diff(lead)))) / np.sqrt(2.0)
-    needed = int(np.ceil((5.0 * np.sqrt(2.0) * 1.25 * spread / 0.5) ** 2))
-    return int(min(max(LOSS_WINDOW_SAMPLES, needed), max(2, n // 4)))
+#: Stamps of the rate search's first, coarsest pass, and most rates tried
+#: in a pass (assumption: enough phases to stand out from a radio link's
+#: scattered ones, at a cost of a few tenths of a second).
+PHASE_FIRST_STAMPS = 8000
+PHASE_GRID_MAX = 2000
 
+#: Chance that a stream sampled at no fixed rate passes for one by its
+#: phases gathering (assumption: one in a million).
+IRREGULAR_FALSE_ALARM = 1e-6
 
-#: Most passes of the most likely indices, each with the line refitted
-#: through the last (assumption; they end when the indices stay).
+#: Most passes of the most likely indices (assumption; they end when the
+#: indices stay).
 MOST_LIKELY_PASSES = 8
 
 #: Bin of the leads' histogram, periods (assumption: fine against a
@@ -248,9 +220,10 @@ def _lead_cost(lead, at):
 
 def _most_likely_indices(t, rough, start, period, loss_rate):
     """The most likely indices near ``rough`` (N,): each stamp's lead on
-    a + T k (periods) Laplace-distributed about its median, each lost
-    sample of prior probability ``loss_rate``; by dynamic programming over
-    the indices within BAND of the rough ones (Viterbi)."""
+    a + T k (periods) distributed as the leads on the rough indices are
+    (:func:`_lead_cost`), each lost sample of prior probability
+    ``loss_rate``; by dynamic programming over the indices within BAND of
+    the rough ones (Viterbi)."""
     lead = (t - start) / period - rough
     rate = min(max(loss_rate, 1e-5), 0.5)
     penalty = np.log((1.0 - rate) / rate)
@@ -293,33 +266,84 @@ def _most_likely_indices(t, rough, start, period, loss_rate):
     return rough + offsets[path]
 
 
-def _batched_indices(t, period):
-    """Indices of batched or heavily jittered stamps, consecutive but for
-    the losses: a loss is a lasting step of whole periods in the stamps'
-    lead on a line of slope ``period`` (s), found by :func:`_loss_steps`
-    (three passes), then the most likely indices near them
-    (:func:`_most_likely_indices`), the line refitted after each pass.
-    Returns the indices and the line's intercept, slope and residuals."""
+def _phase_frequency(t):
+    """The sample rate (Hz) whose phases the stamps ``t`` (s) share most:
+    the peak of |sum_j exp(2 pi i f t_j)| over f, which neither the
+    indices nor the losses enter. A delay that scatters by less than a
+    period leaves the phases of f t_j gathered about its mean; at the
+    wrong rate they turn around the circle. The losses only lengthen the
+    mean step, so f lies between the rate of the mean step and MAX_LOSS
+    above it (one peak there: the next, 2 f, is beyond). Searched coarse
+    to fine: on the first PHASE_FIRST_STAMPS stamps over that whole
+    interval, then on four times as many about the best, to the whole
+    stream, the last peak placed by a parabola through its grid's three
+    best values. Returns the rate and the peak's share of N (1 for
+    phases all alike, about N^-1/2 for none)."""
+    t = t - t[0]
     n = t.size
-    index = np.arange(n, dtype=np.int64)
-    start = float(t[0])
-    steps = np.diff(t)
-    for _ in range(3):
-        lead = (t - start) / period - index
-        lost = np.cumsum(_loss_steps(lead, steps, _loss_window(lead, n)))
-        # A sample's index exceeds its predecessor's.
-        index = index + np.concatenate([[0], lost[:-1]])
-        index = np.concatenate([[0], np.cumsum(np.maximum(1, np.diff(index)))])
-        start, period, resid = _fit(t, index, period)
+    mean_rate = (n - 1) / t[-1]
+    low, high = mean_rate * (1.0 - PHASE_MARGIN), mean_rate * (1.0 + MAX_LOSS)
+    m = min(n, PHASE_FIRST_STAMPS)
+    while True:
+        span = t[m - 1]
+        points = int(min(PHASE_GRID_MAX, max(16, np.ceil((high - low) * 8.0 * span))))
+        f = np.linspace(low, high, points)
+        power = np.abs(np.exp(2j * np.pi * np.outer(f, t[:m])).sum(axis=1))
+        best = int(np.argmax(power))
+        if m == n:
+            if 0 < best < points - 1:
+                y0, y1, y2 = power[best - 1 : best + 2]
+                shift = 0.5 * (y0 - y2) / (y0 - 2.0 * y1 + y2)
+                return f[best] + shift * (f[1] - f[0]), float(y1 / n)
+            return f[best], float(power[best] / n)
+        low, high = f[best] - 2.0 / span, f[best] + 2.0 / span
+        m = min(n, 4 * m)
+
+
+def _envelope_indices(t, period):
+    """Rough indices of stamps ``t`` (s) at a known ``period`` (s), from
+    the lower envelope of their lead: a stamp is never earlier than its
+    sample, so its lead r_j = (t_j - t_0) / T - j on the lossless count is
+    at least L_j + c, L_j the samples lost before it and c the smallest
+    delay; r's minimum over the stamps from j on is L_j + c as soon as one
+    of them arrives with about the smallest delay before the next loss.
+    Where none does (a loss inside a batch), the most likely indices
+    (:func:`_most_likely_indices`) put it right."""
+    n = t.size
+    lead = (t - t[0]) / period - np.arange(n)
+    envelope = np.minimum.accumulate(lead[::-1])[::-1]
+    return np.arange(n, dtype=np.int64) + np.rint(envelope - envelope[0]).astype(np.int64)
+
+
+def _batched_indices(t):
+    """Indices of batched or heavily jittered stamps ``t`` (s): the period
+    from the stamps' phases (:func:`_phase_frequency`), rough indices from
+    the lower envelope of their lead (:func:`_envelope_indices`), then the
+    most likely indices near them at that period
+    (:func:`_most_likely_indices`), until they stay. Returns the indices
+    and the line's intercept, slope and residuals, refitted through them,
+    and whether the phases gather at all (:func:`_phases_gather`)."""
+    n = t.size
+    frequency, share = _phase_frequency(t)
+    period = 1.0 / frequency
+    index = _envelope_indices(t, period)
     for _ in range(MOST_LIKELY_PASSES):
         loss_rate = (index[-1] - index[0] + 1 - n) / max(index[-1] - index[0], 1)
-        found = _most_likely_indices(t, index, start, period, loss_rate)
+        found = _most_likely_indices(t, index, float(t[0]), period, loss_rate)
         found = found - found[0]
-        start, period, resid = _fit(t, found, period)
         if np.array_equal(found, index):
             break
         index = found
-    return index, start, period, resid
+    start, period, resid = _fit(t, index, period)
+    return index, start, period, resid, _phases_gather(share, n)
+
+
+def _phases_gather(share, n):
+    """Whether a peak of ``share`` (of N phases' sum) stands out of what N
+    phases spread at random give: |sum|^2 / N is then exponential of mean
+    1, so the largest of PHASE_GRID_MAX rates exceeds sqrt(ln(G / p) / N)
+    with probability p = IRREGULAR_FALSE_ALARM."""
+    return share > np.sqrt(np.log(PHASE_GRID_MAX / IRREGULAR_FALSE_ALARM) / n)
 
 
 def _fit(t, index, period):
@@ -345,11 +369,9 @@ def recover_clock(stamps) -> StreamClock:
     start, period, resid = _fit(t, index, median_step)
     if np.max(np.abs(resid)) < PER_SAMPLE_JITTER_PERIODS * period:
         return _clock(True, period, start, index, False, resid)
-    # The mean step over the whole stream counts the losses as periods: a
-    # slope within the loss rate of the period, which the losses found refine.
-    index, start, period, resid = _batched_indices(t, (t[-1] - t[0]) / (n - 1))
+    index, start, period, resid, gathered = _batched_indices(t)
     centred = resid - np.median(resid)
-    if np.max(np.abs(centred)) <= MAX_FIXED_RATE_JITTER_PERIODS * period:
+    if gathered and np.max(np.abs(centred)) <= MAX_FIXED_RATE_JITTER_PERIODS * period:
         return _clock(True, period, start, index, True, resid)
     off = steps - median_step
     return StreamClock(

@@ -64,6 +64,52 @@ def test_a_late_jittered_triad_with_losses_is_put_on_its_clock():
     assert clock.period_s == pytest.approx(period, rel=5e-6)
 
 
+def test_a_triad_late_by_a_period_s_scatter_is_put_on_its_clock():
+    # As above with a delay that scatters by half the period (RMS; the
+    # half-normal's scale 1.66 ms, delays up to about 3 periods): the
+    # period from the stamps' phases, the losses counted; a loss inside
+    # a run of long delays may land a few samples off, which moves those
+    # samples by one period.
+    rng = np.random.default_rng(1)
+    period = 2e-3 * (1 + 1e-4)
+    index = _lose(rng, 30_000, 0.005)
+    true = period * index
+    scale = 1e-3 / np.sqrt(1 - 2 / np.pi)
+    stamps = np.maximum.accumulate(true + 5e-3 + np.abs(rng.normal(0.0, scale, index.size)))
+    stamps = stamps + 1e-9 * np.arange(index.size)
+    clock = recover_clock(stamps)
+    assert clock.fixed_rate and clock.batched
+    assert clock.lost == index[-1] - index[0] + 1 - index.size
+    assert clock.period_s == pytest.approx(period, rel=5e-6)
+    err = clock.instants(stamps) - true
+    err = err - np.median(err)
+    # Where the delays bunch arrivals 1 ns apart, which of them followed a
+    # loss is not in the stamps (assumption: under half a percent of them).
+    assert np.mean(np.abs(err) < 0.1e-3) > 0.995
+    assert np.max(np.abs(err)) < 1.5 * period
+
+
+def test_a_radio_link_s_batches_are_put_on_their_clock():
+    # A 100 Hz triad over a radio link: packets at random gaps of 5.6 to
+    # 39 ms (an 11.2 ms median step, as a Bluetooth LE IMU's log shows),
+    # each carrying the samples taken since the last, 0.6 ms apart; 0.2 %
+    # of the samples lost.
+    rng = np.random.default_rng(3)
+    index = _lose(rng, 20_000, 0.002)
+    true = 0.01 * index
+    packets = np.cumsum(rng.uniform(0.25 * 0.0225, 1.75 * 0.0225, index.size))
+    which = np.searchsorted(packets, true)
+    place = np.arange(index.size) - np.searchsorted(which, which)
+    stamps = packets[which] + 0.6e-3 * place
+    clock = recover_clock(stamps)
+    assert clock.fixed_rate and clock.batched
+    assert clock.lost == index[-1] - index[0] + 1 - index.size
+    assert clock.period_s == pytest.approx(0.01, rel=5e-6)
+    err = clock.instants(stamps) - true
+    err = err - np.median(err)
+    assert np.mean(np.abs(err) < 0.1e-3) > 0.99
+
+
 def test_irregular_sampling_is_said_and_its_stamps_kept():
     rng = np.random.default_rng(2)
     stamps = np.cumsum(rng.uniform(0.5e-3, 1.5e-3, 20_000))
