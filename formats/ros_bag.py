@@ -1,4 +1,5 @@
-"""ROS bags of a planned campaign -> a campaign folder (``triadcal import-ros``).
+"""ROS bags of a planned campaign -> a campaign folder (``triadcal import-ros``),
+and a campaign's tests -> ROS 2 bags (:func:`write_bag`, :func:`export_ros`).
 
 One bag per test of a plan (``formats/plan.py``): ``BAGS/<test name>`` is a
 ROS 2 bag folder (sqlite3 or MCAP storage) or a ROS 1 bag file
@@ -17,6 +18,10 @@ sample of the test, either topic; a topic whose header stamps are all zero
 The result is written by :func:`triadcal.formats.campaign.write_campaign` (the folder
 built under a temporary name, then renamed), with full-precision times.
 Every problem raises :class:`RosImportError` naming the bag.
+
+The writer makes the bags a rig's logger would: one per test, the Imu on
+``/triad/imu`` and the JointState on ``/joint_states``, each message
+stamped (header and record time alike) with its sample's time.
 """
 
 from __future__ import annotations
@@ -220,6 +225,97 @@ def read_bag(path, joint_names, *, imu_topic=None, joints_topic=None) -> BagTabl
         _stamps(pos_h, pos_r, path, js_name), positions, path, js_name
     )
     return BagTables(accel_ns, accel, joints_ns, positions, imu_name, js_name)
+
+
+#: Topics the writer uses.
+IMU_TOPIC = "/triad/imu"
+JOINTS_TOPIC = "/joint_states"
+
+
+def write_bag(path, tables: BagTables, joint_names, *, storage="sqlite3", unstamped=()):
+    """Write one test as a ROS 2 bag folder.
+
+    Parameters
+    ----------
+    path : str
+        Bag folder to create (it must not exist).
+    tables : BagTables
+        The samples: stamps (int64 ns), accel (N, 3) m/s^2 along S,
+        positions (M, n) rad in the order of ``joint_names``; its topics.
+    joint_names : sequence of str
+        The JointState names, one per column of ``tables.positions``.
+    storage : str
+        ``"sqlite3"`` or ``"mcap"``.
+    unstamped : sequence of str
+        Topics whose header stamps are left at zero (a publisher that does
+        not set them); their record times still carry the stamps.
+    """
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    store = _typestore()
+    types = store.types
+    header, time_type = types["std_msgs/msg/Header"], types["builtin_interfaces/msg/Time"]
+    vec, quat = types["geometry_msgs/msg/Vector3"], types["geometry_msgs/msg/Quaternion"]
+    imu, joint_state = types["sensor_msgs/msg/Imu"], types["sensor_msgs/msg/JointState"]
+    names = list(joint_names)
+
+    def stamp(ns, topic):
+        ns = 0 if topic in unstamped else int(ns)
+        return header(
+            stamp=time_type(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000), frame_id="triad"
+        )
+
+    zeros9, none = np.zeros(9), np.zeros(0)
+    messages = []
+    for ns, a in zip(tables.accel_ns, tables.accel):
+        msg = imu(
+            header=stamp(ns, tables.imu_topic),
+            orientation=quat(x=0.0, y=0.0, z=0.0, w=1.0),
+            orientation_covariance=zeros9,
+            angular_velocity=vec(x=0.0, y=0.0, z=0.0),
+            angular_velocity_covariance=zeros9,
+            linear_acceleration=vec(x=float(a[0]), y=float(a[1]), z=float(a[2])),
+            linear_acceleration_covariance=zeros9,
+        )
+        messages.append((int(ns), 0, tables.imu_topic, imu.__msgtype__, msg))
+    for ns, q in zip(tables.joints_ns, tables.positions):
+        msg = joint_state(
+            header=stamp(ns, tables.joints_topic),
+            name=names,
+            position=np.asarray(q, dtype=float),
+            velocity=none,
+            effort=none,
+        )
+        messages.append((int(ns), 1, tables.joints_topic, joint_state.__msgtype__, msg))
+    messages.sort(key=lambda m: (m[0], m[1]))
+    plugin = {"sqlite3": StoragePlugin.SQLITE3, "mcap": StoragePlugin.MCAP}[storage]
+    with Writer(Path(path), version=9, storage_plugin=plugin) as writer:
+        conns = {}
+        for ns, _, topic, msgtype, msg in messages:
+            if topic not in conns:
+                conns[topic] = writer.add_connection(topic, msgtype, typestore=store)
+            writer.write(conns[topic], ns, store.serialize_cdr(msg, msgtype))
+
+
+def export_ros(campaign, bags_dir, *, joint_names=None, epoch_ns=0, storage="sqlite3"):
+    """Write each test of ``campaign`` (``triadcal.formats.campaign_data.Campaign``)
+    as a ROS 2 bag ``bags_dir/<test name>`` (:func:`write_bag`), its
+    stamps ``epoch_ns`` + the record's times (s) in ns, its positions
+    2 pi counts / counts_per_revolution (rad). ``joint_names`` default to
+    ``joint1`` .. ``jointn``."""
+    cpr = campaign.robot.counts_per_revolution.astype(float)
+    names = list(joint_names or default_joint_names(campaign.robot.joints))
+    os.makedirs(bags_dir, exist_ok=True)
+    for record in campaign.tests:
+        tables = BagTables(
+            accel_ns=epoch_ns + np.rint(np.asarray(record.t_accel) * 1e9).astype(np.int64),
+            accel=record.accel,
+            joints_ns=epoch_ns + np.rint(np.asarray(record.t_joints) * 1e9).astype(np.int64),
+            positions=2.0 * np.pi * record.counts / cpr,
+            imu_topic=IMU_TOPIC,
+            joints_topic=JOINTS_TOPIC,
+        )
+        write_bag(os.path.join(bags_dir, record.name), tables, names, storage=storage)
 
 
 def import_ros(

@@ -94,6 +94,11 @@ class StreamClock:
         RMS and largest absolute residual of the stamps about a + T k, s
         (about their robust line; of the steps about their median when the
         stream has no fixed rate).
+    uncertain : int
+        Stamps whose index a loss placed a few samples away would explain
+        nearly as well (batched stamps only: odds of at least
+        UNCERTAIN_ODDS to one against the index taken): their instant may
+        be a period off.
     """
 
     fixed_rate: bool
@@ -103,6 +108,20 @@ class StreamClock:
     batched: bool
     jitter_rms_s: float
     jitter_max_s: float
+    uncertain: int = 0
+
+    @property
+    def timing_error_s(self) -> float:
+        """RMS error of the instants, s: a period on the uncertain stamps'
+        share; the robust line's own error (the jitter over the root of the
+        stamps) otherwise. An irregular stream's stamps are taken as its
+        instants: 0."""
+        n = max(int(self.index.size), 1)
+        if not self.fixed_rate or self.stamps_kept:
+            return 0.0
+        return float(
+            np.hypot(self.period_s * np.sqrt(self.uncertain / n), self.jitter_rms_s / np.sqrt(n))
+        )
 
     @property
     def lost(self) -> int:
@@ -135,7 +154,11 @@ class StreamClock:
                 f"no fixed rate (irregular sampling; median step {1e3 * self.period_s:.3g} ms, "
                 f"steps off it by {1e6 * self.jitter_rms_s:.0f} us RMS)"
             )
-        how = ", batched" if self.batched else ""
+        how = (
+            f", batched ({self.uncertain} stamps may be a period off)"
+            if self.uncertain
+            else (", batched" if self.batched else "")
+        )
         return (
             f"{self.rate_hz:.6g} Hz{how}; stamps' jitter {1e6 * self.jitter_rms_s:.0f} us RMS, "
             f"{1e6 * self.jitter_max_s:.0f} us max; {self.lost} lost"
@@ -184,6 +207,13 @@ PHASE_GRID_MAX = 2000
 #: Chance that a stream sampled at no fixed rate passes for one by its
 #: phases gathering (assumption: one in a million).
 IRREGULAR_FALSE_ALARM = 1e-6
+
+#: Odds against the indices taken at which another placement of a loss
+#: makes a stamp's index uncertain, and how far such a placement is looked
+#: for, stamps (assumption: 20 to 1, and 16 stamps, many times a bunch of
+#: arrivals at the jitter the clock takes).
+UNCERTAIN_ODDS = 20.0
+UNCERTAIN_REACH = 16
 
 #: Most passes of the most likely indices (assumption; they end when the
 #: indices stay).
@@ -334,8 +364,37 @@ def _batched_indices(t):
         if np.array_equal(found, index):
             break
         index = found
+    uncertain = _uncertain_stamps(t, index, float(t[0]), period)
     start, period, resid = _fit(t, index, period)
-    return index, start, period, resid, _phases_gather(share, n)
+    return index, start, period, resid, _phases_gather(share, n), uncertain
+
+
+def _uncertain_stamps(t, index, start, period):
+    """How many stamps a loss placed up to UNCERTAIN_REACH stamps away
+    would explain with odds of at least 1 to UNCERTAIN_ODDS against the
+    indices taken: moving a loss earlier by m stamps raises their indices
+    by one (their leads fall by a period), later lowers them; each
+    placement's cost is the leads' -log density (:func:`_lead_cost`)."""
+    lead = (t - start) / period - index
+    here = _lead_cost(lead, lead)
+    raised = _lead_cost(lead, lead - 1.0) - here
+    lowered = _lead_cost(lead, lead + 1.0) - here
+    margin = np.log(UNCERTAIN_ODDS)
+    doubtful = np.zeros(t.size, dtype=bool)
+    for j in np.flatnonzero(np.diff(index) > 1) + 1:
+        # Earlier: stamps i..j-1 raised, i = j-1 .. j-reach.
+        lo = max(j - UNCERTAIN_REACH, 1)
+        cost = np.cumsum(raised[lo:j][::-1])
+        near = np.flatnonzero(cost < margin)
+        if near.size:
+            doubtful[j - 1 - near.max() : j] = True
+        # Later: stamps j..i lowered, i = j .. j+reach-1.
+        hi = min(j + UNCERTAIN_REACH, t.size)
+        cost = np.cumsum(lowered[j:hi])
+        near = np.flatnonzero(cost < margin)
+        if near.size:
+            doubtful[j : j + near.max() + 1] = True
+    return int(doubtful.sum())
 
 
 def _phases_gather(share, n):
@@ -369,10 +428,10 @@ def recover_clock(stamps) -> StreamClock:
     start, period, resid = _fit(t, index, median_step)
     if np.max(np.abs(resid)) < PER_SAMPLE_JITTER_PERIODS * period:
         return _clock(True, period, start, index, False, resid)
-    index, start, period, resid, gathered = _batched_indices(t)
+    index, start, period, resid, gathered, uncertain = _batched_indices(t)
     centred = resid - np.median(resid)
     if gathered and np.max(np.abs(centred)) <= MAX_FIXED_RATE_JITTER_PERIODS * period:
-        return _clock(True, period, start, index, True, resid)
+        return _clock(True, period, start, index, True, resid, uncertain)
     off = steps - median_step
     return StreamClock(
         fixed_rate=False,
@@ -385,7 +444,7 @@ def recover_clock(stamps) -> StreamClock:
     )
 
 
-def _clock(fixed_rate, period, start, index, batched, resid):
+def _clock(fixed_rate, period, start, index, batched, resid, uncertain=0):
     return StreamClock(
         fixed_rate=fixed_rate,
         period_s=float(period),
@@ -394,4 +453,5 @@ def _clock(fixed_rate, period, start, index, batched, resid):
         batched=batched,
         jitter_rms_s=float(np.sqrt(np.mean(resid * resid))),
         jitter_max_s=float(np.max(np.abs(resid))),
+        uncertain=int(uncertain),
     )

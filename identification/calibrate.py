@@ -160,6 +160,35 @@ def held_joint_checks(folder, method) -> dict:
     }
 
 
+def user_note(caught) -> str:
+    """A warning caught while reading or identifying (a
+    ``warnings.WarningMessage``) as the user reads it: a CampaignWarning as
+    it is; any other (a numpy RuntimeWarning: a division by zero, an
+    invalid value) named as numerical trouble, with the module and line of
+    the identification where it arose, since the estimates it fed may be
+    unreliable."""
+    if issubclass(caught.category, CampaignWarning):
+        return str(caught.message)
+    path = os.path.normpath(caught.filename).split(os.sep)
+    where = "/".join(path[-2:])
+    return (
+        f"numerical trouble in {where}, line {caught.lineno} ({caught.category.__name__}: "
+        f"{caught.message}): the estimates it fed may be unreliable; check the data of the "
+        f"tests and joints named in the other warnings, or report it"
+    )
+
+
+def user_notes(caught) -> list[str]:
+    """The warnings ``caught`` as :func:`user_note` words them, each
+    numerical one once."""
+    notes = []
+    for w in caught:
+        note = user_note(w)
+        if issubclass(w.category, CampaignWarning) or note not in notes:
+            notes.append(note)
+    return notes
+
+
 def _identified(campaign, method, fit_options=None):
     """Every tested joint's estimate and what the identification warned of
     (its CampaignWarnings, the whole-campaign fit's warnings); ``fit_options``
@@ -168,9 +197,9 @@ def _identified(campaign, method, fit_options=None):
         raise ValueError(f"fit options apply to the campaign method, not to {method!r}")
     options = IdentifyOptions() if fit_options is None else IdentifyOptions(campaign=fit_options)
     with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", CampaignWarning)
+        warnings.simplefilter("always")
         estimates = identify_campaign(campaign, method, options)
-    notes = [str(w.message) for w in caught]
+    notes = user_notes(caught)
     if estimates and estimates[0].campaign_fit is not None:
         notes += estimates[0].campaign_fit.warnings
     return estimates, notes
@@ -231,7 +260,7 @@ def calibrate(
     """
     t0 = time.perf_counter()
     with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", CampaignWarning)
+        warnings.simplefilter("always")
         campaign = read_campaign(campaign_folder, **held_joint_checks(campaign_folder, method))
     t_read = time.perf_counter() - t0
     if isinstance(nominal, (str, os.PathLike)):
@@ -244,7 +273,7 @@ def calibrate(
             f"the campaign {campaign.robot.joints}"
         )
     t1 = time.perf_counter()
-    notes = [str(w.message) for w in caught]
+    notes = user_notes(caught)
     if correct_triad:
         # Identify, report and plot the corrected readings alike.
         campaign = corrected_campaign(campaign, triad_correction_from_campaign(campaign))

@@ -16,6 +16,12 @@ fail later (e.g. an ill-conditioned centre of rotation); this module does
 not fit, and its accuracy column (the per-joint white-noise floor) does not
 depend on the fit's options.
 
+Timing: each file's sample clock as the reader recovered it, the offset of
+the triad's stamps on the encoders' from the motion both see, and, per
+stream, its instants' error as noise of its own stream; where that limits
+the result, a warning names the test and the stream and the joint's
+accuracy is widened by it.
+
 Units: s, Hz, deg, deg/s, counts, m/s^2 (noise in mm/s^2 when printed).
 """
 
@@ -37,6 +43,7 @@ from triadcal.identification.campaign.options import CampaignFitOptions
 from triadcal.identification.motion.joint_motion import smooth_joint_angle
 from triadcal.identification.motion.signal import white_noise_std
 from triadcal.identification.static.still_windows import still_windows_of_test
+from triadcal.identification.static.stream_offset import triad_offset
 from triadcal.plan_accuracy import logged_joint_accuracy
 
 #: The accuracy each joint can reach: a callable ``(campaign, joint,
@@ -77,6 +84,16 @@ class TestSummary:
         Their total duration, s.
     clipped_axes : list of str
         Triad columns with samples that look clipped.
+    triad_offset_s : float or None
+        How much later the triad's stamps are than the encoders', s, from
+        the motion both see in a static test (None for a dynamic test)
+        (``triadcal.identification.static.stream_offset.triad_offset``).
+    timing_ratio : dict of str -> float
+        Per stream ("accel", "joints") of a dynamic test: the RMS error of its recovered
+        instants (``StreamClock.timing_error_s``) times the test's RMS rate
+        of change, over the stream's own noise (the triad's white noise;
+        an encoder count's rounding, resolution / sqrt(12)): above
+        TIMING_LIMIT_RATIO, timing limits the result.
     noise_m_s2 : ndarray, shape (3,)
         Noise standard deviation per axis, m/s^2, as the estimators estimate
         it: in a static test the median over the still windows of each
@@ -107,6 +124,8 @@ class TestSummary:
     clipped_axes: list
     noise_m_s2: np.ndarray
     problems: list = field(default_factory=list)
+    triad_offset_s: float | None = None
+    timing_ratio: dict = field(default_factory=dict)
 
 
 @dataclass
@@ -140,6 +159,52 @@ class CampaignCheck:
     def ok(self) -> bool:
         """True when identify would not refuse the campaign before fitting."""
         return not self.problems
+
+
+#: Timing error, as noise of its own stream, above which check warns that
+#: timing limits the result and widens the predicted accuracy by
+#: sqrt(1 + ratio^2) (assumption: a half, where it adds a tenth to the
+#: stream's noise).
+TIMING_LIMIT_RATIO = 0.5
+
+#: Half-span of the differences that give a stream's rate of change, s
+#: (assumption: 10 ms, long against a 500 Hz triad's noise, short against
+#: the motion).
+RATE_HALF_SPAN_S = 0.01
+
+
+def _rms_rate(t, x):
+    """RMS over the stream of |x(t + h) - x(t - h)| / 2h, x (N, k) at ``t``."""
+    h = RATE_HALF_SPAN_S
+    at = t[(t - h > t[0]) & (t + h < t[-1])]
+    if at.size == 0:
+        return 0.0
+    total = 0.0
+    for k in range(x.shape[1]):
+        d = (np.interp(at + h, t, x[:, k]) - np.interp(at - h, t, x[:, k])) / (2.0 * h)
+        total += float(np.mean(d * d))
+    return float(np.sqrt(total))
+
+
+def timing_ratios(campaign, record, noise_m_s2) -> dict:
+    """Per stream of ``record`` ("accel", "joints"), its timing error as
+    noise of its own stream (:attr:`TestSummary.timing_ratio`); none for a
+    static test, whose still windows' means the instants do not enter."""
+    out = {}
+    if record.kind != "dynamic":
+        return out
+    clocks = {"accel": record.accel_clock, "joints": record.joints_clock}
+    if clocks["accel"] is not None:
+        rate = _rms_rate(record.t_accel, record.accel)
+        noise = max(float(np.sqrt(np.mean(np.square(noise_m_s2)))), 1e-9)
+        out["accel"] = clocks["accel"].timing_error_s * rate / noise
+    if clocks["joints"] is not None:
+        angles = 2.0 * np.pi * record.counts / campaign.robot.counts_per_revolution
+        rounding = 2.0 * np.pi / float(np.min(campaign.robot.counts_per_revolution)) / np.sqrt(12)
+        out["joints"] = (
+            clocks["joints"].timing_error_s * _rms_rate(record.t_joints, angles) / rounding
+        )
+    return out
 
 
 def _rate(t):
@@ -198,6 +263,8 @@ def summarize_test(campaign, record) -> TestSummary:
         ],
         noise_m_s2=noise,
         problems=problems,
+        triad_offset_s=triad_offset(record) if record.kind == "static" else None,
+        timing_ratio=timing_ratios(campaign, record, noise),
     )
 
 
@@ -296,10 +363,40 @@ def check_campaign(folder, *, nominal=None, method="campaign", fit_options=None)
         for summary, rec in zip(tests, campaign.tests):
             if rec.kind == "dynamic" and rec.joint in tested and not summary.problems:
                 problems.extend(fit_preparation_problems(campaign, rec, options))
+    notes.extend(timing_warnings(tests))
     accuracy = None
     if ACCURACY_MODEL is not None and nominal is not None and not problems:
-        accuracy = {j: ACCURACY_MODEL(campaign, j, nominal) for j in campaign.joints_tested()}
+        accuracy = {}
+        for j in campaign.joints_tested():
+            axis, point = ACCURACY_MODEL(campaign, j, nominal)
+            widen = timing_widening(tests, j)
+            accuracy[j] = (axis * widen, point * widen)
     return CampaignCheck(campaign, tests, notes, problems, accuracy, options)
+
+
+def timing_warnings(tests) -> list[str]:
+    """One warning per stream whose timing limits the result
+    (:attr:`TestSummary.timing_ratio` above TIMING_LIMIT_RATIO), naming the
+    test and the stream."""
+    out = []
+    for s in tests:
+        for stream, ratio in s.timing_ratio.items():
+            if ratio > TIMING_LIMIT_RATIO:
+                noise = "the triad's noise" if stream == "accel" else "an encoder count's rounding"
+                out.append(
+                    f"{s.name}.{stream}.csv: timing limits the result: the error of its "
+                    f"instants as recovered from the stamps, at this test's motion, is "
+                    f"{ratio:.2g} times {noise} (its stamps line above)"
+                )
+    return out
+
+
+def timing_widening(tests, joint) -> float:
+    """Factor on a joint's predicted accuracy for its tests' timing:
+    sqrt(1 + r^2), r the largest timing ratio of its tests' streams."""
+    ratios = [r for s in tests if s.joint == joint for r in s.timing_ratio.values()]
+    worst = max(ratios, default=0.0)
+    return float(np.sqrt(1.0 + worst * worst))
 
 
 def _timing_rows(campaign) -> list[str]:
@@ -314,6 +411,20 @@ def _timing_rows(campaign) -> list[str]:
     if not rows:
         rows = ["stamps: every file on a fixed-rate clock as written (no jitter, no lost samples)"]
     return [""] + rows
+
+
+def _offset_row(tests) -> list[str]:
+    """The triad's stamps' offset on the encoders', over the tests."""
+    offsets = np.array([s.triad_offset_s for s in tests if s.triad_offset_s is not None])
+    if offsets.size == 0:
+        return []
+    offsets = offsets * 1e3
+    return [
+        f"triad stamps later than the encoders' by {np.median(offsets):.3g} ms (median over "
+        f"the static tests, {offsets.min():.3g} to {offsets.max():.3g} ms; from the motion "
+        f"both see, to about two triad samples, before any fit: identify estimates it as "
+        f"the triad's lag, with its std)"
+    ]
 
 
 def format_check(check: CampaignCheck) -> str:
@@ -338,6 +449,7 @@ def format_check(check: CampaignCheck) -> str:
             f"{1e3 * float(np.mean(s.noise_m_s2)):>13.3f}"
         )
     rows += _timing_rows(check.campaign)
+    rows += _offset_row(check.tests)
     rows.append("")
     rows.append("joint  accuracy axis [mrad]  accuracy point [mm]")
     for j in check.campaign.joints_tested():
@@ -349,7 +461,10 @@ def format_check(check: CampaignCheck) -> str:
     if check.accuracy is None:
         rows.append("(no accuracy without a nominal model and a campaign identify accepts)")
     else:
-        rows.append("(white noise only: triadcal/plan_accuracy.py)")
+        rows.append(
+            "(white noise, widened where timing limits it: triadcal/plan_accuracy.py, "
+            "triadcal/campaign_check.py)"
+        )
     if check.fit_options is not None:
         changed = changed_options(check.fit_options)
         shown = ", ".join(f"{k}={v}" for k, v in changed.items()) or "the defaults"

@@ -222,7 +222,7 @@ def prepare_static(campaign, rec, ref, cpr, windows=None):
         return None
     dq, temp, off, samples = [], [], [], []
     for w in wins:
-        js, je = np.searchsorted(rec.t_joints, [w.t_start, w.t_end])
+        js, je = np.searchsorted(rec.t_joints, w.joints_span())
         counts = rec.counts[js : max(je, js + 1)]
         c = counts.mean(axis=0)
         dq.append(2 * np.pi * (c - ref) / cpr)
@@ -274,21 +274,21 @@ def prepare_dynamic(rec, ref, cpr, options):
         return None
     motions = _joint_motions(rec, ang, options, 2 * np.pi / cpr)
     m = motions[rec.joint - 1]
-    ta = rec.t_accel
+    ta, accel = _on_full_grid(rec.t_accel, rec.accel)
     fs = 1.0 / float(np.median(np.diff(ta)))
     step = max(1, int(round(fs / options.model_rate_hz)))
     rate = fs / step
     # Anti-alias the raw samples (cut-off at 40 % of the model rate), then
     # take every step-th: the model is evaluated at those instants.
     anti = butter(LOWPASS_ORDER, 0.4 * rate, fs=fs, output="sos")
-    y = sosfiltfilt(anti, rec.accel, axis=0)[::step] if step > 1 else rec.accel.copy()
+    y = sosfiltfilt(anti, accel, axis=0)[::step] if step > 1 else accel.copy()
     t = ta[::step]
     inside = (t > m.t[0]) & (t < m.t[-1])
     t, y = t[inside], y[inside]
     if rec.temperature is None:
         temp = np.full(t.size, np.nan)
     else:
-        temp = np.interp(t, ta, rec.temperature)
+        temp = np.interp(t, rec.t_accel, rec.temperature)
     sos = butter(LOWPASS_ORDER, options.lowpass_hz, fs=rate, output="sos")
     # Instants where the encoder smoothing misses the motion of any joint
     # (a held joint's ringing as much as the tested joint's start; and the
@@ -320,6 +320,39 @@ def prepare_dynamic(rec, ref, cpr, options):
         test=rec.name,
         joint=rec.joint,
     )
+
+
+def _on_full_grid(t, accel):
+    """The triad's samples on an even grid, which the filters take them to
+    be on. Where samples were lost (a step of several periods between
+    instants on one fixed-rate clock, as the reader recovers them), the
+    missing instants are filled in and their readings interpolated linearly
+    from their neighbours'; a sample lost at 500 Hz from a motion of a few
+    Hz is interpolated to far below the noise. A stream on no fixed-rate
+    clock (irregular sampling, its stamps kept) is interpolated onto the
+    grid of its median step. A stream without losses is returned as it is.
+    Units: s, m/s^2."""
+    period = float(np.median(np.diff(t)))
+    index = np.rint((t - t[0]) / period).astype(np.int64)
+    on_clock = np.max(np.abs(t - (t[0] + period * index))) < GRID_TOLERANCE * period
+    if on_clock and (index[-1] + 1 == t.size or np.any(np.diff(index) < 1)):
+        return t, accel
+    size = index[-1] + 1 if on_clock else int(np.floor((t[-1] - t[0]) / period)) + 1
+    full_t = t[0] + period * np.arange(size)
+    if on_clock:
+        full_t[index] = t
+    full = np.empty((full_t.size, accel.shape[1]))
+    for k in range(accel.shape[1]):
+        full[:, k] = np.interp(full_t, t, accel[:, k])
+    if on_clock:
+        full[index] = accel
+    return full_t, full
+
+
+#: Largest distance, in periods, of an instant from its fixed-rate clock's
+#: for the stream to count as on that clock (assumption: a thousandth, far
+#: above the rounding of the instants a + T k).
+GRID_TOLERANCE = 1e-3
 
 
 def dynamic_white_std(accel):

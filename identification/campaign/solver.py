@@ -48,6 +48,15 @@ def gauss_newton(model, groups, x, sigma, robust, max_iterations):
     lam = 1e-6
     for it in range(1, max_iterations + 1):
         h, gvec, cost, _ = normal_equations(model, groups, x, sigma, robust)
+        undetermined = undetermined_unknowns(h, model.layout.names())
+        if undetermined:
+            raise ValueError(
+                "the campaign fit cannot determine "
+                + ", ".join(undetermined)
+                + ": the campaign's tests hold no information on them (a joint whose tests "
+                "never move it, or a triad term no test's motion excites); identify with "
+                "more tests, or with fit options that leave those terms out"
+            )
         scale = np.sqrt(np.diag(h))
         undamped = -(inverse(h) @ gvec)
         # An undamped step this small is tried alone: if it does not lower
@@ -66,6 +75,30 @@ def gauss_newton(model, groups, x, sigma, robust, max_iterations):
         if np.max(np.abs(step) * scale) < STEP_TOLERANCE:
             return x, it, True
     return x, max_iterations, False
+
+
+#: Smallest eigenvalue of the information matrix scaled to a unit diagonal,
+#: relative to its largest, below which the unknowns along its eigenvector
+#: are not determined (assumption: a million times the double's epsilon,
+#: far below any poorly but truly determined combination).
+UNDETERMINED_RATIO = 1e6 * np.finfo(float).eps
+
+
+def undetermined_unknowns(h, names) -> list[str]:
+    """Names of the unknowns the information ``h`` (c, c) does not
+    determine: those with no information at all, and the leading ones of
+    each combination along which the unit-diagonal-scaled ``h`` has an
+    eigenvalue below UNDETERMINED_RATIO of its largest."""
+    d = np.diag(h)
+    bad = [names[i] for i in np.flatnonzero(~(np.isfinite(d) & (d > 0)))]
+    if bad or not np.all(np.isfinite(h)):
+        return bad or ["(non-finite information)"]
+    s = 1.0 / np.sqrt(d)
+    values, vectors = np.linalg.eigh(s[:, None] * h * s[None, :])
+    for k in np.flatnonzero(values < UNDETERMINED_RATIO * values[-1]):
+        v = np.abs(vectors[:, k])
+        bad += [names[i] for i in np.flatnonzero(v > 0.3 * v.max()) if names[i] not in bad]
+    return bad
 
 
 def inverse(h):

@@ -21,6 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.ndimage import maximum_filter1d, minimum_filter1d
 
+from triadcal.identification.static.stream_offset import triad_offset
+
 #: Counts may wander this much within one plateau (assumption: encoder dither
 #: of a held hydraulic joint).
 COUNT_TOLERANCE = 2
@@ -86,7 +88,11 @@ class StillWindow:
     n_samples : int
         Triad samples averaged.
     t_start, t_end : float
-        Time span of the window, s.
+        Time span of the window on the triad's stamps, s.
+    joints_offset_s : float
+        How much later the triad's stamps are than the encoders' (s): the
+        window spans t_start - joints_offset_s .. t_end - joints_offset_s
+        on the encoders' stamps.
     """
 
     specific_force: np.ndarray
@@ -96,6 +102,11 @@ class StillWindow:
     n_samples: int
     t_start: float
     t_end: float
+    joints_offset_s: float = 0.0
+
+    def joints_span(self):
+        """The window's span on the encoders' stamps (t0, t1), s."""
+        return self.t_start - self.joints_offset_s, self.t_end - self.joints_offset_s
 
 
 def find_plateaus(t, counts, *, count_tolerance=COUNT_TOLERANCE, min_duration_s=MIN_WINDOW_S):
@@ -173,6 +184,7 @@ def find_still_windows(
     reference_counts,
     counts_per_revolution,
     options=StillWindowOptions(),
+    joints_offset_s=0.0,
 ):
     """Still windows of a static test, each reduced to its mean.
 
@@ -192,6 +204,10 @@ def find_still_windows(
         Encoder resolution, counts per revolution.
     options : StillWindowOptions
         Detection thresholds.
+    joints_offset_s : float
+        How much later the triad's stamps are than the encoders', s
+        (:func:`~triadcal.identification.static.stream_offset.triad_offset`):
+        the plateaus are taken that much later on the triad's stamps.
 
     Returns
     -------
@@ -199,6 +215,7 @@ def find_still_windows(
         In time order.
     """
     t_accel = np.asarray(t_accel, dtype=float)
+    t_joints = np.asarray(t_joints, dtype=float) + joints_offset_s
     accel = np.asarray(accel, dtype=float)
     joint_counts = np.asarray(joint_counts, dtype=np.int64)
     dt = float(np.median(np.diff(t_accel)))
@@ -236,6 +253,7 @@ def find_still_windows(
                 n_samples=int(w.shape[0]),
                 t_start=float(ta),
                 t_end=float(tb),
+                joints_offset_s=float(joints_offset_s),
             )
         )
     return windows
@@ -263,6 +281,7 @@ def still_windows_of_test(campaign, record, options=StillWindowOptions()):
             f"{record.name}: still windows need a static test, this one is {record.kind!r}"
         )
     i = record.joint - 1
+    offset = triad_offset(record)
     windows = find_still_windows(
         record.t_accel,
         record.accel,
@@ -271,6 +290,13 @@ def still_windows_of_test(campaign, record, options=StillWindowOptions()):
         reference_counts=int(campaign.robot.reference_counts[i]),
         counts_per_revolution=int(campaign.robot.counts_per_revolution[i]),
         options=options,
+        # A late triad sees the plateau's start still settling, which the
+        # quiet tail trims, and its end before the next move; an early one
+        # (the encoders' stamps late) sees the next move before the
+        # plateau's end, which the end guard keeps out up to about its own
+        # length. Beyond half of it, the plateaus are moved: a campaign
+        # stamped on one clock keeps its windows.
+        joints_offset_s=offset if offset < -0.5 * options.end_guard_s else 0.0,
     )
     if len(windows) < 3:
         raise ValueError(

@@ -10,6 +10,9 @@ from support.campaigns import short_protocol, write_synthetic
 
 from triadcal.campaign_check import check_campaign
 from triadcal.cli import main
+from triadcal.diagrams.log_timing import LogTiming, StreamTiming, stamp_record
+from triadcal.formats.campaign import write_test_files
+from triadcal.formats.campaign_csv import EXACT_PRECISION
 from triadcal.formats.dh_model import save_model
 from triadcal.kinematics.dh import DHJoint, DHModel
 
@@ -36,7 +39,7 @@ def test_check_reports_what_the_data_holds(campaign, capsys):
     folder, nominal, tests = campaign
     assert main(["check", folder, "--nominal", nominal]) == 0
     out = capsys.readouterr().out
-    assert "identify would accept it" in out and "white noise only" in out
+    assert "identify would accept it" in out and "white noise, widened where timing" in out
     check = check_campaign(folder, nominal=nominal)
     # The accuracy column (triadcal/plan_accuracy.py, tested there);
     # this nominal's joint 1 is vertical, so its accuracy is infinite.
@@ -162,3 +165,40 @@ def test_check_reports_each_files_recovered_clock(campaign, capsys):
     # to about 1e-6 of itself; the RMS to a few per cent.
     assert rate_hz == pytest.approx(PROTOCOL.joint_rate_hz, rel=1e-5), line
     assert 25 <= jitter_us <= 35, line
+
+
+def _restamp(folder, tests, name, timing, seed=0):
+    """Rewrite test ``name``'s files as a logger with ``timing`` would."""
+    record = next(r for r in tests if r.name == name)
+    write_test_files(folder, stamp_record(record, timing, seed), precision=EXACT_PRECISION)
+
+
+def test_check_reports_the_triads_offset_on_the_encoders(campaign, capsys):
+    # Every triad stamp 30 ms late (a driver's latency): check tells it
+    # from the motion both streams see, to about a triad sample.
+    folder, nominal, tests = campaign
+    late = LogTiming(accel=StreamTiming(latency_s=0.030))
+    for record in tests:
+        _restamp(folder, tests, record.name, late)
+    assert main(["check", folder, "--nominal", nominal]) == 0
+    line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("triad stamps"))
+    offset_ms = float(re.search(r"by ([-\d.]+) ms", line).group(1))
+    assert offset_ms == pytest.approx(30.0, abs=1e3 / PROTOCOL.accel_rate_hz), line
+
+
+def test_check_warns_when_timing_limits_the_result(campaign, capsys):
+    # The dynamic test's triad stamped on arrival with 1 ms of jitter at its
+    # 500 Hz and 1 % of it lost: where arrivals bunch about a loss, some
+    # stamps' indices are uncertain, a period off at the motion's rate; the
+    # warning names the test and the stream, and the accuracy widens.
+    folder, nominal, tests = campaign
+    before = check_campaign(folder, nominal=nominal)
+    bad = LogTiming(accel=StreamTiming(jitter_s=1e-3, jitter_kind="arrival", lost=0.01))
+    _restamp(folder, tests, "joint2_dynamic", bad, seed=3)
+    after = check_campaign(folder, nominal=nominal)
+    assert not any("timing limits" in w for w in before.warnings)
+    assert any(w.startswith("joint2_dynamic.accel.csv: timing limits") for w in after.warnings)
+    assert after.accuracy[2][0] > before.accuracy[2][0]
+    assert after.accuracy[1] == before.accuracy[1]
+    assert main(["check", folder, "--nominal", nominal]) == 0
+    assert "warning: joint2_dynamic.accel.csv: timing limits" in capsys.readouterr().out

@@ -5,7 +5,6 @@ campaign, which identifies to the same lines; refusals name the bag."""
 import numpy as np
 import pytest
 from rosbags.rosbag1 import Writer as Ros1Writer
-from rosbags.rosbag2 import StoragePlugin
 from rosbags.rosbag2 import Writer as Ros2Writer
 from rosbags.typesys import Stores, get_typestore
 from support.campaigns import as_campaign
@@ -13,7 +12,7 @@ from support.campaigns import as_campaign
 from triadcal.cli import main
 from triadcal.formats.campaign import read_campaign, write_campaign_yaml
 from triadcal.formats.campaign_data import TestEntry
-from triadcal.formats.ros_bag import RosImportError, import_ros
+from triadcal.formats.ros_bag import BagTables, RosImportError, import_ros, write_bag
 from triadcal.identification.identify import identify_joint
 from triadcal.identification.testing.synthetic import SyntheticProtocol, synthetic_campaign
 
@@ -53,27 +52,49 @@ def _plan(folder, campaign, names=None):
     return folder
 
 
-def _messages(typestore, record, cpr, ros1=False, unstamped=()):
-    """(topic, msgtype, stamp ns, message) of one test, time-ordered; the
-    topics in ``unstamped`` leave their header stamps at zero."""
-    t = typestore.types
-    header_type, time_type = t["std_msgs/msg/Header"], t["builtin_interfaces/msg/Time"]
-    vec, quat = t["geometry_msgs/msg/Vector3"], t["geometry_msgs/msg/Quaternion"]
+def _tables(record, cpr, skip=()):
+    """One test's samples for a bag, its joints published in reverse order
+    with an extra one (the matching by name is tested); the topics in
+    ``skip`` left without messages."""
+    accel_ns = EPOCH_NS + np.rint(record.t_accel * 1e9).astype(np.int64)
+    joints_ns = EPOCH_NS + np.rint(record.t_joints * 1e9).astype(np.int64)
+    position = 2 * np.pi * record.counts.astype(float) / cpr
+    positions = np.column_stack([np.zeros(len(position)), position[:, 1], position[:, 0]])
+    if "/triad/imu" in skip:
+        accel_ns, record_accel = accel_ns[:0], record.accel[:0]
+    else:
+        record_accel = record.accel
+    return BagTables(accel_ns, record_accel, joints_ns, positions, "/triad/imu", "/joint_states")
+
+
+PUBLISHED = ["gripper", NAMES[1], NAMES[0]]
+
+
+def _write_ros2(path, record, cpr, storage="sqlite3", skip=(), unstamped=()):
+    write_bag(path, _tables(record, cpr, skip), PUBLISHED, storage=storage, unstamped=unstamped)
+
+
+def _write_ros1(path, record, cpr):
+    ts = get_typestore(Stores.ROS1_NOETIC)
+    t = ts.types
+    tables = _tables(record, cpr)
+
+    def header(ns):
+        stamp = t["builtin_interfaces/msg/Time"](
+            sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000
+        )
+        return t["std_msgs/msg/Header"](seq=0, stamp=stamp, frame_id="triad")
+
+    vec, quat, zeros = (
+        t["geometry_msgs/msg/Vector3"],
+        t["geometry_msgs/msg/Quaternion"],
+        np.zeros(9),
+    )
     imu, joint_state = t["sensor_msgs/msg/Imu"], t["sensor_msgs/msg/JointState"]
-
-    def header(ns, topic):
-        ns = 0 if topic in unstamped else ns
-        stamp = time_type(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
-        if ros1:
-            return header_type(seq=0, stamp=stamp, frame_id="triad")
-        return header_type(stamp=stamp, frame_id="triad")
-
     out = []
-    zeros = np.zeros(9)
-    for ti, a in zip(record.t_accel, record.accel):
-        ns = EPOCH_NS + int(round(ti * 1e9))
+    for ns, a in zip(tables.accel_ns.tolist(), tables.accel):
         msg = imu(
-            header=header(ns, "/triad/imu"),
+            header=header(ns),
             orientation=quat(x=0.0, y=0.0, z=0.0, w=1.0),
             orientation_covariance=zeros,
             angular_velocity=vec(x=0.0, y=0.0, z=0.0),
@@ -82,38 +103,14 @@ def _messages(typestore, record, cpr, ros1=False, unstamped=()):
             linear_acceleration_covariance=zeros,
         )
         out.append(("/triad/imu", imu.__msgtype__, ns, msg))
-    for ti, c in zip(record.t_joints, record.counts):
-        ns = EPOCH_NS + int(round(ti * 1e9))
-        # Published in reverse order, with an extra joint, to test the matching.
-        position = 2 * np.pi * c.astype(float) / cpr
+    for ns, q in zip(tables.joints_ns.tolist(), tables.positions):
         msg = joint_state(
-            header=header(ns, "/joint_states"),
-            name=["gripper", NAMES[1], NAMES[0]],
-            position=np.array([0.0, position[1], position[0]]),
-            velocity=np.zeros(0),
-            effort=np.zeros(0),
+            header=header(ns), name=PUBLISHED, position=q, velocity=np.zeros(0), effort=np.zeros(0)
         )
         out.append(("/joint_states", joint_state.__msgtype__, ns, msg))
-    return sorted(out, key=lambda m: m[2])
-
-
-def _write_ros2(path, record, cpr, storage=StoragePlugin.SQLITE3, skip=(), unstamped=()):
-    ts = get_typestore(Stores.ROS2_HUMBLE)
-    with Ros2Writer(path, version=9, storage_plugin=storage) as writer:
-        conns = {}
-        for topic, msgtype, ns, msg in _messages(ts, record, cpr, unstamped=unstamped):
-            if topic in skip:
-                continue
-            if topic not in conns:
-                conns[topic] = writer.add_connection(topic, msgtype, typestore=ts)
-            writer.write(conns[topic], ns, ts.serialize_cdr(msg, msgtype))
-
-
-def _write_ros1(path, record, cpr):
-    ts = get_typestore(Stores.ROS1_NOETIC)
     with Ros1Writer(path) as writer:
         conns = {}
-        for topic, msgtype, ns, msg in _messages(ts, record, cpr, ros1=True):
+        for topic, msgtype, ns, msg in sorted(out, key=lambda m: m[2]):
             if topic not in conns:
                 conns[topic] = writer.add_connection(topic, msgtype, typestore=ts)
             writer.write(conns[topic], ns, ts.serialize_ros1(msg, msgtype))
@@ -157,7 +154,7 @@ def test_mcap_and_ros1_bags_import_the_same(tmp_path, campaign):
     mcap.mkdir()
     ros1.mkdir()
     for record in campaign.tests:
-        _write_ros2(mcap / record.name, record, cpr, storage=StoragePlugin.MCAP)
+        _write_ros2(mcap / record.name, record, cpr, storage="mcap")
         _write_ros1(ros1 / f"{record.name}.bag", record, cpr)
     for bags in (mcap, ros1):
         out = tmp_path / f"campaign-{bags.name}"

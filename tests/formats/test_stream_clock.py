@@ -87,6 +87,12 @@ def test_a_triad_late_by_a_period_s_scatter_is_put_on_its_clock():
     # loss is not in the stamps (assumption: under half a percent of them).
     assert np.mean(np.abs(err) < 0.1e-3) > 0.995
     assert np.max(np.abs(err)) < 1.5 * period
+    # The clock knows which stamps may be off: no more are than it says.
+    off = int(np.sum(np.abs(err) > 0.5 * period))
+    assert off <= clock.uncertain < 0.01 * index.size
+    assert clock.timing_error_s == pytest.approx(
+        period * np.sqrt(clock.uncertain / index.size), rel=0.01
+    )
 
 
 def test_a_radio_link_s_batches_are_put_on_their_clock():
@@ -108,6 +114,7 @@ def test_a_radio_link_s_batches_are_put_on_their_clock():
     err = clock.instants(stamps) - true
     err = err - np.median(err)
     assert np.mean(np.abs(err) < 0.1e-3) > 0.99
+    assert int(np.sum(np.abs(err) > 0.005)) <= clock.uncertain
 
 
 def test_irregular_sampling_is_said_and_its_stamps_kept():

@@ -445,7 +445,11 @@ def test_gauss_newton_at_its_minimum_ends_after_one_try():
         res = y - np.einsum("rka,a->rk", a, x) + 1e-9 * np.sin(1e9 * np.sum(x))
         return res, [0, 1], a, None
 
-    prob = SimpleNamespace(layout=SimpleNamespace(size=2), evaluate=evaluate, priors=lambda: [])
+    prob = SimpleNamespace(
+        layout=SimpleNamespace(size=2, names=lambda: ["a", "b"]),
+        evaluate=evaluate,
+        priors=lambda: [],
+    )
     group = SimpleNamespace(test="t")
     sigma = {"t": np.full((200, 3), 0.01)}
     robust = {"t": np.ones((200, 3))}
