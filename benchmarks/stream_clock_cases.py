@@ -27,9 +27,11 @@ def _kept(rng, n, share):
 
 
 def _arrivals(rng, true, latency_s, jitter_s):
-    """Stamps of arrival, in order: ``true`` + latency + half-normal jitter."""
-    late = np.maximum.accumulate(true + latency_s + np.abs(rng.normal(0.0, jitter_s, true.size)))
-    return late + 1e-9 * np.arange(true.size)
+    """Stamps of arrival, in order and at least 1 us apart: ``true`` +
+    latency + half-normal jitter."""
+    late = true + latency_s + np.abs(rng.normal(0.0, jitter_s, true.size))
+    step = 1e-6 * np.arange(true.size)
+    return np.maximum.accumulate(late - step) + step
 
 
 def _batches(rng, true, mean_gap_s, message_s):

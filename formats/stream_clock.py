@@ -28,10 +28,16 @@ A stream whose stamps' phases gather at no rate, or stray from every such
 line by more than MAX_FIXED_RATE_JITTER_PERIODS periods, has no fixed rate (truly irregular
 sampling): its stamps are kept as the instants and it is said so.
 
-The instants keep the stamps' time axis and their mean latency: a constant
-offset between two streams (the triad's stamps late against the encoders')
-is not seen here, but by the identification, as the triad's lag. A rate
-difference between the devices' clocks is absorbed by each stream's own T.
+The line is a robust one through the stamps, or, where their delays are
+one-sided (a driver's arrival stamps, never early), the line under them,
+set by the least delays: the instants of a triad stamped with 0.5 ms of
+arrival jitter then come within nanoseconds of the samples' (less the
+least delay), as a precise triad needs (at 60 m/s^3, a QA700-class triad's
+noise is a few us of timing). The instants keep the stamps' time axis and
+that delay: a constant offset between two streams (the triad's stamps
+late against the encoders') is not seen here, but by the identification,
+as the triad's lag. A device whose rate is off its nominal is taken by
+its stream's own T, when the stamps are on the logger's clock.
 
 Units: s.
 """
@@ -94,11 +100,12 @@ class StreamClock:
         RMS and largest absolute residual of the stamps about a + T k, s
         (about their robust line; of the steps about their median when the
         stream has no fixed rate).
-    uncertain : int
-        Stamps whose index a loss placed a few samples away would explain
-        nearly as well (batched stamps only: odds of at least
-        UNCERTAIN_ODDS to one against the index taken): their instant may
-        be a period off.
+    doubtful : ndarray (N,) bool or None
+        The stamps whose index a loss placed a few samples away would
+        explain nearly as well (batched stamps only: odds of at least 1 to
+        UNCERTAIN_ODDS against the index taken): their instant may be a
+        period off, and the identification leaves their samples out (as
+        lost). None: none.
     """
 
     fixed_rate: bool
@@ -108,20 +115,34 @@ class StreamClock:
     batched: bool
     jitter_rms_s: float
     jitter_max_s: float
-    uncertain: int = 0
+    doubtful: np.ndarray | None = None
+
+    @property
+    def uncertain(self) -> int:
+        """How many stamps are :attr:`doubtful`."""
+        return 0 if self.doubtful is None else int(np.count_nonzero(self.doubtful))
 
     @property
     def timing_error_s(self) -> float:
-        """RMS error of the instants, s: a period on the uncertain stamps'
-        share; the robust line's own error (the jitter over the root of the
-        stamps) otherwise. An irregular stream's stamps are taken as its
-        instants: 0."""
-        n = max(int(self.index.size), 1)
-        if not self.fixed_rate or self.stamps_kept:
+        """RMS error of the instants kept (the doubtful left out), s: at a
+        fixed rate, the line's own error, the jitter over the root of the
+        stamps (an upper bound for a line under one-sided delays); 0 for
+        stamps kept as exact. A stream with no fixed rate keeps its stamps
+        as its instants: its steps' scatter over sqrt(2), which is their
+        error if that scatter is jitter (an upper bound: a truly irregular
+        sampler's stamps may be exact)."""
+        if not self.fixed_rate:
+            return float(self.jitter_rms_s / np.sqrt(2.0))
+        if self.stamps_kept:
             return 0.0
-        return float(
-            np.hypot(self.period_s * np.sqrt(self.uncertain / n), self.jitter_rms_s / np.sqrt(n))
-        )
+        return float(self.jitter_rms_s / np.sqrt(max(int(self.index.size), 1)))
+
+    @property
+    def missing_share(self) -> float:
+        """Share of the samples between the first and the last stamp that
+        are lost or :attr:`doubtful` (left out)."""
+        total = self.index.size + self.lost
+        return (self.lost + self.uncertain) / total if total else 0.0
 
     @property
     def lost(self) -> int:
@@ -208,11 +229,16 @@ PHASE_GRID_MAX = 2000
 #: phases gathering (assumption: one in a million).
 IRREGULAR_FALSE_ALARM = 1e-6
 
+#: Skewness of the stamps' residuals about their robust line above which
+#: their delays are taken as one-sided (assumption: a half; a half-normal
+#: delay's is 1.0, an exponential's 2, a controller's Gaussian jitter's 0).
+ONE_SIDED_SKEW = 0.5
+
 #: Odds against the indices taken at which another placement of a loss
 #: makes a stamp's index uncertain, and how far such a placement is looked
-#: for, stamps (assumption: 20 to 1, and 16 stamps, many times a bunch of
+#: for, stamps (assumption: 100 to 1, and 16 stamps, many times a bunch of
 #: arrivals at the jitter the clock takes).
-UNCERTAIN_ODDS = 20.0
+UNCERTAIN_ODDS = 100.0
 UNCERTAIN_REACH = 16
 
 #: Most passes of the most likely indices (assumption; they end when the
@@ -364,13 +390,13 @@ def _batched_indices(t):
         if np.array_equal(found, index):
             break
         index = found
-    uncertain = _uncertain_stamps(t, index, float(t[0]), period)
-    start, period, resid = _fit(t, index, period)
-    return index, start, period, resid, _phases_gather(share, n), uncertain
+    doubtful = _uncertain_stamps(t, index, float(t[0]), period)
+    start, period, resid = _fit(t, index, period, doubtful)
+    return index, start, period, resid, _phases_gather(share, n), doubtful
 
 
 def _uncertain_stamps(t, index, start, period):
-    """How many stamps a loss placed up to UNCERTAIN_REACH stamps away
+    """Which stamps (N,) bool a loss placed up to UNCERTAIN_REACH stamps away
     would explain with odds of at least 1 to UNCERTAIN_ODDS against the
     indices taken: moving a loss earlier by m stamps raises their indices
     by one (their leads fall by a period), later lowers them; each
@@ -394,7 +420,7 @@ def _uncertain_stamps(t, index, start, period):
         near = np.flatnonzero(cost < margin)
         if near.size:
             doubtful[j : j + near.max() + 1] = True
-    return int(doubtful.sum())
+    return doubtful
 
 
 def _phases_gather(share, n):
@@ -405,9 +431,45 @@ def _phases_gather(share, n):
     return share > np.sqrt(np.log(PHASE_GRID_MAX / IRREGULAR_FALSE_ALARM) / n)
 
 
-def _fit(t, index, period):
-    start, slope, resid = _robust_line(index.astype(float), t, 0.1 * period)
-    return start, slope, resid
+def _fit(t, index, period, doubtful=None):
+    """Intercept, slope and residuals of the stamps' line t = a + T k: a
+    robust (Huber) line; for stamps delayed on one side only (a driver's
+    arrival stamps: their residuals' skewness above ONE_SIDED_SKEW), the
+    line under all of them instead (:func:`_line_under`), which is set by
+    the least delays and so far more precise than any line through their
+    middle. Stamps ``doubtful`` (N,) bool are left out of that line."""
+    k = index.astype(float)
+    start, slope, resid = _robust_line(k, t, 0.1 * period)
+    if t.size < MIN_STAMPS or np.max(np.abs(resid)) <= EXACT_STAMPS_S:
+        return start, slope, resid
+    use = np.ones(t.size, dtype=bool) if doubtful is None else ~doubtful
+    r = resid[use] - resid[use].mean()
+    skew = float(np.mean(r**3) / np.mean(r**2) ** 1.5)
+    if skew <= ONE_SIDED_SKEW:
+        return start, slope, resid
+    start, slope = _line_under(k[use], t[use])
+    return start, slope, t - (start + slope * k)
+
+
+def _line_under(k, t):
+    """The line a + T k under every point (k, t), k increasing, with the
+    least sum of distances above it: the edge of the points' lower convex
+    hull that spans their mean k (the linear program's optimum)."""
+    hull = []
+    for i in range(k.size):
+        while len(hull) >= 2:
+            i0, i1 = hull[-2], hull[-1]
+            # Drop i1 when it lies on or above the chord from i0 to i.
+            if (t[i1] - t[i0]) * (k[i] - k[i0]) >= (t[i] - t[i0]) * (k[i1] - k[i0]):
+                hull.pop()
+            else:
+                break
+        hull.append(i)
+    hull = np.asarray(hull)
+    edge = int(np.clip(np.searchsorted(k[hull], k.mean()) - 1, 0, hull.size - 2))
+    i0, i1 = hull[edge], hull[edge + 1]
+    slope = (t[i1] - t[i0]) / (k[i1] - k[i0])
+    return float(t[i0] - slope * k[i0]), float(slope)
 
 
 def recover_clock(stamps) -> StreamClock:
@@ -428,10 +490,10 @@ def recover_clock(stamps) -> StreamClock:
     start, period, resid = _fit(t, index, median_step)
     if np.max(np.abs(resid)) < PER_SAMPLE_JITTER_PERIODS * period:
         return _clock(True, period, start, index, False, resid)
-    index, start, period, resid, gathered, uncertain = _batched_indices(t)
+    index, start, period, resid, gathered, doubtful = _batched_indices(t)
     centred = resid - np.median(resid)
     if gathered and np.max(np.abs(centred)) <= MAX_FIXED_RATE_JITTER_PERIODS * period:
-        return _clock(True, period, start, index, True, resid, uncertain)
+        return _clock(True, period, start, index, True, resid, doubtful)
     off = steps - median_step
     return StreamClock(
         fixed_rate=False,
@@ -444,7 +506,7 @@ def recover_clock(stamps) -> StreamClock:
     )
 
 
-def _clock(fixed_rate, period, start, index, batched, resid, uncertain=0):
+def _clock(fixed_rate, period, start, index, batched, resid, doubtful=None):
     return StreamClock(
         fixed_rate=fixed_rate,
         period_s=float(period),
@@ -453,5 +515,5 @@ def _clock(fixed_rate, period, start, index, batched, resid, uncertain=0):
         batched=batched,
         jitter_rms_s=float(np.sqrt(np.mean(resid * resid))),
         jitter_max_s=float(np.max(np.abs(resid))),
-        uncertain=int(uncertain),
+        doubtful=doubtful,
     )

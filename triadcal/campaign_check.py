@@ -89,11 +89,15 @@ class TestSummary:
         the motion both see in a static test (None for a dynamic test)
         (``triadcal.identification.static.stream_offset.triad_offset``).
     timing_ratio : dict of str -> float
-        Per stream ("accel", "joints") of a dynamic test: the RMS error of its recovered
-        instants (``StreamClock.timing_error_s``) times the test's RMS rate
-        of change, over the stream's own noise (the triad's white noise;
-        an encoder count's rounding, resolution / sqrt(12)): above
-        TIMING_LIMIT_RATIO, timing limits the result.
+        Per stream ("accel", "joints") of a dynamic test: the RMS error of
+        its recovered instants (``StreamClock.timing_error_s``) times the
+        test's RMS rate of change, over the stream's own noise (the triad's
+        white noise; an encoder count's rounding, resolution / sqrt(12)):
+        above TIMING_LIMIT_RATIO, timing limits the result.
+    missing_share : dict of str -> float
+        Per stream of a dynamic test: the share of its samples lost or of
+        uncertain instant (``StreamClock.missing_share``), which the fit
+        leaves out and fills in; above MAX_MISSING_SHARE, check warns.
     noise_m_s2 : ndarray, shape (3,)
         Noise standard deviation per axis, m/s^2, as the estimators estimate
         it: in a static test the median over the still windows of each
@@ -126,6 +130,7 @@ class TestSummary:
     problems: list = field(default_factory=list)
     triad_offset_s: float | None = None
     timing_ratio: dict = field(default_factory=dict)
+    missing_share: dict = field(default_factory=dict)
 
 
 @dataclass
@@ -166,6 +171,11 @@ class CampaignCheck:
 #: sqrt(1 + ratio^2) (assumption: a half, where it adds a tenth to the
 #: stream's noise).
 TIMING_LIMIT_RATIO = 0.5
+
+#: Share of a dynamic test's stream lost or of uncertain instant above
+#: which check warns (assumption: 2 %, four times a lossy link's 0.5 %; the
+#: fit fills them by interpolation, which a fast vibration defeats).
+MAX_MISSING_SHARE = 0.02
 
 #: Half-span of the differences that give a stream's rate of change, s
 #: (assumption: 10 ms, long against a 500 Hz triad's noise, short against
@@ -265,6 +275,11 @@ def summarize_test(campaign, record) -> TestSummary:
         problems=problems,
         triad_offset_s=triad_offset(record) if record.kind == "static" else None,
         timing_ratio=timing_ratios(campaign, record, noise),
+        missing_share={
+            what: clock.missing_share
+            for what, clock in (("accel", record.accel_clock), ("joints", record.joints_clock))
+            if clock is not None and record.kind == "dynamic"
+        },
     )
 
 
@@ -387,6 +402,14 @@ def timing_warnings(tests) -> list[str]:
                     f"{s.name}.{stream}.csv: timing limits the result: the error of its "
                     f"instants as recovered from the stamps, at this test's motion, is "
                     f"{ratio:.2g} times {noise} (its stamps line above)"
+                )
+        for stream, share in s.missing_share.items():
+            if share > MAX_MISSING_SHARE:
+                out.append(
+                    f"{s.name}.{stream}.csv: {100 * share:.2g} % of its samples lost or of "
+                    f"uncertain instant (more than {100 * MAX_MISSING_SHARE:g} %): the fit "
+                    f"fills them in by interpolation; log with fewer losses (its stamps line "
+                    f"above)"
                 )
     return out
 

@@ -274,7 +274,11 @@ def prepare_dynamic(rec, ref, cpr, options):
         return None
     motions = _joint_motions(rec, ang, options, 2 * np.pi / cpr)
     m = motions[rec.joint - 1]
-    ta, accel = _on_full_grid(rec.t_accel, rec.accel)
+    # Samples whose instant the clock could not tell (a period off, maybe)
+    # are left out as lost.
+    clock = rec.accel_clock
+    known = slice(None) if clock is None or clock.doubtful is None else ~clock.doubtful
+    ta, accel = _on_full_grid(rec.t_accel[known], rec.accel[known])
     fs = 1.0 / float(np.median(np.diff(ta)))
     step = max(1, int(round(fs / options.model_rate_hz)))
     rate = fs / step

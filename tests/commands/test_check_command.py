@@ -1,6 +1,7 @@
 """``triadcal check``: per-test figures from the data, and a non-zero exit
 whenever identify would refuse the campaign."""
 
+import dataclasses
 import os
 import re
 
@@ -187,14 +188,19 @@ def test_check_reports_the_triads_offset_on_the_encoders(campaign, capsys):
 
 
 def test_check_warns_when_timing_limits_the_result(campaign, capsys):
-    # The dynamic test's triad stamped on arrival with 1 ms of jitter at its
-    # 500 Hz and 1 % of it lost: where arrivals bunch about a loss, some
-    # stamps' indices are uncertain, a period off at the motion's rate; the
+    # The dynamic test's triad stamped with no fixed rate (each step drawn
+    # from 1 to 3 ms about its 2 ms): the reader keeps the stamps, whose
+    # scatter, at the motion's rate, is far above the triad's noise. The
     # warning names the test and the stream, and the accuracy widens.
     folder, nominal, tests = campaign
     before = check_campaign(folder, nominal=nominal)
-    bad = LogTiming(accel=StreamTiming(jitter_s=1e-3, jitter_kind="arrival", lost=0.01))
-    _restamp(folder, tests, "joint2_dynamic", bad, seed=3)
+    record = next(r for r in tests if r.name == "joint2_dynamic")
+    rng = np.random.default_rng(3)
+    period = 1.0 / PROTOCOL.accel_rate_hz
+    irregular = np.cumsum(rng.uniform(0.5 * period, 1.5 * period, record.t_accel.size))
+    write_test_files(
+        folder, dataclasses.replace(record, t_accel=irregular), precision=EXACT_PRECISION
+    )
     after = check_campaign(folder, nominal=nominal)
     assert not any("timing limits" in w for w in before.warnings)
     assert any(w.startswith("joint2_dynamic.accel.csv: timing limits") for w in after.warnings)
@@ -202,3 +208,12 @@ def test_check_warns_when_timing_limits_the_result(campaign, capsys):
     assert after.accuracy[1] == before.accuracy[1]
     assert main(["check", folder, "--nominal", nominal]) == 0
     assert "warning: joint2_dynamic.accel.csv: timing limits" in capsys.readouterr().out
+
+
+def test_check_warns_of_a_stream_with_many_samples_missing(campaign):
+    # 3 % of the dynamic test's triad messages lost.
+    folder, nominal, tests = campaign
+    lossy = LogTiming(accel=StreamTiming(lost=0.03))
+    _restamp(folder, tests, "joint2_dynamic", lossy, seed=4)
+    warned = [w for w in check_campaign(folder, nominal=nominal).warnings if "lost or of" in w]
+    assert len(warned) == 1 and warned[0].startswith("joint2_dynamic.accel.csv: 3")

@@ -16,6 +16,12 @@ def _lose(rng, n, share):
     return np.flatnonzero(keep)
 
 
+def _in_order(arrivals):
+    """Arrival stamps as a driver writes them: in order, at least 1 us apart."""
+    step = 1e-6 * np.arange(arrivals.size)
+    return np.maximum.accumulate(arrivals - step) + step
+
+
 def test_stamps_on_a_fixed_rate_keep_their_bits():
     t = np.arange(20_000) * 0.002
     clock = recover_clock(t)
@@ -52,8 +58,7 @@ def test_a_late_jittered_triad_with_losses_is_put_on_its_clock():
     period = 2e-3 * (1 + 1e-4)
     index = _lose(rng, 30_000, 0.005)
     true = period * index
-    stamps = np.maximum.accumulate(true + 5e-3 + np.abs(rng.normal(0.0, 0.5e-3, index.size)))
-    stamps = stamps + 1e-9 * np.arange(index.size)  # strictly increasing
+    stamps = _in_order(true + 5e-3 + np.abs(rng.normal(0.0, 0.5e-3, index.size)))
     clock = recover_clock(stamps)
     assert clock.fixed_rate
     np.testing.assert_array_equal(clock.index, index - index[0])
@@ -75,24 +80,25 @@ def test_a_triad_late_by_a_period_s_scatter_is_put_on_its_clock():
     index = _lose(rng, 30_000, 0.005)
     true = period * index
     scale = 1e-3 / np.sqrt(1 - 2 / np.pi)
-    stamps = np.maximum.accumulate(true + 5e-3 + np.abs(rng.normal(0.0, scale, index.size)))
-    stamps = stamps + 1e-9 * np.arange(index.size)
+    stamps = _in_order(true + 5e-3 + np.abs(rng.normal(0.0, scale, index.size)))
     clock = recover_clock(stamps)
     assert clock.fixed_rate and clock.batched
     assert clock.lost == index[-1] - index[0] + 1 - index.size
     assert clock.period_s == pytest.approx(period, rel=5e-6)
     err = clock.instants(stamps) - true
     err = err - np.median(err)
-    # Where the delays bunch arrivals 1 ns apart, which of them followed a
+    # Where the delays bunch arrivals 1 us apart, which of them followed a
     # loss is not in the stamps (assumption: under half a percent of them).
     assert np.mean(np.abs(err) < 0.1e-3) > 0.995
     assert np.max(np.abs(err)) < 1.5 * period
     # The clock knows which stamps may be off: no more are than it says.
-    off = int(np.sum(np.abs(err) > 0.5 * period))
-    assert off <= clock.uncertain < 0.01 * index.size
-    assert clock.timing_error_s == pytest.approx(
-        period * np.sqrt(clock.uncertain / index.size), rel=0.01
+    off = np.abs(err) > 0.5 * period
+    assert np.all(clock.doubtful[off]) and clock.uncertain < 0.02 * index.size
+    assert clock.missing_share == pytest.approx(
+        (clock.lost + clock.uncertain) / (index[-1] - index[0] + 1), rel=1e-12
     )
+    # Left out, the doubtful ones: the instants kept within a microsecond.
+    assert np.max(np.abs(err[~clock.doubtful])) < 1e-6
 
 
 def test_a_radio_link_s_batches_are_put_on_their_clock():

@@ -86,13 +86,9 @@ def test_real_clocks_give_the_lines_of_exact_stamps(tmp_path, exact, case):
         assert e.direction_std_rad <= 1.5 * r.direction_std_rad, e.joint
         assert e.point_std_m <= 1.5 * r.point_std_m, e.joint
     # The offset of the triad's stamps on the encoders' is the fit's lag,
-    # with its std: the triad's delay less the joints'. The reader's
-    # instants carry a skewed delay's robust centre, between its median and
-    # its mean: for a half-normal, 0.2 of its RMS apart.
+    # with its std: the triad's least delay (the reader's instants lie on
+    # the line under one-sided arrival delays) less the joints' latency.
     timing = CASES[case]
-    scale = timing.accel.jitter_s / np.sqrt(1 - 2 / np.pi)
-    offset = timing.accel.latency_s + scale * np.sqrt(2 / np.pi) - timing.joints.latency_s
+    offset = timing.accel.latency_s - timing.joints.latency_s
     fit, exact_fit = got[0].campaign_fit, reference[0].campaign_fit
-    assert abs((fit.lag_s - exact_fit.lag_s) - offset) < (
-        4 * fit.lag_std_s + 0.25 * timing.accel.jitter_s
-    )
+    assert abs((fit.lag_s - exact_fit.lag_s) - offset) < 4 * fit.lag_std_s + 20e-6
