@@ -267,7 +267,9 @@ def write_bag(path, tables: BagTables, joint_names, *, storage="sqlite3", unstam
 
     zeros9, none = np.zeros(9), np.zeros(0)
     messages = []
-    for ns, a in zip(tables.accel_ns, tables.accel):
+    accel = np.ascontiguousarray(tables.accel, dtype=float)
+    positions = np.ascontiguousarray(tables.positions, dtype=float)
+    for ns, a in zip(tables.accel_ns, accel):
         msg = imu(
             header=stamp(ns, tables.imu_topic),
             orientation=quat(x=0.0, y=0.0, z=0.0, w=1.0),
@@ -278,11 +280,11 @@ def write_bag(path, tables: BagTables, joint_names, *, storage="sqlite3", unstam
             linear_acceleration_covariance=zeros9,
         )
         messages.append((int(ns), 0, tables.imu_topic, imu.__msgtype__, msg))
-    for ns, q in zip(tables.joints_ns, tables.positions):
+    for ns, q in zip(tables.joints_ns, positions):
         msg = joint_state(
             header=stamp(ns, tables.joints_topic),
             name=names,
-            position=np.asarray(q, dtype=float),
+            position=q,
             velocity=none,
             effort=none,
         )

@@ -2,6 +2,8 @@
 a closed-form campaign with rosbags' writers import back to the same
 campaign, which identifies to the same lines; refusals name the bag."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from rosbags.rosbag1 import Writer as Ros1Writer
@@ -12,7 +14,13 @@ from support.campaigns import as_campaign
 from triadcal.cli import main
 from triadcal.formats.campaign import read_campaign, write_campaign_yaml
 from triadcal.formats.campaign_data import TestEntry
-from triadcal.formats.ros_bag import BagTables, RosImportError, import_ros, write_bag
+from triadcal.formats.ros_bag import (
+    BagTables,
+    RosImportError,
+    export_ros,
+    import_ros,
+    write_bag,
+)
 from triadcal.identification.identify import identify_joint
 from triadcal.identification.testing.synthetic import SyntheticProtocol, synthetic_campaign
 
@@ -214,3 +222,18 @@ def test_refusals_name_the_bag(tmp_path, campaign):
     # The command line prints the error, no traceback, and writes nothing.
     assert main(["import-ros", str(plan), str(bags), "--out", out]) == 2
     assert not (tmp_path / "out").exists()
+
+
+def test_a_campaign_exported_as_ros2_bags_imports_back(tmp_path, campaign):
+    # export_ros writes what import-ros reads; the counts as a reader's
+    # table holds them, column by column in memory.
+    plan = _plan(tmp_path / "plan", campaign, names=NAMES)
+    tests = [dataclasses.replace(r, counts=np.asfortranarray(r.counts)) for r in campaign.tests]
+    export_ros(
+        dataclasses.replace(campaign, tests=tests),
+        tmp_path / "bags",
+        joint_names=NAMES,
+        epoch_ns=EPOCH_NS,
+    )
+    import_ros(str(plan), str(tmp_path / "bags"), str(tmp_path / "campaign"))
+    _same_tables(campaign, read_campaign(str(tmp_path / "campaign")))
