@@ -258,20 +258,11 @@ def write_bag(path, tables: BagTables, joint_names, *, storage="sqlite3", unstam
     vec, quat = types["geometry_msgs/msg/Vector3"], types["geometry_msgs/msg/Quaternion"]
     imu, joint_state = types["sensor_msgs/msg/Imu"], types["sensor_msgs/msg/JointState"]
     names = list(joint_names)
-
-    def stamp(ns, topic):
-        ns = 0 if topic in unstamped else int(ns)
-        return header(
-            stamp=time_type(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000), frame_id="triad"
-        )
-
     zeros9, none = np.zeros(9), np.zeros(0)
-    messages = []
-    accel = np.ascontiguousarray(tables.accel, dtype=float)
-    positions = np.ascontiguousarray(tables.positions, dtype=float)
-    for ns, a in zip(tables.accel_ns, accel):
-        msg = imu(
-            header=stamp(ns, tables.imu_topic),
+
+    def make_imu(sec, nanosec, a):
+        return imu(
+            header=header(stamp=time_type(sec=sec, nanosec=nanosec), frame_id="triad"),
             orientation=quat(x=0.0, y=0.0, z=0.0, w=1.0),
             orientation_covariance=zeros9,
             angular_velocity=vec(x=0.0, y=0.0, z=0.0),
@@ -279,24 +270,85 @@ def write_bag(path, tables: BagTables, joint_names, *, storage="sqlite3", unstam
             linear_acceleration=vec(x=float(a[0]), y=float(a[1]), z=float(a[2])),
             linear_acceleration_covariance=zeros9,
         )
-        messages.append((int(ns), 0, tables.imu_topic, imu.__msgtype__, msg))
-    for ns, q in zip(tables.joints_ns, positions):
-        msg = joint_state(
-            header=stamp(ns, tables.joints_topic),
+
+    def make_joints(sec, nanosec, q):
+        return joint_state(
+            header=header(stamp=time_type(sec=sec, nanosec=nanosec), frame_id="triad"),
             name=names,
-            position=q,
+            position=np.asarray(q, dtype=float),
             velocity=none,
             effort=none,
         )
-        messages.append((int(ns), 1, tables.joints_topic, joint_state.__msgtype__, msg))
-    messages.sort(key=lambda m: (m[0], m[1]))
+
+    streams = []
+    for order, (topic, msgtype, make, ns, values) in enumerate(
+        (
+            (tables.imu_topic, imu.__msgtype__, make_imu, tables.accel_ns, tables.accel),
+            (
+                tables.joints_topic,
+                joint_state.__msgtype__,
+                make_joints,
+                tables.joints_ns,
+                tables.positions,
+            ),
+        )
+    ):
+        ns = np.asarray(ns, dtype=np.int64)
+        header_ns = np.zeros_like(ns) if topic in unstamped else ns
+        rows = _serialized(store, msgtype, make, header_ns, np.ascontiguousarray(values, float))
+        streams.append((topic, msgtype, ns, rows, order))
+    # Time order, the Imu first at a tie.
+    when = np.concatenate([s[2] for s in streams])
+    which = np.concatenate([np.full(s[2].size, s[4]) for s in streams])
+    place = np.concatenate([np.arange(s[2].size) for s in streams])
     plugin = {"sqlite3": StoragePlugin.SQLITE3, "mcap": StoragePlugin.MCAP}[storage]
     with Writer(Path(path), version=9, storage_plugin=plugin) as writer:
-        conns = {}
-        for ns, _, topic, msgtype, msg in messages:
-            if topic not in conns:
-                conns[topic] = writer.add_connection(topic, msgtype, typestore=store)
-            writer.write(conns[topic], ns, store.serialize_cdr(msg, msgtype))
+        conns = [
+            writer.add_connection(topic, msgtype, typestore=store) if ns.size else None
+            for topic, msgtype, ns, _, _ in streams
+        ]
+        for k in np.lexsort((which, when)).tolist():
+            w = int(which[k])
+            writer.write(conns[w], int(when[k]), streams[w][3][place[k]].tobytes())
+
+
+def _serialized(store, msgtype, make, header_ns, values):
+    """The CDR bytes (N, L) uint8 of N messages ``make(sec, nanosec, row)``
+    whose header stamps are ``header_ns`` (N,) int64 and whose only other
+    varying field is the float64 row of ``values`` (N, k): one message
+    serialized by rosbags as a template, the stamp (bytes 4-12, the
+    header's first field after the 4-byte encapsulation) and the row (found
+    by a sentinel) written in for each; checked against rosbags on the
+    first, middle and last message, and serialized one by one by rosbags
+    where that check fails."""
+    n = header_ns.size
+    if n == 0:
+        return np.zeros((0, 0), dtype=np.uint8)
+    sec, nanosec = np.divmod(header_ns, 1_000_000_000)
+    sentinel = np.arange(1.0, values.shape[1] + 1.0) * np.pi * 1e250
+    template = np.frombuffer(store.serialize_cdr(make(0, 0, sentinel), msgtype), dtype=np.uint8)
+    key = sentinel.astype("<f8").tobytes()
+    at = template.tobytes().find(key)
+    rows = np.tile(template, (n, 1))
+    rows[:, 4:8] = sec.astype("<i4").view(np.uint8).reshape(n, 4)
+    rows[:, 8:12] = nanosec.astype("<u4").view(np.uint8).reshape(n, 4)
+    width = 8 * values.shape[1]
+    if at >= 0:
+        rows[:, at : at + width] = np.ascontiguousarray(values, dtype="<f8").view(np.uint8)
+    for i in sorted({0, n // 2, n - 1}):
+        expected = store.serialize_cdr(make(int(sec[i]), int(nanosec[i]), values[i]), msgtype)
+        if at < 0 or rows[i].tobytes() != expected:
+            return _serialized_one_by_one(store, msgtype, make, sec, nanosec, values)
+    return rows
+
+
+def _serialized_one_by_one(store, msgtype, make, sec, nanosec, values):
+    """As :func:`_serialized`, each message by rosbags."""
+    out = [
+        np.frombuffer(store.serialize_cdr(make(int(s), int(ns), v), msgtype), dtype=np.uint8)
+        for s, ns, v in zip(sec, nanosec, values)
+    ]
+    return np.stack(out)
 
 
 def export_ros(campaign, bags_dir, *, joint_names=None, epoch_ns=0, storage="sqlite3"):

@@ -19,6 +19,7 @@ from triadcal.formats.ros_bag import (
     RosImportError,
     export_ros,
     import_ros,
+    read_bag,
     write_bag,
 )
 from triadcal.identification.identify import identify_joint
@@ -237,3 +238,30 @@ def test_a_campaign_exported_as_ros2_bags_imports_back(tmp_path, campaign):
     )
     import_ros(str(plan), str(tmp_path / "bags"), str(tmp_path / "campaign"))
     _same_tables(campaign, read_campaign(str(tmp_path / "campaign")))
+
+
+def test_the_bag_writer_serializes_every_message_as_rosbags_does(tmp_path):
+    # The writer's bulk serialization (a template with the stamp and the
+    # values written in) against rosbags' own, message by message.
+    rng = np.random.default_rng(8)
+    n = 50
+    tables = BagTables(
+        EPOCH_NS + np.cumsum(rng.integers(1, 10**7, n)),
+        rng.normal(0.0, 9.8, (n, 3)),
+        EPOCH_NS + np.cumsum(rng.integers(1, 10**7, n)),
+        rng.normal(0.0, 2.0, (n, 3)),
+        "/triad/imu",
+        "/joint_states",
+    )
+    write_bag(tmp_path / "bag", tables, PUBLISHED)
+    ts = get_typestore(Stores.ROS2_HUMBLE)
+    from rosbags.rosbag2 import Reader
+
+    with Reader(tmp_path / "bag") as reader:
+        for conn, ns, raw in reader.messages():
+            msg = ts.deserialize_cdr(raw, conn.msgtype)
+            assert ts.serialize_cdr(msg, conn.msgtype) == bytes(raw)
+            assert msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec == ns
+    back = read_bag(str(tmp_path / "bag"), PUBLISHED)
+    np.testing.assert_array_equal(back.accel, tables.accel)
+    np.testing.assert_array_equal(back.positions, tables.positions)
