@@ -22,6 +22,12 @@ Every problem raises :class:`RosImportError` naming the bag.
 The writer makes the bags a rig's logger would: one per test, the Imu on
 ``/triad/imu`` and the JointState on ``/joint_states``, each message
 stamped (header and record time alike) with its sample's time.
+
+A test's log holds up to millions of messages. ROS 2 (CDR) messages of the
+usual layout are read and written in bulk, straight from and to their
+bytes, and checked against rosbags' own (de)serialization on the first,
+middle and last message; any other message is handled one by one by
+rosbags.
 """
 
 from __future__ import annotations
@@ -128,6 +134,86 @@ def _sorted_increasing(ns, rows, path, topic):
     return ns, rows[order]
 
 
+def _header_ns(msg) -> int:
+    return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+
+
+#: The 4-byte encapsulation of little-endian CDR, which ROS 2 bags hold.
+CDR_LE = b"\x00\x01\x00\x00"
+
+
+def _checked(reader, entries, picks, got):
+    """Whether the bulk values ``got(i)`` of messages ``picks`` equal what
+    rosbags deserializes (the bulk read's check)."""
+    for i in picks:
+        _, raw, conn = entries[i]
+        if not got(i, reader.deserialize(raw, conn.msgtype)):
+            return False
+    return True
+
+
+def _imu_in_bulk(reader, entries):
+    """The Imu messages' linear accelerations (N, 3) and header stamps (N,)
+    ns read straight from their CDR bytes, or None where that does not
+    apply (a ROS 1 bag, another encoding, or a check against rosbags that
+    fails). An Imu message ends with linear_acceleration (3 float64) and
+    its covariance (9 float64), and its header's stamp follows the
+    encapsulation: both at fixed places whatever its frame_id."""
+    if not entries or not all(raw[:4] == CDR_LE for _, raw, _ in entries):
+        return None
+    accel = np.frombuffer(b"".join(bytes(raw[-96:-72]) for _, raw, _ in entries), "<f8")
+    stamps = np.frombuffer(b"".join(bytes(raw[4:12]) for _, raw, _ in entries), "<u4")
+    accel = accel.reshape(-1, 3)
+    ns = stamps[0::2].astype(np.int64) * 1_000_000_000 + stamps[1::2].astype(np.int64)
+
+    def same(i, msg):
+        a = msg.linear_acceleration
+        return list(accel[i]) == [a.x, a.y, a.z] and ns[i] == _header_ns(msg)
+
+    n = len(entries)
+    if not _checked(reader, entries, sorted({0, n // 2, n - 1}), same):
+        return None
+    return accel, ns
+
+
+def _joint_states_in_bulk(reader, entries):
+    """(names, positions (N, n) rad, header stamps (N,) ns, connection) of
+    JointState messages read straight from their CDR bytes, or None where
+    that does not apply: every message must be of one length, carry no
+    velocity or effort, and differ from the first only in its stamp and
+    its positions (the last 8 n bytes before the two empty sequences'
+    counts), as the check against rosbags confirms."""
+    if not entries or not all(raw[:4] == CDR_LE for _, raw, _ in entries):
+        return None
+    length = len(entries[0][1])
+    if any(len(raw) != length for _, raw, _ in entries):
+        return None
+    first = reader.deserialize(entries[0][1], entries[0][2].msgtype)
+    if len(first.velocity) or len(first.effort):
+        return None
+    n = len(first.position)
+    stop = length - 8
+    start = stop - 8 * n
+    rows = np.frombuffer(b"".join(bytes(raw) for _, raw, _ in entries), np.uint8)
+    rows = rows.reshape(len(entries), length)
+    fixed = np.ones(length, dtype=bool)
+    fixed[4:12] = False
+    fixed[start:stop] = False
+    if not np.all(rows[:, fixed] == rows[0, fixed]):
+        return None
+    positions = np.ascontiguousarray(rows[:, start:stop]).view("<f8").reshape(-1, n)
+    stamps = np.ascontiguousarray(rows[:, 4:12]).view("<u4").reshape(-1, 2)
+    ns = stamps[:, 0].astype(np.int64) * 1_000_000_000 + stamps[:, 1].astype(np.int64)
+
+    def same(i, msg):
+        return list(positions[i]) == list(msg.position) and ns[i] == _header_ns(msg)
+
+    picks = sorted({0, len(entries) // 2, len(entries) - 1})
+    if not _checked(reader, entries, picks, same):
+        return None
+    return list(first.name), positions, list(ns), entries[0][2]
+
+
 @dataclass
 class BagTables:
     """One bag's samples: stamps (int64 ns), accel (N, 3) m/s^2, joint
@@ -172,19 +258,34 @@ def read_bag(path, joint_names, *, imu_topic=None, joints_topic=None) -> BagTabl
             reader, path, joints_topic, JOINT_STATE_TYPES, "JointState", "--joints-topic"
         )
         names = list(joint_names)
-        acc, acc_h, acc_r = [], [], []
-        for conn, record_ns, raw in reader.messages(connections=imu):
-            msg = reader.deserialize(raw, conn.msgtype)
-            a = msg.linear_acceleration
-            acc.append((a.x, a.y, a.z))
-            acc_h.append(int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec))
-            acc_r.append(int(record_ns))
-        pos, pos_h, pos_r = [], [], []
+        imu_raw = [(int(r), raw, c) for c, r, raw in reader.messages(connections=imu)]
+        acc_r = [r for r, _, _ in imu_raw]
+        fast = _imu_in_bulk(reader, imu_raw)
+        if fast is not None:
+            acc, acc_h = fast
+        else:
+            acc, acc_h = [], []
+            for _, raw, conn in imu_raw:
+                msg = reader.deserialize(raw, conn.msgtype)
+                a = msg.linear_acceleration
+                acc.append((a.x, a.y, a.z))
+                acc_h.append(_header_ns(msg))
+        js_raw = [(int(r), raw, c) for c, r, raw in reader.messages(connections=js)]
+        pos_r = [r for r, _, _ in js_raw]
+        fast = _joint_states_in_bulk(reader, js_raw)
+        pos, pos_h = [], []
         index, seen = None, None
-        for conn, record_ns, raw in reader.messages(connections=js):
-            msg = reader.deserialize(raw, conn.msgtype)
-            if list(msg.name) != seen:
-                seen = list(msg.name)
+        chunks = [fast] if fast is not None else [(None, raw, conn) for _, raw, conn in js_raw]
+        for entry in chunks:
+            if fast is not None:
+                seen_now, positions_all, pos_h, conn = entry
+            else:
+                _, raw, conn = entry
+                msg = reader.deserialize(raw, conn.msgtype)
+                seen_now, positions_all = list(msg.name), np.asarray(msg.position, dtype=float)
+                pos_h.append(_header_ns(msg))
+            if seen_now != seen:
+                seen = seen_now
                 missing = [n for n in names if n not in seen]
                 if missing:
                     raise RosImportError(
@@ -192,21 +293,21 @@ def read_bag(path, joint_names, *, imu_topic=None, joints_topic=None) -> BagTabl
                         f"JointState names {seen} (give q1..qn's names with --joint-names)"
                     )
                 index = [seen.index(n) for n in names]
-            position = np.asarray(msg.position, dtype=float)
-            if position.size != len(seen):
+            if positions_all.shape[-1] != len(seen):
                 raise RosImportError(
                     f"{path}: topic {conn.topic!r}: a JointState has {len(seen)} names but "
-                    f"{position.size} positions"
+                    f"{positions_all.shape[-1]} positions"
                 )
-            pos.append(position[index])
-            pos_h.append(int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec))
-            pos_r.append(int(record_ns))
+            if fast is not None:
+                pos = positions_all[:, index]
+            else:
+                pos.append(positions_all[index])
     finally:
         reader.close()
     imu_name, js_name = imu[0].topic, js[0].topic
-    if not acc:
+    if len(acc) == 0:
         raise RosImportError(f"{path}: topic {imu_name!r} has no messages (empty bag?)")
-    if not pos:
+    if len(pos) == 0:
         raise RosImportError(f"{path}: topic {js_name!r} has no messages (empty bag?)")
     accel = np.array(acc, dtype=float)
     positions = np.array(pos, dtype=float)

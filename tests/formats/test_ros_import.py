@@ -265,3 +265,46 @@ def test_the_bag_writer_serializes_every_message_as_rosbags_does(tmp_path):
     back = read_bag(str(tmp_path / "bag"), PUBLISHED)
     np.testing.assert_array_equal(back.accel, tables.accel)
     np.testing.assert_array_equal(back.positions, tables.positions)
+
+
+def test_joint_states_the_bulk_read_does_not_take_are_read_one_by_one(tmp_path):
+    # JointStates with velocities and a name list that changes order half
+    # way: read message by message, each matched by name.
+    ts = get_typestore(Stores.ROS2_HUMBLE)
+    t = ts.types
+    js, header, stamp = (
+        t["sensor_msgs/msg/JointState"],
+        t["std_msgs/msg/Header"],
+        t["builtin_interfaces/msg/Time"],
+    )
+    imu_tables = BagTables(
+        np.array([10, 20], dtype=np.int64),
+        np.ones((2, 3)),
+        np.zeros(0, np.int64),
+        np.zeros((0, 2)),
+        "/triad/imu",
+        "/joint_states",
+    )
+    write_bag(tmp_path / "imu-only", imu_tables, NAMES)
+    with Ros2Writer(tmp_path / "bag", version=9) as writer:
+        conn = writer.add_connection("/joint_states", js.__msgtype__, typestore=ts)
+        imu_conn = writer.add_connection("/triad/imu", "sensor_msgs/msg/Imu", typestore=ts)
+        for k in range(4):
+            names = NAMES if k < 2 else NAMES[::-1]
+            q = np.array([0.1 * k, -0.2 * k]) if k < 2 else np.array([-0.2 * k, 0.1 * k])
+            msg = js(
+                header=header(stamp=stamp(sec=1, nanosec=k), frame_id="j"),
+                name=names,
+                position=q,
+                velocity=np.ones(2),
+                effort=np.zeros(0),
+            )
+            writer.write(conn, 1_000_000_000 + k, ts.serialize_cdr(msg, js.__msgtype__))
+        from rosbags.rosbag2 import Reader
+
+        with Reader(tmp_path / "imu-only") as reader:
+            for _, ns, raw in reader.messages():
+                writer.write(imu_conn, ns, bytes(raw))
+    back = read_bag(str(tmp_path / "bag"), NAMES)
+    np.testing.assert_array_equal(back.positions, [[0.1 * k, -0.2 * k] for k in range(4)])
+    np.testing.assert_array_equal(back.joints_ns, 1_000_000_000 + np.arange(4))
