@@ -16,6 +16,7 @@ import time
 
 import numpy as np
 
+from triadcal.diagrams.log_timing import in_order
 from triadcal.formats.stream_clock import recover_clock
 
 
@@ -29,9 +30,7 @@ def _kept(rng, n, share):
 def _arrivals(rng, true, latency_s, jitter_s):
     """Stamps of arrival, in order and at least 1 us apart: ``true`` +
     latency + half-normal jitter."""
-    late = true + latency_s + np.abs(rng.normal(0.0, jitter_s, true.size))
-    step = 1e-6 * np.arange(true.size)
-    return np.maximum.accumulate(late - step) + step
+    return in_order(true + latency_s + np.abs(rng.normal(0.0, jitter_s, true.size)))
 
 
 def _batches(rng, true, mean_gap_s, message_s):

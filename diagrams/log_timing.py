@@ -92,10 +92,15 @@ def stamp_stream(instants, timing: StreamTiming, rng: np.random.Generator):
         # A half-normal of scale s has variance s^2 (1 - 2 / pi).
         scale = timing.jitter_s / np.sqrt(1.0 - 2.0 / np.pi)
         delay = np.abs(rng.normal(0.0, scale, kept.size))
-    raw = t[kept] + timing.latency_s + delay
-    # In order, MIN_SPACING_S apart: s_j = max(raw_j, s_(j-1) + spacing).
-    step = MIN_SPACING_S * np.arange(kept.size)
-    return kept, np.maximum.accumulate(raw - step) + step
+    return kept, in_order(t[kept] + timing.latency_s + delay)
+
+
+def in_order(arrivals):
+    """Stamps (N,) s as a driver writes messages that arrive at
+    ``arrivals`` (N,) s: in order, each at least MIN_SPACING_S after the one
+    before, s_j = max(a_j, s_(j-1) + MIN_SPACING_S)."""
+    step = MIN_SPACING_S * np.arange(np.size(arrivals))
+    return np.maximum.accumulate(np.asarray(arrivals, dtype=float) - step) + step
 
 
 def stamp_record(record, timing: LogTiming, seed: int):

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 from support.campaigns import write_synthetic
 
+from triadcal.diagrams.log_timing import in_order
 from triadcal.formats.campaign import read_campaign
 from triadcal.formats.stream_clock import recover_clock
 
@@ -14,12 +15,6 @@ def _lose(rng, n, share):
     keep = rng.random(n) >= share
     keep[0] = True
     return np.flatnonzero(keep)
-
-
-def _in_order(arrivals):
-    """Arrival stamps as a driver writes them: in order, at least 1 us apart."""
-    step = 1e-6 * np.arange(arrivals.size)
-    return np.maximum.accumulate(arrivals - step) + step
 
 
 def test_stamps_on_a_fixed_rate_keep_their_bits():
@@ -58,7 +53,7 @@ def test_a_late_jittered_triad_with_losses_is_put_on_its_clock():
     period = 2e-3 * (1 + 1e-4)
     index = _lose(rng, 30_000, 0.005)
     true = period * index
-    stamps = _in_order(true + 5e-3 + np.abs(rng.normal(0.0, 0.5e-3, index.size)))
+    stamps = in_order(true + 5e-3 + np.abs(rng.normal(0.0, 0.5e-3, index.size)))
     clock = recover_clock(stamps)
     assert clock.fixed_rate
     np.testing.assert_array_equal(clock.index, index - index[0])
@@ -80,7 +75,7 @@ def test_a_triad_late_by_a_period_s_scatter_is_put_on_its_clock():
     index = _lose(rng, 30_000, 0.005)
     true = period * index
     scale = 1e-3 / np.sqrt(1 - 2 / np.pi)
-    stamps = _in_order(true + 5e-3 + np.abs(rng.normal(0.0, scale, index.size)))
+    stamps = in_order(true + 5e-3 + np.abs(rng.normal(0.0, scale, index.size)))
     clock = recover_clock(stamps)
     assert clock.fixed_rate and clock.batched
     assert clock.lost == index[-1] - index[0] + 1 - index.size
