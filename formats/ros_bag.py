@@ -142,6 +142,30 @@ def _header_ns(msg) -> int:
 CDR_LE = b"\x00\x01\x00\x00"
 
 
+def _cdr_stamps_ns(raw) -> np.ndarray:
+    """Header stamps (N,) int64 ns from N little-endian (sec, nanosec) pairs
+    of uint32 in the bytes ``raw``."""
+    pairs = np.frombuffer(raw, "<u4").reshape(-1, 2).astype(np.int64)
+    return pairs[:, 0] * 1_000_000_000 + pairs[:, 1]
+
+
+def _joint_index(path, topic, seen, names, positions):
+    """The columns of q1..qn (``names``) among a JointState's names
+    ``seen``, which carries ``positions`` values; refused, naming the bag,
+    when a name is missing or the names and positions differ in number."""
+    missing = [n for n in names if n not in seen]
+    if missing:
+        raise RosImportError(
+            f"{path}: topic {topic!r}: no joint named {missing[0]!r} in the "
+            f"JointState names {seen} (give q1..qn's names with --joint-names)"
+        )
+    if positions != len(seen):
+        raise RosImportError(
+            f"{path}: topic {topic!r}: a JointState has {len(seen)} names but {positions} positions"
+        )
+    return [seen.index(n) for n in names]
+
+
 def _checked(reader, entries, picks, got):
     """Whether the bulk values ``got(i)`` of messages ``picks`` equal what
     rosbags deserializes (the bulk read's check)."""
@@ -162,9 +186,8 @@ def _imu_in_bulk(reader, entries):
     if not entries or not all(raw[:4] == CDR_LE for _, raw, _ in entries):
         return None
     accel = np.frombuffer(b"".join(bytes(raw[-96:-72]) for _, raw, _ in entries), "<f8")
-    stamps = np.frombuffer(b"".join(bytes(raw[4:12]) for _, raw, _ in entries), "<u4")
     accel = accel.reshape(-1, 3)
-    ns = stamps[0::2].astype(np.int64) * 1_000_000_000 + stamps[1::2].astype(np.int64)
+    ns = _cdr_stamps_ns(b"".join(bytes(raw[4:12]) for _, raw, _ in entries))
 
     def same(i, msg):
         a = msg.linear_acceleration
@@ -202,8 +225,7 @@ def _joint_states_in_bulk(reader, entries):
     if not np.all(rows[:, fixed] == rows[0, fixed]):
         return None
     positions = np.ascontiguousarray(rows[:, start:stop]).view("<f8").reshape(-1, n)
-    stamps = np.ascontiguousarray(rows[:, 4:12]).view("<u4").reshape(-1, 2)
-    ns = stamps[:, 0].astype(np.int64) * 1_000_000_000 + stamps[:, 1].astype(np.int64)
+    ns = _cdr_stamps_ns(rows[:, 4:12].tobytes())
 
     def same(i, msg):
         return list(positions[i]) == list(msg.position) and ns[i] == _header_ns(msg)
@@ -273,35 +295,20 @@ def read_bag(path, joint_names, *, imu_topic=None, joints_topic=None) -> BagTabl
         js_raw = [(int(r), raw, c) for c, r, raw in reader.messages(connections=js)]
         pos_r = [r for r, _, _ in js_raw]
         fast = _joint_states_in_bulk(reader, js_raw)
-        pos, pos_h = [], []
-        index, seen = None, None
-        chunks = [fast] if fast is not None else [(None, raw, conn) for _, raw, conn in js_raw]
-        for entry in chunks:
-            if fast is not None:
-                seen_now, positions_all, pos_h, conn = entry
-            else:
-                _, raw, conn = entry
+        if fast is not None:
+            seen, positions, pos_h, conn = fast
+            pos = positions[:, _joint_index(path, conn.topic, seen, names, positions.shape[1])]
+        else:
+            pos, pos_h = [], []
+            index, seen = None, None
+            for _, raw, conn in js_raw:
                 msg = reader.deserialize(raw, conn.msgtype)
-                seen_now, positions_all = list(msg.name), np.asarray(msg.position, dtype=float)
+                position = np.asarray(msg.position, dtype=float)
+                if list(msg.name) != seen or position.size != len(seen):
+                    seen = list(msg.name)
+                    index = _joint_index(path, conn.topic, seen, names, position.size)
+                pos.append(position[index])
                 pos_h.append(_header_ns(msg))
-            if seen_now != seen:
-                seen = seen_now
-                missing = [n for n in names if n not in seen]
-                if missing:
-                    raise RosImportError(
-                        f"{path}: topic {conn.topic!r}: no joint named {missing[0]!r} in the "
-                        f"JointState names {seen} (give q1..qn's names with --joint-names)"
-                    )
-                index = [seen.index(n) for n in names]
-            if positions_all.shape[-1] != len(seen):
-                raise RosImportError(
-                    f"{path}: topic {conn.topic!r}: a JointState has {len(seen)} names but "
-                    f"{positions_all.shape[-1]} positions"
-                )
-            if fast is not None:
-                pos = positions_all[:, index]
-            else:
-                pos.append(positions_all[index])
     finally:
         reader.close()
     imu_name, js_name = imu[0].topic, js[0].topic
