@@ -229,11 +229,12 @@ def summarize_test(campaign, record) -> TestSummary:
     problems = []
     windows = None
     noise = white_noise_std(record.accel)
+    offset = triad_offset(record) if record.kind == "static" else None
     if record.kind == "static":
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                found = still_windows_of_test(campaign, record)
+                found = still_windows_of_test(campaign, record, offset_s=offset)
             windows = len(found)
             noise = np.median([w.std for w in found], axis=0)
         except ValueError as exc:
@@ -273,7 +274,7 @@ def summarize_test(campaign, record) -> TestSummary:
         ],
         noise_m_s2=noise,
         problems=problems,
-        triad_offset_s=triad_offset(record) if record.kind == "static" else None,
+        triad_offset_s=offset,
         timing_ratio=timing_ratios(campaign, record, noise),
         missing_share={
             what: clock.missing_share

@@ -259,7 +259,7 @@ def find_still_windows(
     return windows
 
 
-def still_windows_of_test(campaign, record, options=StillWindowOptions()):
+def still_windows_of_test(campaign, record, options=StillWindowOptions(), offset_s=None):
     """Still windows of a static :class:`~triadcal.formats.campaign_data.TestRecord`.
 
     Parameters
@@ -270,6 +270,9 @@ def still_windows_of_test(campaign, record, options=StillWindowOptions()):
         A static test.
     options : StillWindowOptions
         Detection thresholds (:func:`find_still_windows`).
+    offset_s : float, optional
+        The record's :func:`~triadcal.identification.static.stream_offset.triad_offset`,
+        s, when the caller has it (None: estimated here).
 
     Returns
     -------
@@ -281,7 +284,7 @@ def still_windows_of_test(campaign, record, options=StillWindowOptions()):
             f"{record.name}: still windows need a static test, this one is {record.kind!r}"
         )
     i = record.joint - 1
-    offset = triad_offset(record)
+    offset = triad_offset(record) if offset_s is None else offset_s
     windows = find_still_windows(
         record.t_accel,
         record.accel,
